@@ -1,0 +1,103 @@
+"""Config dataclasses of the batched environment: terms grouped into managers (mjlab style)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from legged_lab.actuators import ActuatorCfg
+from legged_lab.robots import RobotCfg
+from legged_lab.sim.scene import SceneCfg, TerrainCfg
+
+
+@dataclass
+class ObsTermCfg:
+    """One observation term; it enters the group as ``clip(scale * (value + noise))``."""
+
+    func: Callable[..., Any] | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    scale: float = 1.0
+    clip: float | None = None
+    noise: float = 0.0
+    """Half width of uniform noise added to the raw value (in the term's units) when the group is noisy."""
+    name: str | None = None
+    """Spec name (policy.md) when it differs from the dict key."""
+
+
+@dataclass
+class ObsGroupCfg:
+    terms: dict[str, ObsTermCfg] = field(default_factory=dict)
+    noise: bool = True
+    """Add each term's noise (off for the privileged critic group)."""
+
+
+@dataclass
+class RewardTermCfg:
+    func: Callable[..., Any] | None = None
+    weight: float = 0.0
+    """Per second: the step reward is ``weight * value * control_dt``."""
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class TerminationTermCfg:
+    func: Callable[..., Any] | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    time_out: bool = False
+    """A time-out ends the episode without being a failure (reported as ``time_outs``)."""
+
+
+@dataclass
+class EventTermCfg:
+    func: Callable[..., Any] | None = None
+    mode: str = "reset"
+    """"startup" (once, all worlds), "reset" (worlds being reset) or "interval"."""
+    params: dict[str, Any] = field(default_factory=dict)
+    interval_s: tuple[float, float] = (10.0, 15.0)
+    """For "interval": range the per-world period is drawn from, s."""
+
+
+@dataclass
+class VelocityCommandCfg:
+    lin_vel_x: tuple[float, float] = (-1.0, 1.0)
+    """m/s"""
+    lin_vel_y: tuple[float, float] = (-0.6, 0.6)
+    """m/s"""
+    ang_vel_z: tuple[float, float] = (-1.0, 1.0)
+    """rad/s"""
+    resampling_time_s: tuple[float, float] = (4.0, 6.0)
+    standing_fraction: float = 0.05
+    """Share of resamples that command zero velocity."""
+
+
+@dataclass
+class ActionCfg:
+    scale: float | None = None
+    """Joint-position residual scale, rad per unit action; None uses the robot's."""
+    clip: float = 100.0
+    """Actions are clipped to [-clip, clip] before scaling."""
+
+
+@dataclass
+class EnvCfg:
+    num_envs: int = 4096
+    robot: RobotCfg = field(default_factory=RobotCfg)
+    scene: SceneCfg = field(default_factory=SceneCfg)
+    terrain: TerrainCfg = field(default_factory=TerrainCfg)
+    actuator: ActuatorCfg = field(default_factory=ActuatorCfg)
+    decimation: int = 4
+    """Physics steps per policy step."""
+    episode_length_s: float = 20.0
+    actions: ActionCfg = field(default_factory=ActionCfg)
+    commands: VelocityCommandCfg = field(default_factory=VelocityCommandCfg)
+    observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
+    rewards: dict[str, RewardTermCfg] = field(default_factory=dict)
+    terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
+    events: dict[str, EventTermCfg] = field(default_factory=dict)
+    randomized_fields: tuple[str, ...] = ("geom_friction", "body_mass", "body_ipos")
+    """Model fields allocated per world so events can randomize them."""
+    contact_threshold: float = 0.0
+    """A geom counts as touching the ground below this signed distance, m."""
+    capture_graph: bool = True
+    """Capture the decimation loop as one CUDA graph (and physics as a Warp graph on CPU)."""

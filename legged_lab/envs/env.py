@@ -1,0 +1,306 @@
+"""The batched legged-robot environment: MuJoCo Warp worlds, an actuator model and managers of terms.
+
+Step order: actions -> decimation loop (actuator torque, physics; one captured graph) ->
+robot state -> terminations -> rewards -> resets of the finished worlds -> commands ->
+interval events -> observations. Resets are masked tensor writes, so a step never reads a
+value back to the host.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import torch
+import warp as wp
+
+from legged_lab.actuators import JointActuator
+from legged_lab.envs.cfg import EnvCfg
+from legged_lab.envs.managers import EventManager, ObservationManager, RewardManager, TerminationManager
+from legged_lab.mdp.commands import VelocityCommand
+from legged_lab.sim.scene import build_model, default_qpos, joint_indices
+from legged_lab.sim.simulation import Simulation, resolve_device
+from legged_lab.utils.math import quat_rotate_inverse
+
+# Largest joint or base speed a healthy world reaches, rad/s or m/s; beyond it the world has blown up.
+_BLOWUP_SPEED = 1.0e3
+# Per-step decay of the running per-episode statistics that are logged.
+_EPISODE_STAT_DECAY = 0.99
+
+
+class LeggedEnv:
+    """``cfg.num_envs`` robots stepped together on one device."""
+
+    def __init__(self, cfg: EnvCfg, device: str | None = None, seed: int = 0):
+        self.cfg = cfg
+        self.robot = cfg.robot
+        self.device = torch.device(resolve_device(device))
+        self.seed = seed
+        torch.manual_seed(seed)
+        self.num_envs = cfg.num_envs
+        robot = cfg.robot
+
+        self.mj_model: mujoco.MjModel = build_model(robot, cfg.scene, cfg.terrain)
+        self.sim = Simulation(self.mj_model, cfg.num_envs, str(self.device), robot.nconmax, robot.njmax,
+                              tuple(cfg.randomized_fields))
+        m = self.mj_model
+        self.physics_dt = float(m.opt.timestep)
+        self.decimation = cfg.decimation
+        self.dt = self.physics_dt * cfg.decimation
+        self.max_episode_length = int(math.ceil(cfg.episode_length_s / self.dt))
+
+        # --- joints ---------------------------------------------------------------------------
+        self.joint_names = list(robot.joint_names)
+        self.num_joints = len(self.joint_names)
+        qadr, vadr = joint_indices(m, self.joint_names)
+        as_t = lambda x, dtype=torch.float32: torch.as_tensor(np.asarray(x), dtype=dtype, device=self.device)
+        self.joint_qpos_idx, self.joint_qvel_idx = as_t(qadr, torch.long), as_t(vadr, torch.long)
+        self.default_joint_pos = as_t(robot.per_joint(robot.default_joint_pos, "default_joint_pos"))
+        self.kp = as_t(robot.per_joint(robot.kp, "kp"))
+        self.kd = as_t(robot.per_joint(robot.kd, "kd"))
+        self.torque_limit = as_t(robot.per_joint(robot.torque_limit, "torque_limit"))
+        self.velocity_limit = as_t(robot.per_joint(robot.velocity_limit, "velocity_limit"))
+        lo, hi = m.jnt_range[[m.joint(n).id for n in self.joint_names]].T
+        self.joint_pos_limits = as_t(np.stack([lo, hi], axis=-1))
+        self.action_scale = cfg.actions.scale if cfg.actions.scale is not None else robot.action_scale
+
+        act = cfg.actuator
+        if act.type not in ("ideal_pd", "dc_motor"):
+            raise ValueError(f"env.actuator.type: expected 'ideal_pd' or 'dc_motor', got {act.type!r}")
+        no_load = self.velocity_limit * act.no_load_speed_scale if act.type == "dc_motor" else math.inf
+        self.actuator = JointActuator(self.num_envs, self.num_joints, self.device, self.kp, self.kd,
+                                      self.torque_limit, no_load, max(act.max_delay_steps, act.delay_steps[1]))
+        if robot.calibration:
+            from legged_lab.calibration import actuator_effects, load_calibration
+
+            for name, values in actuator_effects(load_calibration(robot.calibration, robot), self.joint_names).items():
+                self.actuator.params[name][:] = torch.as_tensor(values, dtype=torch.float32, device=self.device)
+        self._nominal_actuator = {k: v.clone() for k, v in self.actuator.params.items()}
+
+        # --- bodies ---------------------------------------------------------------------------
+        base_id = m.body(robot.base_body).id
+        jnt = m.body_jntadr[base_id]
+        if m.body_jntnum[base_id] != 1 or m.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"robot {robot.name!r}: base body {robot.base_body!r} needs a free joint")
+        self.base_qpos_adr, self.base_qvel_adr = int(m.jnt_qposadr[jnt]), int(m.jnt_dofadr[jnt])
+        self.base_body_id = base_id
+        self.foot_body_ids = as_t([m.body(b).id for b in robot.foot_bodies], torch.long)
+        allowed = {m.body(b).id for b in robot.allowed_contact_bodies} | {0}
+        self.illegal_contact_body_mask = as_t([i not in allowed for i in range(m.nbody)], torch.bool)
+        self.ground_geom_id = m.geom("ground").id
+        self.default_qpos = as_t(default_qpos(m, robot))
+        self.gravity_w = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
+
+        # --- buffers --------------------------------------------------------------------------
+        n, j, dev = self.num_envs, self.num_joints, self.device
+        self.actions = torch.zeros(n, j, device=dev)
+        self.last_actions = torch.zeros(n, j, device=dev)
+        self.joint_pos_target = self.default_joint_pos.expand(n, j).clone()
+        self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self.reset_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.reset_qpos = self.default_qpos.expand(n, -1).clone()
+        self.reset_qvel = torch.zeros(n, m.nv, device=dev)
+        self.last_joint_vel = torch.zeros(n, j, device=dev)
+        nf = len(robot.foot_bodies)
+        self.feet_air_time = torch.zeros(n, nf, device=dev)
+        self.feet_contact_time = torch.zeros(n, nf, device=dev)
+        self.last_feet_air_time = torch.zeros(n, nf, device=dev)
+        self.feet_first_contact = torch.zeros(n, nf, dtype=torch.bool, device=dev)
+        self.nonfinite_count = torch.zeros((), device=dev)
+        self._lin_err_window = torch.zeros(2, device=dev)
+        self.all_worlds = torch.ones(n, dtype=torch.bool, device=dev)
+        self._reset_mask_wp = wp.from_torch(self.reset_buf, dtype=wp.bool)
+
+        self.command = VelocityCommand(self, cfg.commands)
+        self.update_state()
+        self.events = EventManager(self, cfg.events)
+        self.rewards = RewardManager(self, cfg.rewards)
+        self.terminations = TerminationManager(self, cfg.terminations)
+        self._episode_stats = {k: torch.zeros(2, device=dev) for k in list(self.rewards.terms) + ["length_s"]}
+        self._episode_stats.update({f"done_{k}": torch.zeros(2, device=dev) for k in self.terminations.terms})
+
+        self.events.apply("startup", self.all_worlds)
+        self.sim.commit_fields()
+        self._decimation_step = self.sim.capture(self._decimation) if cfg.capture_graph else self._decimation
+        self._reset_worlds(self.all_worlds)
+        self.update_state()
+        self.observations = ObservationManager(self, cfg.observations)
+        self.obs = self.observations.compute()
+
+    # --- rsl-rl-facing attributes --------------------------------------------------------------
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        return self._episode_length_buf
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value: torch.Tensor) -> None:
+        self._episode_length_buf.copy_(value)
+
+    @property
+    def num_actions(self) -> int:
+        return self.num_joints
+
+    # --- the step ---------------------------------------------------------------------------------
+    def _decimation(self) -> None:
+        q_idx, v_idx = self.joint_qpos_idx, self.joint_qvel_idx
+        for _ in range(self.decimation):
+            tau = self.actuator.compute(self.sim.qpos[:, q_idx], self.sim.qvel[:, v_idx])
+            self.sim.ctrl.copy_(tau)
+            self.sim.physics_step()
+
+    def step(self, actions: torch.Tensor):
+        """Advance every world by one policy step.
+
+        ``actions`` (num_envs, num_joints). Returns ``(obs, reward, done, extras)`` with obs a dict
+        of groups, reward (num_envs,), done (num_envs,) bool, and extras holding ``time_outs``
+        and ``log``.
+        """
+        self.last_actions.copy_(self.actions)
+        self.actions.copy_(actions.clamp(-self.cfg.actions.clip, self.cfg.actions.clip))
+        torch.nan_to_num_(self.actions, nan=0.0, posinf=0.0, neginf=0.0)
+        self.joint_pos_target = self.default_joint_pos + self.action_scale * self.actions
+        self.actuator.set_command(self.joint_pos_target, tau_ff=None)
+        self.last_joint_vel.copy_(self.sim.qvel[:, self.joint_qvel_idx])
+
+        self._decimation_step()
+
+        nonfinite = self._nonfinite_worlds()
+        self.update_state()
+        self._update_feet_timers()
+        self._episode_length_buf += 1
+        done = self.terminations.compute() | nonfinite
+        self.terminations.terminated |= nonfinite
+        reward = self.rewards.compute(self.dt)
+        reward = torch.where(nonfinite, torch.zeros_like(reward), torch.nan_to_num(reward))
+        self.nonfinite_count += nonfinite.sum()
+
+        self.reset_buf.copy_(done)
+        self._log_episodes(done)
+        self._reset_worlds(done)
+        self.command.step(self.dt)
+        self.events.apply("interval", self.all_worlds, self.dt)
+        self.update_state()
+        self.obs = self.observations.compute()
+        extras = {"time_outs": self.terminations.time_outs.clone(), "log": self._logs()}
+        return self.obs, reward, done, extras
+
+    def get_observations(self) -> dict[str, torch.Tensor]:
+        return self.obs
+
+    # --- state -----------------------------------------------------------------------------------
+    def update_state(self) -> None:
+        """Robot state the terms read, from qpos/qvel and contacts: each (num_envs, ...)."""
+        qpos, qvel = self.sim.qpos, self.sim.qvel
+        b, v = self.base_qpos_adr, self.base_qvel_adr
+        self.base_pos_w = qpos[:, b : b + 3]
+        self.base_quat_w = qpos[:, b + 3 : b + 7]
+        self.base_lin_vel_w = qvel[:, v : v + 3]
+        self.base_lin_vel_b = quat_rotate_inverse(self.base_quat_w, self.base_lin_vel_w)
+        # MuJoCo's free joint keeps angular velocity in the body frame already.
+        self.base_ang_vel_b = qvel[:, v + 3 : v + 6]
+        self.projected_gravity_b = quat_rotate_inverse(self.base_quat_w, self.gravity_w)
+        self.joint_pos = qpos[:, self.joint_qpos_idx]
+        self.joint_vel = qvel[:, self.joint_qvel_idx]
+        self.joint_torque = self.actuator.tau
+        self.body_contact = self.sim.body_ground_contact(self.ground_geom_id, self.cfg.contact_threshold)
+        self.feet_contact = self.body_contact[:, self.foot_body_ids]
+        self.feet_pos_w = self.sim.xpos[:, self.foot_body_ids]
+
+    def _update_feet_timers(self) -> None:
+        """Air and contact time of each foot, (num_envs, num_feet) s; once per policy step."""
+        contact = self.feet_contact
+        self.feet_first_contact = (self.feet_air_time > 0) & contact
+        self.last_feet_air_time = torch.where(self.feet_first_contact, self.feet_air_time, self.last_feet_air_time)
+        self.feet_air_time = torch.where(contact, torch.zeros_like(self.feet_air_time), self.feet_air_time + self.dt)
+        self.feet_contact_time = torch.where(contact, self.feet_contact_time + self.dt,
+                                             torch.zeros_like(self.feet_contact_time))
+
+    def _nonfinite_worlds(self) -> torch.Tensor:
+        """(num_envs,) bool: worlds whose state went NaN/inf or blew up; they are reset this step."""
+        qpos, qvel = self.sim.qpos, self.sim.qvel
+        bad = ~torch.isfinite(qpos).all(-1) | ~torch.isfinite(qvel).all(-1) | (qvel.abs() > _BLOWUP_SPEED).any(-1)
+        # Scrub so that terms computed before the reset stay finite.
+        torch.nan_to_num_(qpos, nan=0.0, posinf=0.0, neginf=0.0)
+        qvel.copy_(torch.where(bad.unsqueeze(-1), torch.zeros_like(qvel), qvel))
+        return bad
+
+    # --- resets ----------------------------------------------------------------------------------
+    def _reset_worlds(self, mask: torch.Tensor) -> None:
+        """Reset the worlds in ``mask`` (num_envs,) bool with masked writes (no host sync)."""
+        self.reset_buf.copy_(mask)
+        with self.sim._scope():
+            mjw.reset_data(self.sim.model, self.sim.data, reset=self._reset_mask_wp)
+        self.reset_qpos.copy_(self.default_qpos.expand_as(self.reset_qpos))
+        self.reset_qvel.zero_()
+        self.events.apply("reset", mask)
+        m = mask.unsqueeze(-1)
+        self.sim.qpos.copy_(torch.where(m, self.reset_qpos, self.sim.qpos))
+        self.sim.qvel.copy_(torch.where(m, self.reset_qvel, self.sim.qvel))
+        self.actions.masked_fill_(m, 0.0)
+        self.last_actions.masked_fill_(m, 0.0)
+        self.joint_pos_target = torch.where(m, self.reset_qpos[:, self.joint_qpos_idx], self.joint_pos_target)
+        self.actuator.set_command(self.joint_pos_target)
+        self.actuator.reset(mask)
+        self.last_joint_vel.copy_(torch.where(m, self.reset_qvel[:, self.joint_qvel_idx], self.last_joint_vel))
+        for buf in (self.feet_air_time, self.feet_contact_time, self.last_feet_air_time):
+            buf.masked_fill_(m, 0.0)
+        self._episode_length_buf.masked_fill_(mask, 0)
+        for value in self.rewards.episode_sums.values():
+            value.masked_fill_(mask, 0.0)
+        self.command.resample(mask)
+        self.sim.commit_fields()
+
+    def reset(self) -> dict[str, torch.Tensor]:
+        self._reset_worlds(self.all_worlds)
+        self.update_state()
+        self.obs = self.observations.compute()
+        return self.obs
+
+    # --- logging ---------------------------------------------------------------------------------
+    def _log_episodes(self, done: torch.Tensor) -> None:
+        """Running per-episode means over the episodes that end now (decayed, so no host sync)."""
+        weight = done.float()
+        count = weight.sum()
+        values = {k: (v * weight).sum() / self.cfg.episode_length_s for k, v in self.rewards.episode_sums.items()}
+        values["length_s"] = (self._episode_length_buf.float() * weight).sum() * self.dt
+        for k, d in self.terminations.term_dones.items():
+            values[f"done_{k}"] = (d.float() * weight).sum()
+        for k, total in values.items():
+            stat = self._episode_stats[k]
+            stat.mul_(_EPISODE_STAT_DECAY)
+            stat[0] += total
+            stat[1] += count
+
+    def _logs(self) -> dict[str, torch.Tensor]:
+        logs = {}
+        for k, (total, count) in self._episode_stats.items():
+            group = "Episode_Termination" if k.startswith("done_") else "Episode_Reward"
+            name = k[5:] if k.startswith("done_") else k
+            logs[f"{group}/{name}"] = total / count.clamp_min(1e-6)
+        cmd = self.command.command
+        lin_err = (cmd[:, :2] - self.base_lin_vel_b[:, :2]).norm(dim=-1).mean()
+        self._lin_err_window[0] += lin_err
+        self._lin_err_window[1] += 1.0
+        logs["Metrics/lin_vel_error_mps"] = lin_err
+        logs["Metrics/ang_vel_error_radps"] = (cmd[:, 2] - self.base_ang_vel_b[:, 2]).abs().mean()
+        logs["Health/nonfinite_resets"] = self.nonfinite_count.clone()
+        logs["Health/overflow_worlds"] = self.sim.overflowed().float().sum()
+        return logs
+
+    # --- helpers for terms and tools ----------------------------------------------------------------
+    def observation_layout(self, group: str = "policy") -> list[dict]:
+        return self.observations.layout(group)
+
+    def tracking_error_window(self) -> torch.Tensor:
+        """Mean linear-velocity tracking error (m/s) over the steps since the last call."""
+        value = self._lin_err_window[0] / self._lin_err_window[1].clamp_min(1.0)
+        self._lin_err_window.zero_()
+        return value
+
+    def check_health(self) -> dict[str, int]:
+        """Host-side check, for reset boundaries and logging only (it synchronizes)."""
+        overflow = int(self.sim.overflowed().sum().item())
+        return {"overflow_worlds": overflow, "nonfinite_resets": int(self.nonfinite_count.item()),
+                "max_contacts": int(self.sim.nacon.max().item()), "contact_capacity": self.sim.contact_dist.shape[0]}

@@ -1,0 +1,162 @@
+"""python -m legged_lab.play task=NAME checkpoint=PATH [video=out.mp4] [record=out.mcap] [key=value ...]
+
+Rolls a policy out: a trained checkpoint (``checkpoint=.../model_N.pt``), or ``policy=zero`` /
+``policy=random``, which need none. ``video=`` renders world 0 headless (EGL, else OSMesa);
+``record=`` writes world 0 as an MCAP recording in the format of specs/recording.md, with joint
+states, IMU and base pose at the physics rate and the driver commands at the control rate.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+import torch
+
+from legged_lab.config import ConfigError
+from legged_lab.runner import RunCfg, Runner, load_run_cfg, make_env
+
+
+def _policy(cfg: RunCfg, env):
+    if cfg.policy == "zero":
+        return lambda obs: torch.zeros(env.num_envs, env.num_actions, device=env.device)
+    if cfg.policy == "random":
+        gen = torch.Generator(device=env.device).manual_seed(cfg.seed)
+        return lambda obs: torch.randn(env.num_envs, env.num_actions, device=env.device, generator=gen) * 0.5
+    if not cfg.checkpoint:
+        raise ConfigError("checkpoint: required unless policy=zero or policy=random")
+    if not os.path.isfile(cfg.checkpoint):
+        raise ConfigError(f"checkpoint: file {cfg.checkpoint!r} not found")
+    runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
+    runner.load(cfg.checkpoint, map_location=str(env.device))
+    policy = runner.get_inference_policy(str(env.device))
+    return lambda obs: policy(obs)
+
+
+class _Recorder:
+    """Writes world 0 of the env to an MCAP recording."""
+
+    def __init__(self, env, path: str, encoding: str):
+        from legged_lab.io.recording import RecordingWriter
+        from legged_lab.sim.scene import IMU_ACC, IMU_GYRO, IMU_QUAT
+
+        m = env.mj_model
+        self.env = env
+        self.adr = {name: int(m.sensor_adr[m.sensor(name).id]) for name in (IMU_GYRO, IMU_ACC, IMU_QUAT)}
+        self.writer = RecordingWriter(path, env.robot.name, "floating_base", env.joint_names, encoding=encoding,
+                                      description=f"legged_lab.play task={env.cfg.robot.name}")
+        self.step = 0
+
+    def physics_step(self) -> None:
+        env, s = self.env, self.env.sim
+        self.step += 1
+        t = self.step * env.physics_dt
+        q = s.qpos[0].cpu().numpy().astype(np.float64)
+        qd = s.qvel[0].cpu().numpy().astype(np.float64)
+        sens = s.sensordata[0].cpu().numpy().astype(np.float64)
+        qa, va = env.joint_qpos_idx.cpu().numpy(), env.joint_qvel_idx.cpu().numpy()
+        tau = env.actuator.tau[0].cpu().numpy().astype(np.float64)
+        self.writer.joint_states(t, q[qa], qd[va], tau)
+        a = self.adr
+        self.writer.imu(t, sens[a["imu_quat"] : a["imu_quat"] + 4], sens[a["imu_gyro"] : a["imu_gyro"] + 3],
+                        sens[a["imu_acc"] : a["imu_acc"] + 3])
+        b = env.base_qpos_adr
+        self.writer.base_pose(t, q[b : b + 3], q[b + 3 : b + 7])
+
+    def command(self) -> None:
+        env = self.env
+        t = (self.step + 1) * env.physics_dt
+        n = env.num_joints
+        target = env.joint_pos_target[0].cpu().numpy().astype(np.float64)
+        self.writer.joint_commands(t, target, np.zeros(n), np.zeros(n), env.kp.cpu().numpy().astype(np.float64),
+                                   env.kd.cpu().numpy().astype(np.float64))
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+class _Video:
+    def __init__(self, env, path: str):
+        if "MUJOCO_GL" not in os.environ:
+            os.environ["MUJOCO_GL"] = "egl"
+        import imageio.v2 as imageio
+        import mujoco
+
+        self.env, self.mujoco = env, mujoco
+        w, h = env.cfg.scene.render_size
+        self.renderer = mujoco.Renderer(env.mj_model, h, w)
+        self.data = mujoco.MjData(env.mj_model)
+        self.writer = imageio.get_writer(path, fps=round(1.0 / env.dt), macro_block_size=8)
+
+    def frame(self) -> None:
+        self.data.qpos[:] = self.env.sim.qpos[0].cpu().numpy()
+        self.mujoco.mj_forward(self.env.mj_model, self.data)
+        self.renderer.update_scene(self.data, camera="track")
+        self.writer.append_data(self.renderer.render())
+
+    def close(self) -> None:
+        self.writer.close()
+        self.renderer.close()
+
+
+def play(cfg: RunCfg) -> dict:
+    if cfg.record:
+        # Physics-rate logging needs a Python hook inside the decimation loop, and IMU sensors.
+        cfg.env.capture_graph = False
+        cfg.env.scene.imu_sensors = True
+    for what, path in (("video", cfg.video), ("record", cfg.record)):
+        if path and os.path.exists(path):
+            raise ConfigError(f"{what}: {path!r} exists; choose a new file name (nothing is overwritten)")
+    env = make_env(cfg)
+    policy = _policy(cfg, env)
+    recorder = _Recorder(env, cfg.record, cfg.record_encoding) if cfg.record else None
+    video = _Video(env, cfg.video) if cfg.video else None
+    if recorder:
+        step_physics = env.sim.physics_step
+
+        def physics_and_record():
+            step_physics()
+            recorder.physics_step()
+
+        env.sim.physics_step = physics_and_record
+    obs = env.get_observations()
+    total_reward = torch.zeros(env.num_envs, device=env.device)
+    falls = 0
+    try:
+        with torch.inference_mode():
+            for _ in range(cfg.steps):
+                actions = policy(obs)
+                if recorder:
+                    # The command the drivers get this step is the one the env is about to apply.
+                    env.joint_pos_target = env.default_joint_pos + env.action_scale * actions.clamp(
+                        -env.cfg.actions.clip, env.cfg.actions.clip)
+                    recorder.command()
+                obs, reward, done, _ = env.step(actions)
+                total_reward += reward
+                falls += int((done & env.terminations.terminated).sum().item())
+                if video:
+                    video.frame()
+    finally:
+        if recorder:
+            recorder.close()
+        if video:
+            video.close()
+    result = {"steps": cfg.steps, "mean_return": float(total_reward.mean()), "falls": falls}
+    print(f"played {cfg.steps} steps: mean return {result['mean_return']:.3f}, falls {falls}"
+          + (f", video {cfg.video}" if cfg.video else "") + (f", recording {cfg.record}" if cfg.record else ""))
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        cfg = load_run_cfg(sys.argv[1:] if argv is None else argv)
+        play(cfg)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

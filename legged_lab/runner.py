@@ -1,0 +1,181 @@
+"""Everything train and play share: the run config, building the env and the rsl-rl runner,
+checkpoint + ONNX export, and the velocity-tracking evaluation."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+from rsl_rl.runners import OnPolicyRunner
+
+from legged_lab import registry
+from legged_lab.agent import AgentCfg
+from legged_lab.config import ConfigError, apply_overrides, parse_overrides, to_dict
+from legged_lab.envs.cfg import EnvCfg
+from legged_lab.envs.env import LeggedEnv
+from legged_lab.envs.vecenv import RslRlVecEnv
+
+ALIASES = {"robot": "env.robot"}
+
+
+@dataclass
+class RunCfg:
+    task: str = ""
+    device: str = "auto"
+    """"auto" (CUDA when there is one), "cpu", "cuda" or "cuda:N"."""
+    seed: int = 42
+    resume: str | None = None
+    """Checkpoint (.pt) to continue training from."""
+    log_root: str = "logs"
+    run_name: str = ""
+    distributed: bool = False
+    """Data-parallel over torchrun ranks (one GPU each)."""
+    eval_steps: int = 250
+    """Policy steps of the deterministic tracking evaluation after training (0 turns it off)."""
+    # play only
+    checkpoint: str | None = None
+    policy: str = "checkpoint"
+    """"checkpoint", "zero" or "random"."""
+    steps: int = 500
+    video: str | None = None
+    record: str | None = None
+    record_encoding: str = "json"
+    env: EnvCfg = field(default_factory=EnvCfg)
+    agent: AgentCfg = field(default_factory=AgentCfg)
+
+
+def load_run_cfg(argv: list[str]) -> RunCfg:
+    """Parse ``task=NAME key=value ...`` into a RunCfg built from the task's registered configs."""
+    overrides = parse_overrides(argv)
+    tasks = [v for k, v in overrides if k == "task"]
+    if not tasks:
+        raise ConfigError(f"task: missing; give task=NAME, one of: {', '.join(registry.names())}")
+    try:
+        spec = registry.get(str(tasks[-1]))
+    except KeyError as e:
+        raise ConfigError(str(e.args[0])) from None
+    cfg = RunCfg(task=spec.name, env=spec.env_cfg(), agent=spec.agent_cfg())
+    apply_overrides(cfg, [(k, v) for k, v in overrides if k != "task"], ALIASES)
+    if cfg.env.num_envs < 1:
+        raise ConfigError(f"env.num_envs: expected a positive integer, got {cfg.env.num_envs}")
+    if cfg.policy not in ("checkpoint", "zero", "random"):
+        raise ConfigError(f"policy: expected checkpoint, zero or random, got {cfg.policy!r}")
+    if cfg.resume and not Path(cfg.resume).is_file():
+        raise ConfigError(f"resume: checkpoint file {cfg.resume!r} not found")
+    if cfg.env.robot.calibration and not Path(cfg.env.robot.calibration).is_file():
+        raise ConfigError(f"robot.calibration: file {cfg.env.robot.calibration!r} not found")
+    return cfg
+
+
+def make_env(cfg: RunCfg) -> LeggedEnv:
+    return LeggedEnv(cfg.env, device=cfg.device, seed=cfg.seed)
+
+
+def policy_metadata(env: LeggedEnv, task: str) -> dict[str, Any]:
+    """The metadata policy.md requires in every exported ONNX policy."""
+    return {
+        "robot": env.robot.name,
+        "task": task,
+        "joint_names": env.joint_names,
+        "default_joint_pos": env.default_joint_pos.tolist(),
+        "kp": env.kp.tolist(),
+        "kd": env.kd.tolist(),
+        "torque_limit": env.torque_limit.tolist(),
+        "action_scale": env.action_scale,
+        "action": {"type": "joint_pos_residual"},
+        "control_dt": repr(env.dt),
+        "physics_dt": repr(env.physics_dt),
+        "observation": env.observation_layout("policy"),
+        "commands": [env.command.ranges()],
+    }
+
+
+class Runner(OnPolicyRunner):
+    """OnPolicyRunner that exports ``policy.onnx`` beside every checkpoint and records the
+    tracking error of each iteration with its wall time."""
+
+    def __init__(self, env: LeggedEnv, agent: AgentCfg, log_dir: str | None, device: str, task: str):
+        self.legged_env = env
+        self.task = task
+        self.history: list[dict[str, float]] = []
+        self._t0 = time.time()
+        super().__init__(RslRlVecEnv(env), agent.to_runner_dict(), log_dir=log_dir, device=device)
+        log = self.logger.log
+
+        def log_and_record(*args, **kwargs):
+            log(*args, **kwargs)
+            it = kwargs.get("it", args[0] if args else 0)
+            self.history.append({"iteration": it, "wall_time_s": time.time() - self._t0,
+                                 "lin_vel_error_mps": float(env.tracking_error_window().item())})
+
+        self.logger.log = log_and_record
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        super().save(path, infos)
+        from legged_lab.io.policy_export import export_policy_onnx
+
+        policy = self.alg.get_policy().as_onnx(verbose=False)
+        policy.to("cpu").eval()
+        export_policy_onnx(policy, int(policy.input_size), os.path.join(os.path.dirname(path), "policy.onnx"),
+                           policy_metadata(self.legged_env, self.task))
+
+
+def run_dir(cfg: RunCfg) -> Path:
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
+    name = stamp + (f"_{cfg.run_name}" if cfg.run_name else "")
+    return Path(cfg.log_root) / cfg.task / name
+
+
+def save_config(cfg: RunCfg, directory: Path) -> None:
+    directory.mkdir(parents=True, exist_ok=True)
+    with open(directory / "config.yaml", "w") as f:
+        yaml.safe_dump(to_dict(cfg), f, sort_keys=False)
+
+
+@torch.inference_mode()
+def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = 1.0) -> dict[str, float]:
+    """Deterministic rollout over resampled commands; tracking errors after each command settles.
+
+    Observation noise, pushes and randomized resets stay as configured; the error counts only
+    steps at least ``settle_s`` after a command change and excludes worlds that fell.
+    """
+    obs = env.reset()
+    lin_sum = torch.zeros((), device=env.device)
+    ang_sum = torch.zeros((), device=env.device)
+    count = torch.zeros((), device=env.device)
+    falls = torch.zeros((), device=env.device)
+    since_resample = torch.zeros(env.num_envs, device=env.device)
+    for _ in range(steps):
+        previous = env.command.command.clone()
+        obs, _, done, _ = env.step(policy(obs))
+        changed = (env.command.command != previous).any(-1) | done
+        since_resample = torch.where(changed, torch.zeros_like(since_resample), since_resample + env.dt)
+        valid = (since_resample >= settle_s) & ~done
+        lin = (env.command.command[:, :2] - env.base_lin_vel_b[:, :2]).norm(dim=-1)
+        ang = (env.command.command[:, 2] - env.base_ang_vel_b[:, 2]).abs()
+        lin_sum += (lin * valid).sum()
+        ang_sum += (ang * valid).sum()
+        count += valid.sum()
+        falls += (done & env.terminations.terminated).sum()
+    n = max(float(count.item()), 1.0)
+    return {"lin_vel_error_mps": float(lin_sum.item()) / n, "ang_vel_error_radps": float(ang_sum.item()) / n,
+            "falls_per_env_minute": float(falls.item()) / env.num_envs / (steps * env.dt / 60.0),
+            "eval_steps": steps, "eval_envs": env.num_envs}
+
+
+def write_json(path: Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as f:
+        json.dump(data, f, indent=2, default=lambda o: dataclasses.asdict(o) if dataclasses.is_dataclass(o) else str(o))
+
+
+def finite_or_none(x: float) -> float | None:
+    return x if math.isfinite(x) else None

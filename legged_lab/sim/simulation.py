@@ -1,0 +1,180 @@
+"""MuJoCo Warp model and data for many worlds, with torch views and graph capture.
+
+Every array here is a view: writing ``sim.ctrl[:] = tau`` writes the Warp buffer the next physics
+step reads, and ``sim.qpos`` shows the state the last step wrote, without copies. Per-world
+physics fields (friction, masses, COM, armature, damping, frictionloss) are allocated batched
+when named in ``batched_fields``, and become (num_worlds, ...) views in ``sim.model_fields``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+from collections.abc import Callable
+
+import mujoco
+import mujoco_warp as mjw
+import torch
+import warp as wp
+
+log = logging.getLogger(__name__)
+
+# Module-load timing lines would drown the training log.
+wp.config.log_level = wp.LOG_WARNING
+
+RANDOMIZABLE_FIELDS = (
+    "geom_friction", "body_mass", "body_ipos", "body_inertia", "dof_armature", "dof_damping", "dof_frictionloss",
+)
+# Fields whose change invalidates quantities MuJoCo Warp derives at put_model time.
+_NEEDS_SET_CONST = {"body_mass", "body_ipos", "body_inertia", "dof_armature"}
+
+
+def resolve_device(device: str | None) -> str:
+    """"cuda" when there is a GPU, else "cpu"; an explicit "cuda" without a GPU is an error."""
+    if device in (None, "", "auto"):
+        return "cuda:0" if torch.cuda.is_available() else "cpu"
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"device: {device!r} requested but no CUDA GPU is available; use device=cpu")
+    if device == "cuda":
+        return "cuda:0"
+    if device != "cpu" and not device.startswith("cuda:"):
+        raise ValueError(f"device: expected 'cpu', 'cuda' or 'cuda:N', got {device!r}")
+    return device
+
+
+class Simulation:
+    """``num_worlds`` copies of one MjModel stepped together on ``device``."""
+
+    def __init__(self, model: mujoco.MjModel, num_worlds: int, device: str = "cpu", nconmax: int = 32,
+                 njmax: int = 128, batched_fields: tuple[str, ...] = ()):
+        self.mj_model = model
+        self.num_worlds = num_worlds
+        self.device = torch.device(resolve_device(device))
+        self.wp_device = wp.get_device(str(self.device))
+        unknown = set(batched_fields) - set(RANDOMIZABLE_FIELDS)
+        if unknown:
+            raise ValueError(f"batched_fields: unknown {sorted(unknown)}; valid: {list(RANDOMIZABLE_FIELDS)}")
+        with wp.ScopedDevice(self.wp_device):
+            self.model = mjw.put_model(model, batch_sizes={f: num_worlds for f in batched_fields})
+            self.data = mjw.make_data(model, nworld=num_worlds, nconmax=nconmax, njmax=njmax)
+        self.nconmax, self.njmax = nconmax, njmax
+        self._step_graph = None
+
+        t = wp.to_torch
+        d = self.data
+        self.qpos, self.qvel, self.ctrl, self.qacc = t(d.qpos), t(d.qvel), t(d.ctrl), t(d.qacc)
+        self.qfrc_applied, self.xfrc_applied = t(d.qfrc_applied), t(d.xfrc_applied)
+        self.xpos, self.xquat, self.xipos = t(d.xpos), t(d.xquat), t(d.xipos)
+        self.site_xpos = t(d.site_xpos)
+        self.cvel = t(d.cvel)
+        self.sensordata = t(d.sensordata)
+        self.time = t(d.time)
+        self.nacon = t(d.nacon)
+        self.contact_geom = t(d.contact.geom)
+        self.contact_dist = t(d.contact.dist)
+        self.contact_worldid = t(d.contact.worldid)
+        self.overflow = t(d.overflow)
+        self.nefc = t(d.nefc)
+        self.model_fields: dict[str, torch.Tensor] = {f: t(getattr(self.model, f)) for f in batched_fields}
+        self._needs_set_const = False
+        self.geom_bodyid = torch.as_tensor(model.geom_bodyid, device=self.device, dtype=torch.long)
+
+    # -- stepping ---------------------------------------------------------------------------
+    @contextlib.contextmanager
+    def _scope(self):
+        with wp.ScopedDevice(self.wp_device):
+            if self.device.type == "cuda":
+                with wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.device))):
+                    yield
+            else:
+                yield
+
+    def physics_step(self) -> None:
+        """One physics step of every world (a Warp graph launch once ``capture_physics`` ran)."""
+        if self._step_graph is not None:
+            wp.capture_launch(self._step_graph)
+        else:
+            with self._scope():
+                mjw.step(self.model, self.data)
+
+    def capture_physics(self) -> None:
+        """Record ``mjw.step`` as a Warp graph (CUDA or CPU), so each step is one launch."""
+        with self._scope():
+            mjw.step(self.model, self.data)  # compiles kernels outside the capture
+            with wp.ScopedCapture() as capture:
+                mjw.step(self.model, self.data)
+        self._step_graph = capture.graph
+
+    def forward(self) -> None:
+        """Recompute positions, velocities and contacts from qpos/qvel (after a reset)."""
+        with self._scope():
+            mjw.forward(self.model, self.data)
+
+    def capture(self, fn: Callable[[], None]) -> Callable[[], None]:
+        """A replayable version of ``fn``, whose body mixes torch ops and ``physics_step``.
+
+        On CUDA the whole of ``fn`` (torch kernels and Warp launches on one stream) becomes one
+        CUDA graph. On CPU torch cannot be captured, so ``fn`` runs eagerly and only its
+        physics steps replay a Warp graph.
+        """
+        if self.device.type != "cuda":
+            if self._step_graph is None:
+                self.capture_physics()
+            return fn
+        # Run once eagerly so Warp compiles and torch allocates what fn needs outside the capture.
+        stream = torch.cuda.Stream(self.device)
+        stream.wait_stream(torch.cuda.current_stream(self.device))
+        with torch.cuda.stream(stream):
+            fn()
+        torch.cuda.current_stream(self.device).wait_stream(stream)
+        graph = torch.cuda.CUDAGraph()
+        with torch.cuda.graph(graph):
+            wp_stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            with wp.ScopedDevice(self.wp_device), wp.ScopedStream(wp_stream):
+                wp.capture_begin(stream=wp_stream, external=True)
+                try:
+                    saved, self._step_graph = self._step_graph, None
+                    fn()
+                finally:
+                    self._step_graph = saved
+                    wp.capture_end(stream=wp_stream)
+        return graph.replay
+
+    # -- per-world fields ---------------------------------------------------------------------
+    def field(self, name: str) -> torch.Tensor:
+        """(num_worlds, n, ...) view of a batched model field; write it, then call ``commit_fields``."""
+        if name not in self.model_fields:
+            raise KeyError(f"model field {name!r} is not batched; batched: {sorted(self.model_fields)}")
+        if name in _NEEDS_SET_CONST:
+            self._needs_set_const = True
+        return self.model_fields[name]
+
+    def commit_fields(self) -> None:
+        """Recompute the derived quantities (subtree masses, invweights, ...) after field changes."""
+        if self._needs_set_const:
+            with self._scope():
+                mjw.set_const(self.model, self.data)
+            self._needs_set_const = False
+
+    # -- contacts and health ------------------------------------------------------------------
+    def body_ground_contact(self, ground_geom: int, threshold: float = 0.0) -> torch.Tensor:
+        """(num_worlds, nbody) bool: body touches the ground geom (penetration below ``threshold``, m).
+
+        Contacts live in one array shared by all worlds; entries past ``nacon`` are stale, so they
+        are masked on the device instead of slicing by a host-side count.
+        """
+        n = self.contact_dist.shape[0]
+        valid = torch.arange(n, device=self.device) < self.nacon
+        geom = self.contact_geom
+        on_ground = (geom[:, 0] == ground_geom) | (geom[:, 1] == ground_geom)
+        other = torch.where(geom[:, 0] == ground_geom, geom[:, 1], geom[:, 0]).clamp_min(0)
+        active = valid & on_ground & (self.contact_dist < threshold)
+        body = self.geom_bodyid[other]
+        flat = self.contact_worldid.clamp(0, self.num_worlds - 1) * self.mj_model.nbody + body
+        touch = torch.zeros(self.num_worlds * self.mj_model.nbody, device=self.device)
+        touch.index_add_(0, flat, active.float())
+        return touch.view(self.num_worlds, self.mj_model.nbody) > 0
+
+    def overflowed(self) -> torch.Tensor:
+        """(num_worlds,) bool: contact or constraint buffers overflowed in the last step."""
+        return self.overflow != 0

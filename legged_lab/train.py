@@ -1,0 +1,59 @@
+"""python -m legged_lab.train task=NAME [key=value ...]
+
+Trains a registered task with rsl-rl PPO. Any config field can be overridden, e.g.
+``env.num_envs=64 agent.max_iterations=2 device=cpu seed=1 robot.calibration=out/calibrated.yaml``.
+Writes TensorBoard logs, checkpoints, ``policy.onnx`` and ``summary.json`` under
+``logs/TASK/DATE_RUN/``; ``resume=PATH`` continues from a checkpoint.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from legged_lab.config import ConfigError
+from legged_lab.runner import Runner, RunCfg, evaluate_tracking, load_run_cfg, make_env, run_dir, save_config, write_json
+
+
+def train(cfg: RunCfg) -> dict:
+    log_dir = run_dir(cfg)
+    save_config(cfg, log_dir)
+    env = make_env(cfg)
+    runner = Runner(env, cfg.agent, str(log_dir), str(env.device), cfg.task)
+    if cfg.resume:
+        runner.load(cfg.resume, map_location=str(env.device))
+        print(f"resumed from {cfg.resume} at iteration {runner.current_learning_iteration}")
+    start_it = runner.current_learning_iteration
+    t0 = time.time()
+    runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=not cfg.resume)
+    wall = time.time() - t0
+    iterations = runner.current_learning_iteration - start_it + 1
+    steps = iterations * cfg.agent.num_steps_per_env * env.num_envs
+    summary = {
+        "task": cfg.task, "num_envs": env.num_envs, "device": str(env.device), "seed": cfg.seed,
+        "iterations": iterations, "wall_time_s": wall, "env_steps_per_s": steps / wall,
+        "history": runner.history, "health": env.check_health(), "log_dir": str(log_dir),
+    }
+    if cfg.eval_steps > 0:
+        summary["eval"] = evaluate_tracking(env, runner.get_inference_policy(str(env.device)), cfg.eval_steps)
+    write_json(log_dir / "summary.json", summary)
+    print(f"trained {iterations} iterations in {wall:.1f} s ({summary['env_steps_per_s']:.0f} env-steps/s); "
+          f"logs in {log_dir}")
+    if "eval" in summary:
+        print(f"evaluation: lin-vel error {summary['eval']['lin_vel_error_mps']:.3f} m/s, "
+              f"yaw-rate error {summary['eval']['ang_vel_error_radps']:.3f} rad/s")
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        cfg = load_run_cfg(sys.argv[1:] if argv is None else argv)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    train(cfg)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

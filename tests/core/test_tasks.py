@@ -1,0 +1,69 @@
+"""Every registered task builds with a few worlds, resets and steps; shapes match; all finite."""
+
+import pytest
+import torch
+
+from legged_lab import registry
+from legged_lab.envs.env import LeggedEnv
+
+
+@pytest.mark.parametrize("task", registry.names())
+def test_task_builds_resets_and_steps(task):
+    cfg = registry.get(task).env_cfg()
+    cfg.num_envs = 3
+    env = LeggedEnv(cfg, device="cpu", seed=0)
+    obs = env.reset()
+    for group, group_cfg in cfg.observations.items():
+        assert obs[group].shape == (3, env.observations.group_dim(group))
+    layout_dim = sum(t["dim"] for t in env.observation_layout("policy"))
+    assert layout_dim == obs["policy"].shape[1]
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(20):
+        actions = 0.3 * torch.randn(3, env.num_actions, generator=gen)
+        obs, reward, done, extras = env.step(actions)
+        assert reward.shape == (3,) and done.shape == (3,) and extras["time_outs"].shape == (3,)
+        for value in obs.values():
+            assert torch.isfinite(value).all()
+        assert torch.isfinite(reward).all()
+        assert all(torch.isfinite(torch.as_tensor(v)).all() for v in extras["log"].values())
+    assert env.check_health()["overflow_worlds"] == 0
+
+
+def test_nonfinite_world_is_reset_and_counted():
+    cfg = registry.get("velocity-go1").env_cfg()
+    cfg.num_envs = 2
+    env = LeggedEnv(cfg, device="cpu", seed=0)
+    env.sim.qvel[1, :] = float("nan")
+    obs, reward, done, extras = env.step(torch.zeros(2, env.num_actions))
+    # world 1 blew up: it is reset and counted, world 0 goes on.
+    assert bool(done[1]) and not bool(done[0])
+    assert extras["log"]["Health/nonfinite_resets"].item() == 1
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(reward).all()
+    assert torch.isfinite(env.sim.qpos).all()
+
+
+def test_time_out_is_reported_separately():
+    cfg = registry.get("velocity-go1").env_cfg()
+    cfg.num_envs = 2
+    cfg.episode_length_s = 0.04  # two policy steps at 50 Hz
+    env = LeggedEnv(cfg, device="cpu", seed=0)
+    env.step(torch.zeros(2, env.num_actions))
+    _, _, done, extras = env.step(torch.zeros(2, env.num_actions))
+    assert done.all() and extras["time_outs"].all()
+    assert (env.episode_length_buf == 0).all()
+
+
+def test_reset_restores_default_pose_in_masked_worlds_only():
+    cfg = registry.get("velocity-go1").env_cfg()
+    cfg.num_envs = 2
+    cfg.events.pop("reset_base")
+    cfg.events.pop("reset_joints")
+    env = LeggedEnv(cfg, device="cpu", seed=0)
+    for _ in range(5):
+        env.step(torch.ones(2, env.num_actions))
+    before = env.sim.qpos[0].clone()
+    mask = torch.tensor([False, True])
+    env._reset_worlds(mask)
+    assert torch.equal(env.sim.qpos[0], before)
+    assert torch.allclose(env.sim.qpos[1], env.default_qpos)
+    assert env.episode_length_buf[1] == 0 and env.episode_length_buf[0] == 5

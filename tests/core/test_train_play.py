@@ -1,0 +1,79 @@
+"""train runs 2 iterations on CPU and resumes; play writes an MCAP the reader reads back."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import onnx
+import torch
+
+from legged_lab.io.recording import read_recording
+from legged_lab.robots import get_robot
+from legged_lab.play import main as play_main
+from legged_lab.train import main as train_main
+
+
+def _train(tmp_path: Path, *extra: str) -> Path:
+    args = ["task=velocity-go1", "device=cpu", "env.num_envs=4", "agent.max_iterations=2", "agent.num_steps_per_env=4",
+            "agent.save_interval=1", f"log_root={tmp_path}", "eval_steps=5", "seed=1", *extra]
+    assert train_main(args) == 0
+    runs = sorted((tmp_path / "velocity-go1").iterdir())
+    return runs[-1]
+
+
+def test_train_then_resume(tmp_path):
+    run = _train(tmp_path)
+    checkpoints = sorted(run.glob("model_*.pt"))
+    assert [c.name for c in checkpoints] == ["model_0.pt", "model_1.pt"]
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["iterations"] == 2 and summary["env_steps_per_s"] > 0
+    assert np.isfinite(summary["eval"]["lin_vel_error_mps"])
+    model = onnx.load(run / "policy.onnx")
+    meta = {p.key: p.value for p in model.metadata_props}
+    assert json.loads(meta["joint_names"])[0] == "FR_hip_joint"
+    assert sum(t["dim"] for t in json.loads(meta["observation"])) == 48
+
+    resumed = _train(tmp_path, f"resume={run / 'model_1.pt'}", "run_name=resumed")
+    assert resumed != run
+    # rsl-rl continues counting from the loaded iteration: 2 more iterations are 1 and 2.
+    assert sorted(c.name for c in resumed.glob("model_*.pt")) == ["model_1.pt", "model_2.pt"]
+    first = torch.load(run / "model_1.pt", weights_only=False)
+    again = torch.load(resumed / "model_1.pt", weights_only=False)
+    assert again["iter"] == 1 and torch.load(resumed / "model_2.pt", weights_only=False)["iter"] == 2
+    # the resumed run started from the saved weights, and trained on from there
+    key = next(k for k in first["actor_state_dict"] if k.endswith("weight"))
+    assert not torch.equal(first["actor_state_dict"][key], torch.load(run / "model_0.pt", weights_only=False)["actor_state_dict"][key])
+
+
+def test_train_rejects_bad_override(capsys):
+    assert train_main(["task=velocity-go1", "env.num_envz=4"]) == 2
+    assert "unknown key 'num_envz'" in capsys.readouterr().err
+
+
+def test_play_records_mcap_that_reads_back(tmp_path):
+    out = tmp_path / "roll.mcap"
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", "policy=random", "steps=10",
+                      f"record={out}"]) == 0
+    rec = read_recording(str(out))
+    assert rec.robot == "go1" and rec.setup == "floating_base" and rec.control == "joint_pd"
+    assert rec.joint_names[0] == "FR_hip_joint" and len(rec.joint_names) == 12
+    # 10 policy steps x 5 physics steps of joint states, one command per policy step
+    assert rec.joint_states.position.shape == (50, 12)
+    assert rec.joint_commands.position.shape == (10, 12)
+    go1 = get_robot("go1")
+    assert np.allclose(rec.joint_commands.kp, go1.per_joint(go1.kp, "kp"))
+    assert np.allclose(rec.joint_commands.kd, go1.per_joint(go1.kd, "kd"))
+    assert np.all(np.diff(rec.joint_states.time) > 0)
+    assert np.isclose(rec.joint_states.time[1] - rec.joint_states.time[0], 0.004)
+    assert rec.imu is not None and rec.base_pose is not None
+    assert np.allclose(np.linalg.norm(rec.imu.orientation, axis=1), 1.0, atol=1e-6)
+    # gravity seen by the accelerometer at rest ~ +9.81 along body z at the start
+    assert 5.0 < rec.imu.linear_acceleration[0, 2] < 15.0
+    # exists -> not overwritten
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", "policy=zero", "steps=2",
+                      f"record={out}"]) == 2
+
+
+def test_play_requires_checkpoint(capsys):
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2"]) == 2
+    assert "checkpoint: required" in capsys.readouterr().err

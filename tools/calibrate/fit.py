@@ -1,0 +1,74 @@
+"""Fitting: CMA-ES over a candidate's parameters, one batched replay per generation, then a
+local parabolic refine along each coordinate (batched too).
+
+The search runs in the unit cube of the effect's bounds (``effects.Bound``); the objective of a
+whole population is one call ``f(X) -> (popsize,)``, which the caller evaluates as one replay of
+popsize x segments worlds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import cma
+import numpy as np
+
+
+def cma_fit(f: Callable[[np.ndarray], np.ndarray], x0: np.ndarray, sigma0: float = 0.15, popsize: int = 8,
+            maxiter: int = 10, seed: int = 0, integer_mask: np.ndarray | None = None,
+            scales: np.ndarray | None = None):
+    """Minimize ``f`` over [0, 1]^n from ``x0``. Returns (x_best, f_best, evaluated X, evaluated f).
+
+    ``scales`` (n,) spread of each coordinate in units of the unit cube (integer steps need a
+    coarser spread)."""
+    x0 = np.clip(np.asarray(x0, float), 0.0, 1.0)
+    n = len(x0)
+    opts = {"bounds": [0.0, 1.0], "popsize": popsize, "maxiter": maxiter, "seed": int(seed) + 1,
+            "verbose": -9, "tolfun": 1e-6, "tolx": 1e-4}
+    if scales is not None:
+        opts["CMA_stds"] = list(np.asarray(scales, float))
+    es = cma.CMAEvolutionStrategy(list(x0), sigma0, opts)
+    X_all, f_all = [x0[None]], [f(x0[None])]
+    best_x, best_f = x0, float(f_all[0][0])
+    while not es.stop():
+        X = np.array(es.ask())
+        if integer_mask is not None and n:
+            X = X.copy()
+        fx = np.asarray(f(X), float)
+        es.tell(list(X), list(fx))
+        X_all.append(X)
+        f_all.append(fx)
+        i = int(np.argmin(fx))
+        if fx[i] < best_f:
+            best_x, best_f = X[i].copy(), float(fx[i])
+    return best_x, best_f, np.concatenate(X_all), np.concatenate(f_all)
+
+
+def parabolic_refine(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, fx: float, h: float = 0.03):
+    """One batched local step: evaluate x +- h e_i for every coordinate and move each coordinate to
+    the vertex of its parabola (clipped to +-2h); keeps the result only if it improves."""
+    n = len(x)
+    if n == 0:
+        return x, fx, np.full(n, np.nan)
+    P = [x]
+    for i in range(n):
+        for s in (-h, h):
+            p = x.copy()
+            p[i] = np.clip(p[i] + s, 0, 1)
+            P.append(p)
+    P = np.array(P)
+    fp = np.asarray(f(P), float)
+    f0 = fp[0]
+    step = np.zeros(n)
+    curv = np.full(n, np.nan)
+    for i in range(n):
+        fm, fpl = fp[1 + 2 * i], fp[2 + 2 * i]
+        c = (fpl + fm - 2 * f0) / h**2
+        curv[i] = c
+        if c > 0:
+            step[i] = np.clip(-(fpl - fm) / (2 * h) / c, -2 * h, 2 * h)
+    cand = np.clip(x + step, 0, 1)
+    fc = float(np.asarray(f(cand[None]), float)[0])
+    best = min((fx, 0), (f0, 1), (fc, 2))
+    xs = [x, x, cand]
+    return xs[best[1]], best[0], curv
