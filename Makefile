@@ -32,7 +32,7 @@ test: setup
 	$(PY) -m pytest -q tests
 
 bench: setup
-	$(PY) -m legged_lab.bench task=velocity-go1
+	$(PY) -m legged_lab.bench task=velocity-go1 device=cpu env.num_envs=64 bench_steps=20 repeats=3 agent.num_steps_per_env=8
 
 lint: setup
 	$(VENV)/bin/ruff check legged_lab tasks tools assets tests experiments

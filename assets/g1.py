@@ -33,13 +33,14 @@ FEET = ["left_ankle_roll_link", "right_ankle_roll_link"]
 #   dropped 0.3 m, roll 1.2 rad / pitch 0.6 rad, limp          43   201
 #   dropped 0.3 m upside down (roll 3.1 rad), limp             30   152
 #   dropped 0.3 m, roll 1.2 / pitch 0.6 rad, PD on             43   201
-#   31 random drops (orientation, 0-0.5 m, joint angles,
-#     base velocity; half under PD), MuJoCo Warp 4.0.0 (CPU)   69   312
+#   158 random drops: random orientation, 0-0.5 m up, random joint
+#     angles and base velocity, half under PD (MuJoCo Warp 4.0.0 on
+#     CPU); peak over the worlds (99th percentile 72 / 318)    92   397
 # 36 contact-capable geoms (8 foot spheres, 28 link meshes and primitives; self-collisions are on).
 # Rows: 29 frictionloss rows (0.3 N·m on every joint) always on, 4 per pyramidal condim-3 contact,
 # and active joint limits.
-NCONMAX = 144
-NJMAX = 640
+NCONMAX = 192
+NJMAX = 800
 
 
 def make() -> RobotCfg:
@@ -74,11 +75,11 @@ def make() -> RobotCfg:
         # Legs: unitree_rl_gym g1_config (hip 100, knee 150, ankle 40 N·m/rad; 2 / 4 / 2 N·m·s/rad)
         # except ankle pitch. With zero action the robot is an inverted pendulum on its ankles:
         # m·g·h = 33.3 kg x 9.81 m/s² x 0.69 m (COM height) ≈ 225 N·m/rad of toppling stiffness,
-        # more than the two ankles' 2 x 40, so under PD alone it falls forward in ~1.7 s (measured;
-        # 2 x 150 still tips over, the knee and hip give too). At 250 N·m/rad per ankle it stands
-        # (pitch < 0.03 rad over 6 s). Waist and arms: rl_sar's G1 29-DoF fixed-stand gains
-        # (policy/g1/base.yaml: waist 300 / 3, shoulder pitch & roll 100 / 2, shoulder yaw and
-        # elbow 50 / 2, wrists 20 / 1).
+        # more than the two ankles' 2 x 40, so under PD alone it falls forward and is on the ground
+        # after 1.5 s (measured; at 2 x 150 it still tips over, as knees and hips give too). At
+        # 250 N·m/rad per ankle it stands (pitch < 0.03 rad over 6 s). Waist and arms: rl_sar's G1
+        # 29-DoF fixed-stand gains (policy/g1/base.yaml: waist 300 / 3, shoulder pitch and roll
+        # 100 / 2, shoulder yaw and elbow 50 / 2, wrists 20 / 1).
         kp={
             r".*_hip_(pitch|roll|yaw)_joint": 100.0,
             r".*_knee_joint": 150.0,

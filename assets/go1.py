@@ -28,13 +28,14 @@ CALF_BODIES = [f"{leg}_calf" for leg in LEGS]
 #   dropped 0.3 m, roll 1.2 rad / pitch 0.6 rad, limp          18    86
 #   dropped 0.3 m upside down (roll 3.1 rad), limp             24    84
 #   dropped 0.3 m, roll 1.2 / pitch 0.6 rad, PD on             15    60
-#   31 random drops (orientation, 0-0.5 m, joint angles,
-#     base velocity; half under PD), MuJoCo Warp 4.0.0 (CPU)   17    81
+#   158 random drops: random orientation, 0-0.5 m up, random joint
+#     angles and base velocity, half under PD (MuJoCo Warp 4.0.0 on
+#     CPU); peak over the worlds (99th percentile 23 / 84)     28   102
 # 42 contact-capable geoms (8 on the trunk, 2-3 per hip, 3 capsules per thigh, 2 capsules and the
 # foot sphere per calf). Rows: 12 frictionloss rows always on, 6 per condim-6 elliptic foot
 # contact, 1 per condim-1 body contact, and active joint limits.
-NCONMAX = 48
-NJMAX = 176
+NCONMAX = 56
+NJMAX = 208
 
 
 def make() -> RobotCfg:

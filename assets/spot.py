@@ -29,13 +29,14 @@ LOWER_LEGS = [f"{leg}_lleg" for leg in LEGS]
 #   dropped 0.3 m, roll 1.2 rad / pitch 0.6 rad, limp          13    49
 #   dropped 0.3 m upside down (roll 3.1 rad), limp             15    45
 #   dropped 0.3 m, roll 1.2 / pitch 0.6 rad, PD on              8    30
-#   31 random drops (orientation, 0-0.5 m, joint angles,
-#     base velocity; half under PD), MuJoCo Warp 4.0.0 (CPU)   16    61
+#   158 random drops: random orientation, 0-0.5 m up, random joint
+#     angles and base velocity, half under PD (MuJoCo Warp 4.0.0 on
+#     CPU); peak over the worlds (99th percentile 18 / 68)     22    78
 # 13 contact-capable geoms (body mesh, 4 upper-leg and 4 lower-leg meshes, 4 foot spheres). Standing,
 # each lower-leg mesh touches the ground beside its foot sphere. Rows: 3 per condim-3 elliptic
 # contact, 6 per condim-6 foot contact, and active joint limits (no frictionloss in this model).
-NCONMAX = 32
-NJMAX = 128
+NCONMAX = 48
+NJMAX = 160
 
 
 def make() -> RobotCfg:

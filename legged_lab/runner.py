@@ -38,6 +38,8 @@ class RunCfg:
     run_name: str = ""
     distributed: bool = False
     """Data-parallel over torchrun ranks (one GPU each)."""
+    time_limit_s: float | None = None
+    """Stop training after this much wall time (checked once per iteration), s."""
     eval_steps: int = 250
     """Policy steps of the deterministic tracking evaluation after training (0 turns it off)."""
     # play only
@@ -98,11 +100,16 @@ def policy_metadata(env: LeggedEnv, task: str) -> dict[str, Any]:
     }
 
 
+class TimeLimitReached(Exception):
+    """Raised from inside the training loop when ``time_limit_s`` has passed."""
+
+
 class Runner(OnPolicyRunner):
     """OnPolicyRunner that exports ``policy.onnx`` beside every checkpoint and records the
     tracking error of each iteration with its wall time."""
 
-    def __init__(self, env: LeggedEnv, agent: AgentCfg, log_dir: str | None, device: str, task: str):
+    def __init__(self, env: LeggedEnv, agent: AgentCfg, log_dir: str | None, device: str, task: str,
+                 time_limit_s: float | None = None):
         self.legged_env = env
         self.task = task
         self.history: list[dict[str, float]] = []
@@ -115,6 +122,8 @@ class Runner(OnPolicyRunner):
             it = kwargs.get("it", args[0] if args else 0)
             self.history.append({"iteration": it, "wall_time_s": time.time() - self._t0,
                                  "lin_vel_error_mps": float(env.tracking_error_window().item())})
+            if time_limit_s is not None and time.time() - self._t0 > time_limit_s:
+                raise TimeLimitReached(it)
 
         self.logger.log = log_and_record
 

@@ -11,26 +11,34 @@ from __future__ import annotations
 import sys
 import time
 
+import torch
+
 from legged_lab.config import ConfigError
-from legged_lab.runner import Runner, RunCfg, evaluate_tracking, load_run_cfg, make_env, run_dir, save_config, write_json
+from legged_lab.runner import Runner, RunCfg, TimeLimitReached, evaluate_tracking, load_run_cfg, make_env, run_dir, save_config, write_json
 
 
 def train(cfg: RunCfg) -> dict:
     log_dir = run_dir(cfg)
     save_config(cfg, log_dir)
     env = make_env(cfg)
-    runner = Runner(env, cfg.agent, str(log_dir), str(env.device), cfg.task)
+    runner = Runner(env, cfg.agent, str(log_dir), str(env.device), cfg.task, cfg.time_limit_s)
     if cfg.resume:
         runner.load(cfg.resume, map_location=str(env.device))
         print(f"resumed from {cfg.resume} at iteration {runner.current_learning_iteration}")
     start_it = runner.current_learning_iteration
     t0 = time.time()
-    runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=not cfg.resume)
+    try:
+        runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=not cfg.resume)
+    except TimeLimitReached as stop:
+        runner.current_learning_iteration = stop.args[0]
+        runner.save(str(log_dir / f"model_{stop.args[0]}.pt"))
+        print(f"time limit of {cfg.time_limit_s} s reached at iteration {stop.args[0]}")
     wall = time.time() - t0
     iterations = runner.current_learning_iteration - start_it + 1
     steps = iterations * cfg.agent.num_steps_per_env * env.num_envs
     summary = {
         "task": cfg.task, "num_envs": env.num_envs, "device": str(env.device), "seed": cfg.seed,
+        "gpu": torch.cuda.get_device_name(env.device) if env.device.type == "cuda" else "",
         "iterations": iterations, "wall_time_s": wall, "env_steps_per_s": steps / wall,
         "history": runner.history, "health": env.check_health(), "log_dir": str(log_dir),
     }

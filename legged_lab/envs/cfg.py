@@ -100,4 +100,6 @@ class EnvCfg:
     contact_threshold: float = 0.0
     """A geom counts as touching the ground below this signed distance, m."""
     capture_graph: bool = True
-    """Capture the decimation loop as one CUDA graph (and physics as a Warp graph on CPU)."""
+    """Replay the physics step as a captured Warp graph (CUDA and CPU)."""
+    capture_full_loop: bool = False
+    """On CUDA, capture the whole decimation loop (actuator torch ops too) as one CUDA graph."""

@@ -123,7 +123,8 @@ class LeggedEnv:
 
         self.events.apply("startup", self.all_worlds)
         self.sim.commit_fields()
-        self._decimation_step = self.sim.capture(self._decimation) if cfg.capture_graph else self._decimation
+        self._decimation_step = (self.sim.capture(self._decimation, full=cfg.capture_full_loop)
+                                 if cfg.capture_graph else self._decimation)
         self._reset_worlds(self.all_worlds)
         self.update_state()
         self.observations = ObservationManager(self, cfg.observations)

@@ -232,9 +232,10 @@ def export_policy_onnx(
         policy: torch.nn.Module mapping obs (B, obs_dim) float32 -> actions (B, num_joints),
             normalization included. It is not modified: a CPU copy in eval mode is exported.
         obs_dim: the observation size.
-        path: the file to write. An existing file is replaced, atomically (temporary file in
-            the same folder, then os.replace), so a reader never sees half a file; if anything
-            fails, the existing file is left as it was.
+        path: the file to write. A previous legged_lab export there is replaced, atomically
+            (temporary file in the same folder, then os.replace), so a reader never sees half
+            a file; if anything fails, the existing file is left as it was. Any other existing
+            file is not touched: FileExistsError.
         metadata: the keys of policy.md; more keys are allowed. Non-string values are stored
             as JSON, strings as they are.
         opset: ONNX opset, >= 17.
@@ -296,6 +297,10 @@ def export_policy_onnx(
     onnx.checker.check_model(model)
 
     final = Path(path)
+    if final.exists() and not _is_our_export(final):
+        # Replacing our own previous export (every checkpoint save) is expected; replacing
+        # some other file that happens to sit at this path is not.
+        raise FileExistsError(f"{final} exists and is not a legged_lab policy export; not overwriting it")
     tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
     try:
         with open(tmp, "wb") as f:
@@ -306,6 +311,17 @@ def export_policy_onnx(
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _is_our_export(path: Path) -> bool:
+    """True if path is an ONNX file carrying our format-version key."""
+    import onnx
+
+    try:
+        model = onnx.load(str(path), load_external_data=False)
+    except Exception:
+        return False
+    return any(p.key == FORMAT_KEY for p in model.metadata_props)
 
 
 def _decode_props(path: str, props: Mapping[str, str]) -> dict[str, Any]:

@@ -58,6 +58,12 @@ class Simulation:
             self.model = mjw.put_model(model, batch_sizes={f: num_worlds for f in batched_fields})
             self.data = mjw.make_data(model, nworld=num_worlds, nconmax=nconmax, njmax=njmax)
         self.nconmax, self.njmax = nconmax, njmax
+        self.wp_stream = None
+        if self.device.type == "cuda":
+            # torch and Warp share Warp's (non-default) stream: their kernels stay ordered without
+            # events, and a graph can be captured on it (not on the legacy default stream).
+            self.wp_stream = wp.get_stream(self.wp_device)
+            torch.cuda.set_stream(wp.stream_to_torch(self.wp_stream))
         self._step_graph = None
 
         t = wp.to_torch
@@ -83,8 +89,8 @@ class Simulation:
     @contextlib.contextmanager
     def _scope(self):
         with wp.ScopedDevice(self.wp_device):
-            if self.device.type == "cuda":
-                with wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.device))):
+            if self.wp_stream is not None:
+                with wp.ScopedStream(self.wp_stream):
                     yield
             else:
                 yield
@@ -110,17 +116,28 @@ class Simulation:
         with self._scope():
             mjw.forward(self.model, self.data)
 
-    def capture(self, fn: Callable[[], None]) -> Callable[[], None]:
+    def capture(self, fn: Callable[[], None], full: bool = False) -> Callable[[], None]:
         """A replayable version of ``fn``, whose body mixes torch ops and ``physics_step``.
 
-        On CUDA the whole of ``fn`` (torch kernels and Warp launches on one stream) becomes one
-        CUDA graph. On CPU torch cannot be captured, so ``fn`` runs eagerly and only its
-        physics steps replay a Warp graph.
+        With ``full`` on CUDA the whole of ``fn`` (torch kernels and Warp launches on one stream)
+        becomes one CUDA graph. Otherwise, and always on CPU, where torch cannot be captured,
+        ``fn`` runs eagerly and only its physics steps replay a Warp graph. (MuJoCo Warp's
+        solver loop uses conditional graph nodes, which an external torch capture invalidates
+        on CUDA 13 / torch 2.11, so full capture is opt-in until that is solved.)
         """
-        if self.device.type != "cuda":
+        if self.device.type != "cuda" or not full:
             if self._step_graph is None:
                 self.capture_physics()
             return fn
+        try:
+            return self._capture_cuda(fn)
+        except Exception as e:  # keep training (slower) rather than die on a driver/runtime quirk
+            log.warning("CUDA graph capture of the decimation loop failed (%s); capturing physics only", e)
+            torch.cuda.synchronize(self.device)
+            self.capture_physics()
+            return fn
+
+    def _capture_cuda(self, fn: Callable[[], None]) -> Callable[[], None]:
         # Run once eagerly so Warp compiles and torch allocates what fn needs outside the capture.
         stream = torch.cuda.Stream(self.device)
         stream.wait_stream(torch.cuda.current_stream(self.device))

@@ -204,3 +204,11 @@ def test_rejects_low_opset_and_foreign_files(tmp_path):
     )
     with pytest.raises(ValueError, match="format_version"):
         read_policy_metadata(foreign)
+
+
+def test_does_not_overwrite_a_foreign_file(tmp_path):
+    path = tmp_path / "policy.onnx"
+    path.write_text("my notes, not a policy")
+    with pytest.raises(FileExistsError, match="not overwriting"):
+        export_policy_onnx(Actor(OBS_DIM, N), OBS_DIM, path, metadata())
+    assert path.read_text() == "my notes, not a policy"

@@ -88,7 +88,9 @@ class SynthCase:
             excitation=self.holdout_excitation or self.excitation,
             holdout_excitation=None,
             time_offset_s=(
-                self.holdout_time_offset_s if self.holdout_time_offset_s is not None else self.time_offset_s + 1000.0
+                self.holdout_time_offset_s
+                if self.holdout_time_offset_s is not None
+                else self.time_offset_s + 1000.0
             ),
             seed=self.seed + self.holdout_seed_offset,
         )
@@ -213,6 +215,16 @@ _CASES: list[SynthCase] = [
         STAND,
         description="nominal model on the stand, standard noise: the calibrator must accept nothing",
         seed=1,
+    ),
+    SynthCase(
+        "null_noiseless",
+        "fixed_base",
+        (),
+        STAND,
+        noise=NO_NOISE,
+        description="nominal model on the stand without sensor noise: a simulator that reproduces "
+        "this generator's driver exactly has zero gap here",
+        seed=21,
     ),
     SynthCase(
         "null_floor",

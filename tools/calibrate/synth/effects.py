@@ -156,7 +156,9 @@ class Effect:
             if not self.joints:
                 raise ValueError(f"{self.type}: needs at least one joint")
             if set(self.params) != set(self.joints):
-                raise ValueError(f"{self.type}: params keys {sorted(self.params)} != joints {sorted(self.joints)}")
+                raise ValueError(
+                    f"{self.type}: params keys {sorted(self.params)} != joints {sorted(self.joints)}"
+                )
 
     def joint_indices(self) -> list[int]:
         """Indices into ``JOINT_NAMES`` of the affected joints (all joints when ``joints`` is [])."""
@@ -228,9 +230,7 @@ class ViscousDamping(Effect):
 
 
 class Armature(Effect):
-    """Reflected rotor inertia: sets MuJoCo ``armature`` to ``params[joint]`` kg·m² (nominal 0.01).
-
-    """
+    """Reflected rotor inertia: sets MuJoCo ``armature`` to ``params[joint]`` kg·m² (nominal 0.01)."""
 
     type = "armature"
 

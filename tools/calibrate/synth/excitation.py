@@ -206,7 +206,9 @@ def _fixed_segment(seg: Segment, tau, exc: Excitation, rng):
         elif seg.kind == "ramp":
             oj, odj = _triangle(tau, amp, r.uniform(seg.f_min, seg.f_max), r.uniform(0, 1))
         elif seg.kind == "chirp":
-            oj, odj = _chirp(tau, seg.duration_s, amp, seg.f_min, seg.f_max, seg.max_speed, r.uniform(0, 2 * np.pi))
+            oj, odj = _chirp(
+                tau, seg.duration_s, amp, seg.f_min, seg.f_max, seg.max_speed, r.uniform(0, 2 * np.pi)
+            )
         elif seg.kind == "multisine":
             oj, odj = _multisine(tau, amp, seg.f_min, seg.f_max, seg.max_speed, r)
         elif seg.kind == "sine":
@@ -291,47 +293,68 @@ def _floating_segment(seg: Segment, tau, rng):
     return o, od
 
 
+def _feedforward(t, amp, rng, n=4):
+    """Random multisine feedforward torque (K,) N·m of peak <= amp, 0.1–2 Hz (bound analytic, so a
+    shorter recording is a prefix of a longer one)."""
+    freqs = np.geomspace(0.1, 2.0, n) * rng.uniform(0.9, 1.1, size=n)
+    phases = rng.uniform(0, 2 * np.pi, size=n)
+    weights = rng.uniform(0.5, 1.0, size=n)
+    return amp * (np.sin(2 * np.pi * np.outer(t, freqs) + phases) @ weights) / weights.sum()
+
+
 def build_commands(exc: Excitation, setup: str, duration_s: float, rng: np.random.Generator) -> Commands:
     """Sample the excitation at ``command_rate_hz`` over [0, duration_s).
 
-    ``rng`` draws every random choice (levels, frequencies, phases), so a seed gives the same stream.
+    ``rng`` draws every random choice (levels, frequencies, phases), so a seed gives the same
+    stream; a shorter recording with the same seed is a prefix of a longer one.
     """
     if not exc.segments:
         raise ValueError("excitation needs at least one segment")
     if not 1.0 <= exc.command_rate_hz <= 1000.0:
         raise ValueError(f"command_rate_hz must be in [1, 1000], got {exc.command_rate_hz}")
-    n = int(np.ceil(duration_s * exc.command_rate_hz - 1e-9))
-    t = np.arange(n) / exc.command_rate_hz
-    J = len(JOINT_NAMES)
-    o = np.zeros((n, J))
-    od = np.zeros((n, J))
-    kp = np.zeros((n, J))
-    kd = np.zeros((n, J))
-    starts = []
-    t0, i = 0.0, 0
+    if setup not in ("fixed_base", "floating_base"):
+        raise ValueError(f"unknown setup {setup!r}")
+    ff_rng = np.random.default_rng(rng.integers(2**63))  # drawn first: independent of segment count
+    # Lay out whole segments until the recording is covered; evaluate each on its full grid (so
+    # per-segment normalisations do not depend on where the recording ends), then truncate.
+    plan, t0, i = [], 0.0, 0
     while t0 < duration_s:
         seg = exc.segments[i % len(exc.segments)]
-        gains = exc.gain_schedule[i % len(exc.gain_schedule)] if exc.gain_schedule else (exc.kp, exc.kd)
+        plan.append(
+            (
+                t0,
+                seg,
+                exc.gain_schedule[i % len(exc.gain_schedule)] if exc.gain_schedule else (exc.kp, exc.kd),
+            )
+        )
+        t0 += seg.duration_s
+        i += 1
+    n = int(np.ceil(duration_s * exc.command_rate_hz - 1e-9))
+    n_full = int(np.ceil(t0 * exc.command_rate_hz - 1e-9))
+    t = np.arange(n_full) / exc.command_rate_hz
+    J = len(JOINT_NAMES)
+    o = np.zeros((n_full, J))
+    od = np.zeros((n_full, J))
+    kp = np.zeros((n_full, J))
+    kd = np.zeros((n_full, J))
+    for t0, seg, gains in plan:
         sel = (t >= t0) & (t < t0 + seg.duration_s)
         tau = t[sel] - t0
         if setup == "fixed_base":
             so, sod = _fixed_segment(seg, tau, exc, rng)
-        elif setup == "floating_base":
-            so, sod = _floating_segment(seg, tau, rng)
         else:
-            raise ValueError(f"unknown setup {setup!r}")
+            so, sod = _floating_segment(seg, tau, rng)
         w, dw = _taper(tau, seg.duration_s, exc.taper_s)
         o[sel] = so * w[:, None]
         od[sel] = sod * w[:, None] + so * dw[:, None]
         kp[sel], kd[sel] = gains
-        starts.append((t0, seg.kind))
-        t0 += seg.duration_s
-        i += 1
+    t, o, od, kp, kd = t[:n], o[:n], od[:n], kp[:n], kd[:n]
+    starts = [(t0, seg.kind) for t0, seg, _ in plan]
 
     tau_ff = np.zeros((n, J))
     if exc.tau_ff_amplitude > 0:
         for j in range(J):
-            tau_ff[:, j], _ = _multisine(t, exc.tau_ff_amplitude, 0.1, 2.0, np.inf, rng, n=4)
+            tau_ff[:, j] = _feedforward(t, exc.tau_ff_amplitude, ff_rng)
     # Like a real controller, never command past the joint range; where clipped, the target is
     # constant, so its velocity is 0.
     lo = np.array([JOINT_RANGE[joint_kind(nm)][0] for nm in JOINT_NAMES]) + RANGE_MARGIN

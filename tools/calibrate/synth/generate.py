@@ -2,7 +2,7 @@
 
 ``simulate`` runs plain MuJoCo (``mj_step`` at 500 Hz) with this package's own motor driver:
 
-every physics step i (t_i = i * 0.002 s) and for every joint j,
+every physics step i (t_i = i * 0.002 s from the recording's start) and for every joint j,
 
 1. the driver acts on the latest command sent at ``t_k`` with ``t_k + latency_j <= t_i`` (it holds
    it until the next one acts; before the first one acts it holds the first command's values,
@@ -15,7 +15,7 @@ every physics step i (t_i = i * 0.002 s) and for every joint j,
 4. the motor delivers ``strength × tau``, clipped by the torque-speed limit at ``qd_meas``;
 5. that torque is the motor actuator's ctrl for the step, and is what ``effort`` records.
 
-The recorded joint state at t_i is the encoder before the step (``q_meas``, ``qd_motor``) and the
+The recorded joint state at t_i is the encoder before the step (``q_meas``, ``qd_meas``) and the
 torque of step 4, each plus Gaussian sensor noise; IMU (gyro, accelerometer, orientation from MuJoCo
 sensors at the ``imu`` site) and base pose are recorded for ``floating_base``.  Every recorded time
 is shifted by the case's constant ``time_offset_s``.  Sensor noise is a property of the log only:
@@ -216,8 +216,7 @@ def _perturb_quat(q: np.ndarray, sigma: float, rng: np.random.Generator) -> np.n
         ],
         axis=1,
     )
-    out /= np.linalg.norm(out, axis=1, keepdims=True)
-    out[out[:, 0] < 0] *= -1  # keep w >= 0 (same rotation)
+    out /= np.linalg.norm(out, axis=1, keepdims=True)  # same sign convention as the input
     return out
 
 

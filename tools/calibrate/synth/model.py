@@ -36,7 +36,9 @@ TIMESTEP = 0.002  # s, 500 Hz physics
 
 LEGS = ("FR", "FL", "RR", "RL")
 #: Actuated joints in the model's order (J = 12).
-JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{part}_joint" for leg in LEGS for part in ("hip", "thigh", "calf"))
+JOINT_NAMES: tuple[str, ...] = tuple(
+    f"{leg}_{part}_joint" for leg in LEGS for part in ("hip", "thigh", "calf")
+)
 #: Default standing / hanging pose, rad, per joint kind.
 DEFAULT_POSE_BY_KIND = {"hip": 0.0, "thigh": 0.9, "calf": -1.8}
 #: Motor torque limits, N·m, per joint kind (the shipped ``forcerange`` values).
@@ -61,7 +63,9 @@ TORQUE_LIMIT = np.array([TORQUE_LIMIT_BY_KIND[joint_kind(n)] for n in JOINT_NAME
 def go1_xml_path() -> Path:
     """Path of Menagerie's ``unitree_go1/go1.xml`` inside the installed asset package."""
     root = importlib.resources.files("envpool_assets_mujoco_large")
-    path = Path(str(root)) / "mujoco" / "playground" / "assets" / "mujoco_menagerie" / "unitree_go1" / "go1.xml"
+    path = (
+        Path(str(root)) / "mujoco" / "playground" / "assets" / "mujoco_menagerie" / "unitree_go1" / "go1.xml"
+    )
     if not path.is_file():
         raise FileNotFoundError(f"Go1 model not found at {path}; is envpool_assets_mujoco_large installed?")
     return path

@@ -1,0 +1,137 @@
+"""python -m legged_lab.bench task=NAME [env.num_envs=N] [repeats=5] [steps=100] [out=experiments/bench]
+
+Measures, in one run on one device:
+1. raw MuJoCo Warp physics steps/s of the task's scene (graph-captured ``step`` only, same model,
+   contacts and solver settings, same number of worlds);
+2. the task's env-steps/s with a zero policy, and the physics steps/s that implies
+   (env-steps x decimation), with their ratio to (1);
+3. env-steps/s of full PPO iterations (collection plus update) and the split between the two.
+Medians over ``repeats`` after warm-up and capture. Writes ``bench_TASK_N_DEVICE.json`` and a
+markdown table under ``out``.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import sys
+import time
+from importlib.metadata import version
+from pathlib import Path
+
+import torch
+
+from legged_lab.config import ConfigError, parse_overrides
+from legged_lab.runner import Runner, load_run_cfg, make_env
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def raw_physics(env, steps: int, repeats: int) -> list[float]:
+    """Physics steps/s of the env's own Simulation, stepping the captured graph alone."""
+    sim = env.sim
+    if sim._step_graph is None:
+        sim.capture_physics()
+    rates = []
+    for _ in range(repeats):
+        _sync(env.device)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            sim.physics_step()
+        _sync(env.device)
+        rates.append(steps * env.num_envs / (time.perf_counter() - t0))
+    return rates
+
+
+def env_steps(env, steps: int, repeats: int) -> list[float]:
+    actions = torch.zeros(env.num_envs, env.num_actions, device=env.device)
+    for _ in range(5):
+        env.step(actions)
+    rates = []
+    for _ in range(repeats):
+        _sync(env.device)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(actions)
+        _sync(env.device)
+        rates.append(steps * env.num_envs / (time.perf_counter() - t0))
+    return rates
+
+
+def ppo_iterations(env, cfg, repeats: int) -> list[dict]:
+    runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
+    times = []
+    log = runner.logger.log
+
+    def record(*args, **kwargs):
+        times.append((kwargs["collect_time"], kwargs["learn_time"]))
+        log(*args, **kwargs)
+
+    runner.logger.log = record
+    runner.learn(repeats + 1)
+    collected = cfg.agent.num_steps_per_env * env.num_envs
+    return [{"collect_s": c, "learn_s": u, "env_steps_per_s": collected / (c + u)} for c, u in times[1:]]
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    bench_keys = {"repeats": 5, "out": "experiments/bench", "bench_steps": 100}
+    rest = []
+    try:
+        for key, value in parse_overrides(argv):
+            if key in bench_keys:
+                bench_keys[key] = value
+            else:
+                rest.append(f"{key}={json.dumps(value) if not isinstance(value, str) else value}")
+        cfg = load_run_cfg(rest)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    repeats, steps = int(bench_keys["repeats"]), int(bench_keys["bench_steps"])
+    env = make_env(cfg)
+    dev = env.device
+    env_rates = env_steps(env, steps, repeats)
+    raw_rates = raw_physics(env, steps * env.decimation, repeats)
+    ppo = ppo_iterations(env, cfg, repeats)
+
+    raw = statistics.median(raw_rates)
+    env_rate = statistics.median(env_rates)
+    implied = env_rate * env.decimation
+    result = {
+        "task": cfg.task,
+        "num_envs": env.num_envs,
+        "device": str(dev),
+        "gpu": torch.cuda.get_device_name(dev) if dev.type == "cuda" else "",
+        "cpu": platform.processor() or platform.machine(),
+        "decimation": env.decimation,
+        "raw_physics_steps_per_s": raw,
+        "env_steps_per_s": env_rate,
+        "env_physics_steps_per_s": implied,
+        "overhead_ratio": implied / raw,
+        "ppo_env_steps_per_s": statistics.median(p["env_steps_per_s"] for p in ppo),
+        "ppo_collect_s": statistics.median(p["collect_s"] for p in ppo),
+        "ppo_learn_s": statistics.median(p["learn_s"] for p in ppo),
+        "repeats": {"raw_physics_steps_per_s": raw_rates, "env_steps_per_s": env_rates, "ppo": ppo},
+        "versions": {p: version(p) for p in ("torch", "mujoco", "mujoco-warp", "warp-lang", "rsl-rl-lib")},
+        "command": "python -m legged_lab.bench " + " ".join(argv),
+    }
+    out = Path(str(bench_keys["out"]))
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"bench_{cfg.task}_{env.num_envs}_{dev.type}"
+    (out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
+    table = "\n".join(f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
+                      for k, v in result.items() if k not in ("repeats", "versions"))
+    (out / f"{stem}.md").write_text(f"# {cfg.task}, {env.num_envs} envs on {dev}\n\n| metric | value |\n|---|---|\n"
+                                    f"{table}\n")
+    print(f"raw physics {raw:.3g} steps/s | env {env_rate:.3g} env-steps/s = {implied:.3g} physics steps/s "
+          f"({implied / raw:.2f} of raw) | PPO {result['ppo_env_steps_per_s']:.3g} env-steps/s "
+          f"(collect {result['ppo_collect_s']:.2f} s, learn {result['ppo_learn_s']:.2f} s) -> {out / stem}.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

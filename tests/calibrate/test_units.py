@@ -1,0 +1,106 @@
+"""Fast unit tests: metrics, effect library, calibrated.yaml, CLI errors."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from legged_lab.calibration import CalibrationError, actuator_effects, load_calibration, validate_effects, write_calibration
+from tools.calibrate import effects as fx
+from tools.calibrate.metrics import noise_sigma, sliced_wasserstein, wasserstein1
+from tools.calibrate.robot import load_robot
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_noise_sigma_recovers_white_noise_on_smooth_signal():
+    rng = np.random.default_rng(0)
+    t = np.arange(20000) * 0.002
+    x = np.stack([0.5 * np.sin(2 * np.pi * 2 * t), np.cos(2 * np.pi * 0.3 * t)], 1)
+    est = noise_sigma(x + rng.normal(0, 1e-3, x.shape), "q")
+    assert np.allclose(est, 1e-3, rtol=0.05)
+
+
+def test_wasserstein():
+    rng = np.random.default_rng(0)
+    a = rng.normal(0, 1, 5000)
+    assert abs(wasserstein1(a, a + 0.5) - 0.5) < 1e-6
+    x = rng.normal(size=(2000, 3))
+    assert sliced_wasserstein(x, x) < 1e-9 < sliced_wasserstein(x, x + 1.0)
+
+
+def test_effect_contract_roundtrip():
+    names = load_robot("go1").joint_names
+    mp = fx.ModelParams(*(np.zeros(12) for _ in range(8)), delay_steps=np.zeros(12, int))
+    cases = {
+        "coulomb_friction": ([2], [0.9]), "torque_speed_limit": ([2, 5], [23.7, 15.0, 20.0, 12.0]),
+        "actuator_latency": ([11], [0.006]), "pd_gain_scale": ([], [0.8, 1.2]), "payload": ([], [1.5, 0.05, 0, 0.02]),
+        "foot_friction": ([], [0.35]), "encoder_offset": ([1], [-0.04]),
+    }
+    for typ, (idx, vals) in cases.items():
+        e = fx.to_contract(typ, [names[i] for i in idx], np.array(vals, float))
+        validate_effects([e], names)
+        i2, v2 = fx.from_contract(e, names)
+        assert np.allclose(v2, vals) and i2 == idx
+        fx.apply(mp, typ, idx, vals)
+
+
+def test_calibrated_yaml(tmp_path):
+    robot = load_robot("go1")
+    effects = [{"type": "coulomb_friction", "joints": ["FR_calf_joint"], "params": {"FR_calf_joint": 0.9}},
+               {"type": "actuator_latency", "joints": [], "params": {"latency": 0.01}},
+               {"type": "motor_strength", "joints": ["FL_thigh_joint"], "params": {"FL_thigh_joint": 0.8}}]
+    p = tmp_path / "calibrated.yaml"
+    write_calibration(p, "go1", effects)
+    loaded = load_calibration(p, robot)
+    assert loaded == validate_effects(effects, robot.joint_names)
+    act = actuator_effects(loaded, robot.joint_names)
+    assert act["delay_steps"] == [5] * 12 and act["motor_strength"][4] == 0.8
+    # the scene applies the model-level effects
+    from legged_lab.sim.scene import SceneCfg, build_model
+
+    robot.calibration = str(p)
+    m = build_model(robot, SceneCfg(fixed_base=True))
+    assert abs(m.dof_frictionloss[m.joint("FR_calf_joint").dofadr[0]] - 0.9) < 1e-9
+    # errors name the file and the field
+    bad = tmp_path / "bad.yaml"
+    bad.write_text('format_version: "1"\nrobot: go1\neffects:\n  - {type: coulomb_friction, joints: [FR_calf_joint], params: {FR_calf_joint: -1}}\n')
+    with pytest.raises(CalibrationError, match=r"bad.yaml.*params.FR_calf_joint"):
+        load_calibration(bad, robot)
+    bad.write_text('format_version: "1"\nrobot: go1\neffects:\n  - {type: warp_drive, joints: [], params: {}}\n')
+    with pytest.raises(CalibrationError, match=r"unknown effect"):
+        load_calibration(bad, robot)
+
+
+def _cli(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "tools.calibrate", *map(str, args), "--quiet"], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_cli_missing_and_malformed(tmp_path):
+    r = _cli(tmp_path / "nope.mcap", "--out", tmp_path / "o")
+    assert r.returncode != 0 and "no such file" in r.stderr and "Traceback" not in r.stderr
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"this is not mcap" * 10)
+    r = _cli(junk, "--out", tmp_path / "o")
+    assert r.returncode != 0 and "junk.mcap" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_cli_bad_content(tmp_path):
+    """A well-formed file that the calibrator cannot use: unknown robot, too short."""
+    from legged_lab.io import RecordingWriter
+
+    names = load_robot("go1").joint_names
+    p = tmp_path / "short.mcap"
+    with RecordingWriter(p, "go1", "fixed_base", names, base_pos=(0, 0, 0.6), base_quat=(1, 0, 0, 0)) as w:
+        for i in range(300):
+            t = i * 0.002
+            w.joint_commands(t, np.zeros(12), np.zeros(12), np.zeros(12), np.full(12, 30.0), np.full(12, 0.8))
+            w.joint_states(t, np.zeros(12), np.zeros(12), np.zeros(12))
+    r = _cli(p, "--out", tmp_path / "o", "--robot", "no_such_robot")
+    assert r.returncode != 0 and "no_such_robot" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    r = _cli(p, "--out", tmp_path / "o")
+    assert r.returncode != 0 and "too short" in r.stderr and "Traceback" not in r.stderr, r.stderr
