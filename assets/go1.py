@@ -64,8 +64,10 @@ def make() -> RobotCfg:
         kd={r".*": 0.6},
         # The file's actuator forceranges: 23.7 N·m abduction/thigh, 35.55 N·m calf (1.5x gearing).
         torque_limit={r".*_calf_joint": 35.55, r".*": 23.7},
-        # Unitree's go1 URDF (unitree_ros go1_description, <limit velocity>): 30.1 rad/s hip and
-        # thigh, 20.06 rad/s calf (30.1 / 1.5, the knee's extra reduction); mjlab uses the same.
+        # Unitree's figure from its go1 URDF (unitree_ros go1_description, <limit velocity="30.1">
+        # rad/s on hip and thigh); the calf, geared 1.5x more (35.55 = 1.5 x 23.7 N·m), gets
+        # 30.1 / 1.5 = 20.06 rad/s, as in mjlab's go1_constants.py. (Older URDF revisions list
+        # 30.1 rad/s and 23.7 N·m for the calf too.)
         velocity_limit={r".*_calf_joint": 20.06, r".*": 30.1},
         action_scale=0.25,
         nconmax=NCONMAX,
@@ -77,7 +79,7 @@ def make() -> RobotCfg:
             "init_base_height": "forward kinematics of the default pose: foot spheres touch z=0 at trunk height 0.28781 m",
             "kp/kd": "legged_gym A1 / walk-these-ways Go1 PD (20, 0.5), upper end 25 N·m/rad, 0.6 N·m·s/rad",
             "torque_limit": "go1.xml actuator forcerange: 23.7 N·m (abduction, thigh), 35.55 N·m (calf)",
-            "velocity_limit": "Unitree go1 URDF (unitree_ros go1_description): 30.1 rad/s hip/thigh, 20.06 rad/s calf",
+            "velocity_limit": "Unitree go1 URDF (unitree_ros go1_description): 30.1 rad/s hip/thigh; calf 30.1/1.5 = 20.06 rad/s (mjlab go1_constants)",
             "nconmax/njmax": "2x the peak contacts/rows measured standing, collapsing and falling (table in assets/go1.py)",
         },
     )

@@ -11,6 +11,9 @@ from __future__ import annotations
 import os
 import sys
 
+# MuJoCo picks its OpenGL backend when it is first imported, so choose headless EGL before that.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 import numpy as np
 import torch
 
@@ -78,8 +81,6 @@ class _Recorder:
 
 class _Video:
     def __init__(self, env, path: str):
-        if "MUJOCO_GL" not in os.environ:
-            os.environ["MUJOCO_GL"] = "egl"
         import imageio.v2 as imageio
         import mujoco
 

@@ -2,7 +2,7 @@
 # The velocity-go1 GPU run of the foundation issue: 4096 envs, 300 PPO iterations.
 # Run on the GPU machine from the repo root; writes the run under $OUT/logs.
 set -euo pipefail
-CMD="python3 -m legged_lab.train task=velocity-go1 env.num_envs=4096 agent.max_iterations=300 device=cuda seed=1 agent.save_interval=100 eval_steps=500 time_limit_s=420 run_name=gpu300 log_root=${OUT:-logs}/logs"
+CMD="python3 -m legged_lab.train task=velocity-go1 env.num_envs=4096 agent.max_iterations=300 device=cuda seed=1 agent.save_interval=100 eval_steps=500 time_limit_s=360 run_name=gpu300 log_root=${OUT:-logs}/logs"
 echo "$CMD"
 $CMD 2>&1 | grep -E "Learning iteration|Metrics/lin_vel|Total timesteps|Iteration time|Mean reward|trained|evaluation|Error|error" | tail -60
 run=$(ls -d ${OUT:-logs}/logs/velocity-go1/*/ | tail -1)

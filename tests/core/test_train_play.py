@@ -77,3 +77,14 @@ def test_play_records_mcap_that_reads_back(tmp_path):
 def test_play_requires_checkpoint(capsys):
     assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2"]) == 2
     assert "checkpoint: required" in capsys.readouterr().err
+
+
+def test_play_renders_video_headless(tmp_path):
+    import imageio.v3 as iio
+
+    out = tmp_path / "roll.mp4"
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=1", "policy=zero", "steps=12",
+                      f"video={out}", "env.scene.render_size=[160, 120]"]) == 0
+    frames = iio.imread(out)
+    assert frames.shape[0] == 12 and frames.shape[1:3] == (120, 160)
+    assert frames.std() > 1.0  # a rendered scene, not a blank frame

@@ -32,7 +32,7 @@ from . import effects as fx
 from .effects import EFFECTS, ModelParams
 from .fit import cma_fit, parabolic_refine
 from .localize import localize, regimes
-from .metrics import FLOATING_SIGNALS, SIGNALS, Real, bootstrap_gaps, excess, gap, gap2, joint_gap2, noise_sigma, ssr
+from .metrics import CONTRACT_NAME, FLOATING_SIGNALS, SIGNALS, distributional, Real, bootstrap_gaps, excess, gap, gap2, joint_gap2, noise_sigma, ssr
 from .replay import BURN_IN, MAX_DELAY, Replayer, Segment, make_segments, prepare_trial
 from .robot import load_robot
 
@@ -425,6 +425,7 @@ class Calibrator:
         (cal_hold,), cal_hold_tr = self.evaluate([base], self.real_hold, traces=True)
         e_cf, e_ch = excess(cal_fit, self.real_fit), excess(cal_hold, self.real_hold)
         noise_floor = float(np.sqrt(self._floor2(cal_hold)))
+        dist = self._distributional({"nominal": nom_hold_tr, "calibrated": cal_hold_tr})
         effects_out = []
         for a in sorted(accepted, key=lambda a: -a["improvement"]):
             e = self.effect_dict(a["cand"])
@@ -445,6 +446,12 @@ class Calibrator:
                 "noise_floor_method": "sqrt of max(3 x bootstrap sd over holdout segments of the squared gap of the "
                                       f"calibrated model, {MIN_EXCESS} noise variances)",
             },
+            "distributional": {
+                "name": "holdout, time-alignment free: W1 per signal and joint over all samples (in sensor-noise "
+                        "units), and sliced W1 per joint on standardized (q, qd, tau, q_cmd - q); means over joints",
+                **{m: {"w1_mean": {CONTRACT_NAME[k]: round(float(np.mean(v)), 4) for k, v in d["w1"].items()},
+                       "sliced_w1_mean": round(float(np.mean(d["sliced_w1"])), 4)} for m, d in dist.items()},
+            },
             "mismatch": [{k: r[k] for k in ("signal", "joint", "regime", "score")} for r in mismatch],
             "effects": effects_out,
             "rejected": rejected,
@@ -454,12 +461,19 @@ class Calibrator:
             "sigma": self.sigma, "accepted": accepted, "rounds": rounds,
             "traces": {"nominal": nom_hold_tr, "calibrated": cal_hold_tr}, "real_hold": self.real_hold,
             "hold_segs": self.hold_segs, "trials": self.trials, "joint_names": self.robot.joint_names,
-            "seconds": time.perf_counter() - self.t_start, "world_steps": self.replayer.world_steps,
+            "distributional": dist, "seconds": time.perf_counter() - self.t_start, "world_steps": self.replayer.world_steps,
             "setup": self.setup, "nominal_params": self.nominal, "calibrated_params": base,
         }
         log(f"done in {extra['seconds']:.0f} s ({self.replayer.world_steps / 1e6:.2f} M world-steps): "
             f"holdout gap {G_nom_hold:.3f} -> {gap(e_ch):.3f}; effects: {[e['type'] for e in effects_out] or 'none'}")
         return Result(diagnosis, extra)
+
+    def _distributional(self, traces: dict) -> dict:
+        segs = self.hold_segs
+        L = self.opts.seg_len
+        cmd_q = np.stack([self.trials[sg.trial].cmd[sg.start : sg.start + L, : self.J] for sg in segs])
+        idx = np.arange(len(segs))
+        return {name: distributional(tr, self.real_hold, idx, cmd_q) for name, tr in traces.items()}
 
     def _floor2(self, ssr_hold) -> float:
         """Squared gap that segment-to-segment variation alone can produce for this model."""

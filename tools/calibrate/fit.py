@@ -23,24 +23,30 @@ def cma_fit(f: Callable[[np.ndarray], np.ndarray], x0: np.ndarray, sigma0: float
     coarser spread)."""
     x0 = np.clip(np.asarray(x0, float), 0.0, 1.0)
     n = len(x0)
+    # pycma is unreliable in one dimension (its per-coordinate std bookkeeping can fail): search
+    # in two, the second coordinate a dummy the objective never sees.
+    pad = max(0, 2 - n)
     opts = {"bounds": [0.0, 1.0], "popsize": popsize, "maxiter": maxiter, "seed": int(seed) + 1,
             "verbose": -9, "tolfun": 1e-6, "tolx": 1e-4}
     if scales is not None:
-        opts["CMA_stds"] = list(np.asarray(scales, float))
-    es = cma.CMAEvolutionStrategy(list(x0), sigma0, opts)
+        opts["CMA_stds"] = list(np.asarray(scales, float)) + [1.0] * pad
+    es = cma.CMAEvolutionStrategy(list(x0) + [0.5] * pad, sigma0, opts)
     X_all, f_all = [x0[None]], [f(x0[None])]
     best_x, best_f = x0, float(f_all[0][0])
     while not es.stop():
-        X = np.array(es.ask())
-        if integer_mask is not None and n:
-            X = X.copy()
+        Xp = np.array(es.ask())
+        X = Xp[:, :n]
         fx = np.asarray(f(X), float)
-        es.tell(list(X), list(fx))
-        X_all.append(X)
-        f_all.append(fx)
-        i = int(np.argmin(fx))
-        if fx[i] < best_f:
-            best_x, best_f = X[i].copy(), float(fx[i])
+        try:
+            es.tell(list(Xp), list(fx))
+        except ValueError:  # pycma internal failure: keep what was found
+            break
+        finally:
+            X_all.append(X)
+            f_all.append(fx)
+            i = int(np.argmin(fx))
+            if fx[i] < best_f:
+                best_x, best_f = X[i].copy(), float(fx[i])
     return best_x, best_f, np.concatenate(X_all), np.concatenate(f_all)
 
 

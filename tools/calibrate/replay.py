@@ -273,18 +273,21 @@ class Replayer:
             buf = {k: torch.empty(W, L, J, device=self.device) for k in ("q", "qd", "tau")}
             if self.floating:
                 bb, gb = torch.empty(W, L, 3, device=self.device), torch.empty(W, L, 3, device=self.device)
-            for k in range(L):
-                act.command.copy_(cmds[:, k])
-                qd = sim.qvel[:, self.t_dadr]
-                tau = act.compute(sim.qpos[:, self.t_qadr], qd)
-                sim.ctrl.copy_(tau)
-                buf["q"][:, k] = act.q_measured
-                buf["qd"][:, k] = qd
-                buf["tau"][:, k] = tau
-                if self.floating:
-                    bb[:, k] = sim.qpos[:, 0:3]
-                    gb[:, k] = sim.qvel[:, 3:6]
-                sim.physics_step()
+            # On CUDA the scope puts Warp's graph launches on torch's stream, so the torch actuator
+            # work and the physics steps stay ordered without host synchronization.
+            with sim._scope():
+                for k in range(L):
+                    act.command.copy_(cmds[:, k])
+                    qd = sim.qvel[:, self.t_dadr]
+                    tau = act.compute(sim.qpos[:, self.t_qadr], qd)
+                    sim.ctrl.copy_(tau)
+                    buf["q"][:, k] = act.q_measured
+                    buf["qd"][:, k] = qd
+                    buf["tau"][:, k] = tau
+                    if self.floating:
+                        bb[:, k] = sim.qpos[:, 0:3]
+                        gb[:, k] = sim.qvel[:, 3:6]
+                    sim.physics_step()
             self.world_steps += W * L
             for key in ("q", "qd", "tau"):
                 out[key][c0 : c0 + n] = buf[key][:n]

@@ -83,7 +83,7 @@ def _summary(d) -> str:
                 "lowered the holdout gap by clearly more than the noise allows. No physics was added.")
     parts = []
     for e in eff:
-        joints = ", ".join(e["joints"]) if e["joints"] else "all joints / the whole robot"
+        joints = ", ".join(e["joints"]) if e["joints"] else ("all joints" if e["type"] == "actuator_latency" else "the whole robot")
         parts.append(f"**{e['type']}** on {joints} (removes {e['holdout_improvement']:.0%} of the holdout gap)")
     return (f"The nominal model leaves out {'; '.join(parts)}. With "
             f"{'it' if len(eff) == 1 else 'them'} added and fitted, the holdout gap falls from "
@@ -117,6 +117,17 @@ def write_report(result, out: Path) -> Path:
              f"{CONTRACT_NAME[k]} {np.median(v):.3g}" for k, v in x["sigma"].items()), ""]
     for title, f in figs:
         L += [f"![{title}]({f})" if f else title, "", f"*{title}*", ""]
+    dist = x.get("distributional")
+    if dist:
+        L += ["## Distributional gap (holdout, no time alignment)", "",
+              "W1 per signal in sensor-noise units, sliced W1 on standardized (q, qd, tau, q_cmd - q) per joint.", "",
+              "| joint | " + " | ".join(f"W1 {CONTRACT_NAME[k]} nominal / calibrated" for k in SIGNALS) + " | sliced W1 nominal / calibrated |",
+              "|---|" + "---|" * (len(SIGNALS) + 1)]
+        for j, name in enumerate(x["joint_names"]):
+            cells = [f"{dist['nominal']['w1'][k][j]:.2f} / {dist['calibrated']['w1'][k][j]:.2f}" for k in SIGNALS]
+            cells.append(f"{dist['nominal']['sliced_w1'][j]:.3f} / {dist['calibrated']['sliced_w1'][j]:.3f}")
+            L.append(f"| {name} | " + " | ".join(cells) + " |")
+        L.append("")
     L += ["## Accepted effects", ""]
     if d["effects"]:
         L += ["| type | joints | params | ± (spread of best CMA-ES candidates) | holdout improvement |", "|---|---|---|---|---|"]
