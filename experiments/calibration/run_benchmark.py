@@ -23,11 +23,11 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
-DEFAULT_CASES = ["null", "coulomb_friction", "viscous_damping", "armature", "backlash", "encoder_offset",
-                 "motor_strength", "torque_speed_limit", "actuator_latency", "pd_gain_scale", "payload",
-                 "foot_friction", "null_floor", "concealed_small_friction", "concealed_latency_one_joint",
-                 "concealed_holdout_excitation", "concealed_time_offset", "concealed_small_backlash",
-                 "compound_offset_strength"]
+DEFAULT_CASES = ["null", "null_noiseless", "null_floor", "coulomb_friction", "viscous_damping", "armature",
+                 "backlash", "encoder_offset", "motor_strength", "torque_speed_limit", "actuator_latency",
+                 "pd_gain_scale", "payload", "foot_friction", "concealed_small_friction",
+                 "concealed_latency_one_joint", "concealed_holdout_excitation", "concealed_time_offset",
+                 "concealed_small_backlash", "concealed_encoder_offset_stand", "compound_offset_strength"]
 
 
 def _flat(typ, params):

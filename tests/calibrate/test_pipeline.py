@@ -16,8 +16,10 @@ ROOT = Path(__file__).resolve().parents[2]
 SMALL = dict(seg_len=250, n_fit_segments=8, n_screen_segments=4, n_cma_segments=4, n_holdout_segments=10,
              cma_popsize=6, cma_maxiter=5, top_candidates=1, max_effects=1, chunk=32, floating_scale=1.0)
 
-FIXED = ["coulomb_friction", "viscous_damping", "armature", "backlash", "encoder_offset", "motor_strength",
-         "torque_speed_limit", "actuator_latency", "pd_gain_scale"]
+# case name -> recording length, s (effects that need the slower parts of the excitation get more)
+FIXED = {"coulomb_friction": 8.0, "viscous_damping": 8.0, "armature": 8.0, "motor_strength": 8.0,
+         "pd_gain_scale": 8.0, "torque_speed_limit": 20.0, "actuator_latency": 20.0,
+         "concealed_encoder_offset_stand": 30.0}
 
 
 def _check(result, truth):
@@ -29,11 +31,25 @@ def _check(result, truth):
     assert d["metric"]["calibrated"]["holdout"] < d["metric"]["nominal"]["holdout"]
 
 
-@pytest.mark.parametrize("name", FIXED)
+@pytest.mark.parametrize("name", list(FIXED))
 def test_fixed_base_effect_identified(synth_case, name):
-    case = synth_case(name, 8.0)
+    case = synth_case(name, FIXED[name])
     res = calibrate(case["fit"], case["holdout"], None, Options(**SMALL), log=lambda m: None)
     _check(res, case["truth"])
+
+
+def test_backlash_identified_on_matching_model(tmp_path):
+    """Backlash: the synth generator's backlash (a motor that follows with a first-order lag) is not
+    the training actuator's (massless, instantaneous), and the calibrator cannot fit one with the
+    other (see the report). So this test records the robot through the training actuator itself
+    (``Replayer`` with a hidden backlash, plus sensor noise) and checks the pipeline finds it."""
+    from selfgen import record_with_replayer
+
+    truth = {"type": "backlash", "joints": ["RL_thigh_joint"], "params": {"RL_thigh_joint": 0.03}}
+    fit, hold = record_with_replayer(tmp_path, [truth], duration_s=8.0)
+    res = calibrate([fit], [hold], None, Options(**SMALL), log=lambda m: None)
+    _check(res, [truth])
+    assert abs(res.diagnosis["effects"][0]["params"]["RL_thigh_joint"] - 0.03) < 0.006
 
 
 @pytest.mark.parametrize("name", ["payload", "foot_friction"])

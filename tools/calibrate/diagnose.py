@@ -12,7 +12,8 @@ Each round (greedy forward selection, at most ``max_effects`` rounds):
    exhaustive search over the steps.
 3. Holdout test: each fitted candidate and the current model replay the holdout segments. A
    candidate is accepted only if it lowers the squared holdout gap by more than the noise floor
-   (3 bootstrap standard deviations of the paired improvement over segments, and at least
+   (the 99.5% one-sided bootstrap lower bound of the paired improvement over holdout segments
+   must be > 0, and the improvement must exceed the improved model's own floor and at least
    ``MIN_EXCESS`` noise variances), explains at least ``MIN_SHARE`` of the current gap, and has
    the best penalized score (improvement minus ``PARAM_PENALTY`` per parameter, an AIC-like
    charge). Otherwise the loop stops; what was tried goes to ``rejected`` with its scores.
@@ -30,7 +31,7 @@ from legged_lab.io import RecordingError, read_recording
 
 from . import effects as fx
 from .effects import EFFECTS, ModelParams
-from .fit import cma_fit, parabolic_refine
+from .fit import cma_fit, parabolic_refine, separable_cma
 from .localize import localize, regimes
 from .metrics import CONTRACT_NAME, FLOATING_SIGNALS, SIGNALS, distributional, Real, bootstrap_gaps, excess, gap, gap2, joint_gap2, noise_sigma, ssr
 from .replay import BURN_IN, MAX_DELAY, Replayer, Segment, make_segments, prepare_trial
@@ -76,6 +77,12 @@ GRID: dict[str, list] = {
     "pd_gain_scale": [(kp, kd) for kp in (0.8, 1.0, 1.2) for kd in (0.7, 1.0, 1.4) if (kp, kd) != (1.0, 1.0)],
     "payload": [(m, x) for m in (1.0, 2.0) for x in (-0.05, 0.05)],
     "foot_friction": [0.3, 0.5, 1.2],
+}
+
+
+FLOATING_GRID: dict[str, list] = {
+    "coulomb_friction": [1.0], "viscous_damping": [4.0], "armature": [0.03], "backlash": [0.03],
+    "encoder_offset": [-0.04, 0.04], "motor_strength": [0.8], "torque_speed_limit": [(0.67, 16.0)],
 }
 
 
@@ -235,6 +242,18 @@ class Calibrator:
         allj = list(range(J))
         models, tags = [], []
         for typ in self.types:
+            if self.floating and EFFECTS[typ].per_joint:
+                # On the floor the joints couple through the base: an effect applied to every joint
+                # at once moves the whole posture, so each joint is screened on its own (fewer values).
+                for v in FLOATING_GRID[typ]:
+                    for j in allj:
+                        if typ == "torque_speed_limit":
+                            m = fx.apply(base, typ, [j], [v[0] * self.limit[j], v[1]])
+                        else:
+                            m = fx.apply(base, typ, [j], [v])
+                        models.append(m)
+                        tags.append((typ, v, j))
+                continue
             for v in GRID[typ]:
                 if typ == "torque_speed_limit":
                     vals = np.stack([v[0] * self.limit, np.full(J, v[1])], 1).ravel()
@@ -263,7 +282,23 @@ class Calibrator:
             if not rows:
                 continue
             et = EFFECTS[typ]
-            if et.per_joint or typ == "actuator_latency":
+            if self.floating and et.per_joint:
+                vals = FLOATING_GRID[typ]
+                tab = np.full((len(vals), self.J), np.inf)
+                for r in rows:
+                    t = tags[r - 1]
+                    tab[vals.index(t[1]), t[2]] = g2[r]
+                delta = g2[0] - tab.min(axis=0)
+                best = np.argmin(tab, axis=0)
+                dmax = delta.max()
+                sel = [j for j in range(self.J) if delta[j] > MIN_EXCESS / self.J and delta[j] >= 0.3 * dmax]
+                pred = float(delta[sel].sum()) if sel else 0.0
+                if typ == "torque_speed_limit":
+                    x0 = np.array([[vals[best[j]][0] * self.limit[j], vals[best[j]][1]] for j in sel]).ravel()
+                else:
+                    x0 = np.array([vals[best[j]] for j in sel], float)
+                cand = Candidate(typ, sel, x0, pred)
+            elif et.per_joint or typ == "actuator_latency":
                 best = np.argmin(jg[rows], axis=0)          # (J,)
                 delta = jg[0] - jg[rows].min(axis=0)         # per-joint improvement
                 share = delta / np.maximum(jg[0], MIN_EXCESS)
@@ -271,7 +306,10 @@ class Calibrator:
                 sel = [j for j in range(self.J) if delta[j] > MIN_EXCESS and delta[j] >= 0.3 * dmax and share[j] > 0.2]
                 pred = float(delta[sel].sum() / self.J * (len(SIGNALS) / (len(SIGNALS) + 0.5 * self.floating * 2))) if sel else 0.0
                 if typ == "actuator_latency":
-                    allj = len(sel) >= int(0.75 * self.J)
+                    # one latency for every joint when that explains (nearly) as much as the joints
+                    # picked one by one: joints that do not move show no lag either way
+                    g_all = float(g2[0] - g2[rows].min())
+                    allj = len(sel) >= int(0.75 * self.J) or (len(sel) > 1 and g_all >= 0.8 * pred)
                     if allj:
                         sel = list(range(self.J))
                         pred = max(pred, float(g2[0] - g2[rows].min()))
@@ -316,11 +354,68 @@ class Calibrator:
             return self.gap2_of([fx.apply(base, c.type, idx, to_phys(u)) for u in np.atleast_2d(U)], self.real_cma)
 
         o = self.opts
-        ub, fb, X, F = cma_fit(f, x0, 0.12, o.cma_popsize, o.cma_maxiter, o.seed)
+        n_dim = len(x0)
+        maxiter = min(2 * o.cma_maxiter, o.cma_maxiter + 2 * (n_dim - 1))
+        if et.per_joint and len(idx) > 1 and not self.floating:
+            return self._fit_separable(base, c, idx, bounds)
+        ub, fb, X, F = cma_fit(f, x0, 0.12, o.cma_popsize, maxiter, o.seed)
         ub, fb, _ = parabolic_refine(f, ub, fb, h=0.02)
         c.values, c.fit_gap2, c.evals = to_phys(ub), fb, len(F) + 2 * len(ub) + 2
         good = X[np.argsort(F)[: max(3, len(F) // 5)]]
         c.spread = np.array([to_phys(g) for g in good]).std(axis=0)
+        return c
+
+    def prune(self, base: ModelParams, c: Candidate) -> Candidate:
+        """Drop joints that a multi-joint candidate does not need: a joint stays only if putting it
+        back to nominal loses at least 5% of the candidate's fit improvement (the coupled joints of
+        one leg on the floor otherwise ride along)."""
+        et = EFFECTS[c.type]
+        if not et.per_joint or len(c.joints) < 2:
+            return c
+        k = len(et.params)
+        vals = c.values.reshape(len(c.joints), k)
+        g_base = float(self.gap2_of([base], self.real_cma)[0])
+        gain = g_base - c.fit_gap2
+        if gain <= 0:
+            return c
+        subsets = [[i for i in range(len(c.joints)) if i != drop] for drop in range(len(c.joints))]
+        models = [fx.apply(base, c.type, [c.joints[i] for i in sub], vals[sub].ravel()) for sub in subsets]
+        g = self.gap2_of(models, self.real_cma)
+        keep = [i for i in range(len(c.joints)) if g[i] - c.fit_gap2 >= 0.05 * gain]
+        if keep and len(keep) < len(c.joints):
+            spread = c.spread.reshape(len(c.joints), -1) if c.spread is not None and c.spread.size == vals.size else None
+            c.joints = [c.joints[i] for i in keep]
+            c.values = vals[keep].ravel()
+            if spread is not None:
+                c.spread = spread[keep].ravel()
+            c.fit_gap2 = float(self.gap2_of([fx.apply(base, c.type, c.joints, c.values)], self.real_cma)[0])
+        return c
+
+    def _fit_separable(self, base: ModelParams, c: Candidate, idx: list[int], bounds) -> Candidate:
+        """One CMA-ES per joint, all joints in the same replays, each scored on its own joint's gap."""
+        o = self.opts
+        k = len(EFFECTS[c.type].params)
+        jb = [bounds[i * k : (i + 1) * k] for i in range(len(idx))]
+        x0s = [np.array([b.to_unit(v) for b, v in zip(jb[g], c.x0[g * k : (g + 1) * k])]) for g in range(len(idx))]
+        phys = lambda g, u: np.array([b.from_unit(x) for b, x in zip(jb[g], u)])
+
+        def f_groups(Xs):
+            P = len(Xs[0])
+            models = [fx.apply(base, c.type, idx, np.concatenate([phys(g, Xs[g][i]) for g in range(len(idx))]))
+                      for i in range(P)]
+            res = self.evaluate(models, self.real_cma)
+            jg = np.array([joint_gap2(excess(r, self.real_cma)) for r in res])  # (P, J)
+            return jg[:, idx]
+
+        out = separable_cma(f_groups, x0s, 0.2, o.cma_popsize, 2 * o.cma_maxiter, o.seed)
+        values = np.concatenate([phys(g, out[g][0]) for g in range(len(idx))])
+        spread = []
+        for g, (_, _, X, F) in enumerate(out):
+            good = X[np.argsort(F)[: max(3, len(F) // 5)]]
+            spread.append(np.array([phys(g, u) for u in good]).std(axis=0))
+        c.values, c.spread = values, np.concatenate(spread)
+        c.fit_gap2 = float(self.gap2_of([fx.apply(base, c.type, idx, values)], self.real_cma)[0])
+        c.evals = sum(len(o_[3]) for o_ in out)
         return c
 
     def model_of(self, base, c: Candidate) -> ModelParams:
@@ -354,8 +449,11 @@ class Calibrator:
         ssr_base_hold = nom_hold
         accepted_types: set[str] = set()
         for rnd in range(o.max_effects):
-            if g2_base_hold <= floor2:
-                log(f"round {rnd + 1}: holdout gap within the noise floor; stop")
+            # The bootstrap floor of a model that still misses an effect is inflated by that effect's
+            # segment-to-segment spread, so it does not stop the search; only a model already within
+            # MIN_EXCESS noise variances of the data does. The paired holdout test below decides.
+            if g2_base_hold <= MIN_EXCESS:
+                log(f"round {rnd + 1}: holdout gap within {MIN_EXCESS} noise variances; stop")
                 break
             cands, notes = self.screen(base, accepted_types)
             rounds.append({"round": rnd + 1, "screening": notes})
@@ -372,11 +470,12 @@ class Calibrator:
                 break
             for c in top:
                 self.fit(base, c)
+                self.prune(base, c)
                 log(f"  fitted {c.type} {self.effect_dict(c)['params']} fit gap^2 {c.fit_gap2:.3f}")
             res = self.evaluate([self.model_of(base, c) for c in top], self.real_hold)
             rng = np.random.default_rng(o.seed + rnd)
             S = len(self.hold_segs)
-            sels = [rng.integers(0, S, S) for _ in range(200)]
+            sels = [rng.integers(0, S, S) for _ in range(400)]
             g2_nom_h = max(gap2(e_nh), 1e-9)
             scored = []
             for c, rh in zip(top, res):
@@ -384,16 +483,18 @@ class Calibrator:
                 d = g2_base_hold - g2c
                 boots = np.array([gap2(excess(ssr_base_hold, self.real_hold, s)) - gap2(excess(rh, self.real_hold, s)) for s in sels])
                 sd = float(boots.std())
+                lo = float(np.quantile(boots, 0.005))
                 n_par = EFFECTS[c.type].n_params(c.joints) if c.type != "actuator_latency" else 1
                 score = d / g2_nom_h - PARAM_PENALTY * n_par
                 G_before, G_after = np.sqrt(max(g2_base_hold, 0)), np.sqrt(max(g2c, 0))
-                scored.append((score, c, rh, d, sd, g2c, (G_before - G_after) / max(G_nom_hold, 1e-9)))
+                scored.append((score, c, rh, d, sd, lo, g2c, (G_before - G_after) / max(G_nom_hold, 1e-9)))
             scored.sort(key=lambda t: -t[0])
             winner = None
-            for score, c, rh, d, sd, g2c, imp in scored:
+            for score, c, rh, d, sd, lo, g2c, imp in scored:
                 reasons = []
-                if d <= 3 * sd:
-                    reasons.append(f"holdout improvement {d:.4f} of the squared gap is within 3 bootstrap sd ({3 * sd:.4f})")
+                if lo <= 0:
+                    reasons.append(f"holdout improvement {d:.4f} of the squared gap is not significant: its 99.5% "
+                                   f"bootstrap lower bound over segments is {lo:.4f}")
                 f2c = self._floor2(rh)
                 if d <= f2c:
                     reasons.append(f"improvement {d:.4f} below the squared noise floor {f2c:.4f}")
@@ -418,7 +519,7 @@ class Calibrator:
             accepted_types.add(c.type)
             ssr_base_hold, g2_base_hold = rh, g2c
             floor2 = self._floor2(rh)
-            log(f"round {rnd + 1}: accepted {c.type} (holdout improvement {imp:.1%}, d={d:.3f} > 3sd={3 * sd:.3f})")
+            log(f"round {rnd + 1}: accepted {c.type} (holdout improvement {imp:.1%}, d={d:.3f}, sd={sd:.3f})")
 
         # final evaluation
         (cal_fit,), cal_fit_tr = self.evaluate([base], self.real_fit, traces=True)

@@ -78,3 +78,52 @@ def parabolic_refine(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, fx: f
     best = min((fx, 0), (f0, 1), (fc, 2))
     xs = [x, x, cand]
     return xs[best[1]], best[0], curv
+
+
+def separable_cma(f_groups: Callable[[list[np.ndarray]], np.ndarray], x0s: list[np.ndarray], sigma0: float = 0.15,
+                  popsize: int = 8, maxiter: int = 10, seed: int = 0):
+    """Independent CMA-ES runs for G parameter groups (one per joint) that share every replay.
+
+    ``f_groups([X_0, ..., X_{G-1}]) -> (popsize, G)``: candidate i of every group is simulated in
+    the same world i, and column g scores group g on its own (its joint's gap). On a robot whose
+    joints barely couple (a stand) this fits G joints for the price of one.
+    Returns per group (x_best, f_best, evaluated X, evaluated f).
+    """
+    G = len(x0s)
+    ess, pads = [], []
+    for g, x0 in enumerate(x0s):
+        x0 = np.clip(np.asarray(x0, float), 0, 1)
+        pad = max(0, 2 - len(x0))
+        pads.append(pad)
+        ess.append(cma.CMAEvolutionStrategy(list(x0) + [0.5] * pad, sigma0,
+                                            {"bounds": [0.0, 1.0], "popsize": popsize, "maxiter": maxiter,
+                                             "seed": int(seed) + 1 + g, "verbose": -9, "tolfun": 1e-6, "tolx": 1e-4}))
+    f0 = np.asarray(f_groups([np.asarray(x, float)[None] for x in x0s]), float)[0]
+    best = [(np.clip(np.asarray(x, float), 0, 1), float(f0[g])) for g, x in enumerate(x0s)]
+    hist = [([best[g][0][None]], [np.array([f0[g]])]) for g in range(G)]
+    active = [True] * G
+    for _ in range(maxiter):
+        if not any(active):
+            break
+        asks = []
+        for g, es in enumerate(ess):
+            if active[g] and not es.stop():
+                asks.append(np.array(es.ask()))
+            else:
+                active[g] = False
+                asks.append(np.repeat(np.concatenate([best[g][0], [0.5] * pads[g]])[None], popsize, 0))
+        X = [a[:, : len(x0s[g])] for g, a in enumerate(asks)]
+        F = np.asarray(f_groups(X), float)
+        for g, es in enumerate(ess):
+            if not active[g]:
+                continue
+            try:
+                es.tell(list(asks[g]), list(F[:, g]))
+            except ValueError:
+                active[g] = False
+            hist[g][0].append(X[g])
+            hist[g][1].append(F[:, g])
+            i = int(np.argmin(F[:, g]))
+            if F[i, g] < best[g][1]:
+                best[g] = (X[g][i].copy(), float(F[i, g]))
+    return [(best[g][0], best[g][1], np.concatenate(hist[g][0]), np.concatenate(hist[g][1])) for g in range(G)]

@@ -29,7 +29,7 @@ from .effects import DT, ModelParams
 
 log = logging.getLogger(__name__)
 
-BURN_IN = 5  # physics steps at a segment start left out of the gap (initial-state noise)
+BURN_IN = 10  # physics steps at a segment start left out of the gap (initial-state noise)
 MAX_DELAY = 16  # physics steps of latency the replay can represent (32 ms at 500 Hz)
 
 
@@ -110,6 +110,23 @@ def prepare_trial(rec, dt: float = DT) -> Trial:
     return tr
 
 
+def smooth_valid(x: np.ndarray, has: np.ndarray, window_s: float = 0.03) -> np.ndarray:
+    """Savitzky-Golay smoothing (quadratic, ~``window_s`` wide) of the sampled rows of ``x``
+    (N, C); rows without a sample stay NaN."""
+    from scipy.signal import savgol_filter
+
+    idx = np.flatnonzero(has)
+    out = np.full_like(x, np.nan)
+    if len(idx) < 7:
+        out[idx] = x[idx]
+        return out
+    rate_steps = max(1.0, float(np.median(np.diff(idx)))) if len(idx) > 1 else 1.0
+    w = int(round(window_s / (DT * rate_steps))) | 1
+    w = max(5, min(w, (len(idx) // 2) * 2 - 1))
+    out[idx] = savgol_filter(x[idx], w, 2, axis=0, mode="interp")
+    return out
+
+
 def _hemisphere(q: np.ndarray) -> np.ndarray:
     q = q.copy()
     for i in range(1, len(q)):
@@ -179,8 +196,10 @@ class Replayer:
         # the trials' arrays on the device
         t = lambda a: torch.as_tensor(np.nan_to_num(a, nan=0.0), dtype=torch.float32, device=self.device)
         self.d_cmd = [torch.as_tensor(tr.cmd, device=self.device) for tr in trials]
-        self.d_q0 = [t(tr.q) for tr in trials]
-        self.d_qd0 = [t(tr.qd) for tr in trials]
+        # initial states from locally smoothed measurements: the sensor noise of a single sample
+        # would otherwise persist through the segment as a state error
+        self.d_q0 = [t(smooth_valid(tr.q, tr.has)) for tr in trials]
+        self.d_qd0 = [t(smooth_valid(tr.qd, tr.has)) for tr in trials]
         if self.floating:
             self.d_base = [t(np.concatenate([tr.base_pos, tr.base_quat, tr.base_vel, tr.gyro], 1)) for tr in trials]
         self._captured = False
