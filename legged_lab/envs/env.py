@@ -109,6 +109,9 @@ class LeggedEnv:
         self.last_feet_air_time = torch.zeros(n, nf, device=dev)
         self.feet_first_contact = torch.zeros(n, nf, dtype=torch.bool, device=dev)
         self.nonfinite_count = torch.zeros((), device=dev)
+        self._overflowed = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.overflow_count = torch.zeros((), device=dev)
+        """World-steps whose contact or constraint buffers overflowed (reset clears MuJoCo Warp's flags)."""
         self._lin_err_window = torch.zeros(2, device=dev)
         self.all_worlds = torch.ones(n, dtype=torch.bool, device=dev)
         self._reset_mask_wp = wp.from_torch(self.reset_buf, dtype=wp.bool)
@@ -168,6 +171,8 @@ class LeggedEnv:
         self._decimation_step()
 
         nonfinite = self._nonfinite_worlds()
+        self._overflowed = self.sim.overflowed()
+        self.overflow_count += self._overflowed.sum()
         self.update_state()
         self._update_feet_timers()
         self._episode_length_buf += 1
@@ -287,7 +292,7 @@ class LeggedEnv:
         logs["Metrics/lin_vel_error_mps"] = lin_err
         logs["Metrics/ang_vel_error_radps"] = (cmd[:, 2] - self.base_ang_vel_b[:, 2]).abs().mean()
         logs["Health/nonfinite_resets"] = self.nonfinite_count.clone()
-        logs["Health/overflow_worlds"] = self.sim.overflowed().float().sum()
+        logs["Health/overflow_worlds"] = self._overflowed.float().sum()
         return logs
 
     # --- helpers for terms and tools ----------------------------------------------------------------
@@ -301,7 +306,9 @@ class LeggedEnv:
         return value
 
     def check_health(self) -> dict[str, int]:
-        """Host-side check, for reset boundaries and logging only (it synchronizes)."""
-        overflow = int(self.sim.overflowed().sum().item())
+        """Host-side check, for reset boundaries and logging only (it synchronizes).
+
+        ``overflow_worlds`` counts world-steps with overflowed buffers since construction."""
+        overflow = int(self.overflow_count.item())
         return {"overflow_worlds": overflow, "nonfinite_resets": int(self.nonfinite_count.item()),
                 "max_contacts": int(self.sim.nacon.max().item()), "contact_capacity": self.sim.contact_dist.shape[0]}

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
@@ -17,6 +19,7 @@ class RslRlVecEnv(VecEnv):
         self.max_episode_length = env.max_episode_length
         self.device = env.device
         self.cfg = env.cfg
+        self._steps = 0
 
     @property
     def episode_length_buf(self) -> torch.Tensor:
@@ -34,4 +37,13 @@ class RslRlVecEnv(VecEnv):
 
     def step(self, actions: torch.Tensor):
         obs, reward, done, extras = self.env.step(actions)
+        self._steps += 1
+        if self._steps % self.max_episode_length == 0:
+            # One host read per episode length: overflowed contact/constraint buffers silently
+            # drop contacts, so say so, with what to raise.
+            health = self.env.check_health()
+            if health["overflow_worlds"]:
+                warnings.warn(f"{health['overflow_worlds']} worlds overflowed their contact or constraint buffers "
+                              f"(peak {health['max_contacts']} contacts of {health['contact_capacity']}); raise "
+                              f"robot.nconmax / robot.njmax", RuntimeWarning, stacklevel=2)
         return self._td(obs), reward, done.long(), extras

@@ -67,3 +67,22 @@ def test_reset_restores_default_pose_in_masked_worlds_only():
     assert torch.equal(env.sim.qpos[0], before)
     assert torch.allclose(env.sim.qpos[1], env.default_qpos)
     assert env.episode_length_buf[1] == 0 and env.episode_length_buf[0] == 5
+
+
+def test_contact_overflow_is_detected_and_reported():
+    import warnings
+
+    from legged_lab.envs.vecenv import RslRlVecEnv
+
+    cfg = registry.get("velocity-go1").env_cfg()
+    cfg.num_envs = 2
+    cfg.episode_length_s = 0.04
+    cfg.robot.nconmax = 1  # four feet on the ground need four contacts per world
+    env = LeggedEnv(cfg, device="cpu", seed=0)
+    vec = RslRlVecEnv(env)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(vec.max_episode_length):
+            vec.step(torch.zeros(2, env.num_actions))
+    assert env.check_health()["overflow_worlds"] > 0
+    assert any("raise robot.nconmax" in str(w.message) for w in caught)

@@ -200,6 +200,7 @@ class Replayer:
         # would otherwise persist through the segment as a state error
         self.d_q0 = [t(smooth_valid(tr.q, tr.has)) for tr in trials]
         self.d_qd0 = [t(smooth_valid(tr.qd, tr.has)) for tr in trials]
+        self.d_tau0 = [t(smooth_valid(tr.tau, tr.has)) for tr in trials]
         if self.floating:
             self.d_base = [t(np.concatenate([tr.base_pos, tr.base_quat, tr.base_vel, tr.gyro], 1)) for tr in trials]
         self._captured = False
@@ -234,7 +235,7 @@ class Replayer:
     def _set_state(self, segs: list[Segment]) -> torch.Tensor:
         """Initial state and delay history of each world; returns the (W, L, 5J) commands."""
         L, J = self.seg_len, self.J
-        cmds, q0, qd0, hist, base = [], [], [], [], []
+        cmds, q0, qd0, tau0, hist, base = [], [], [], [], [], []
         for s in segs:
             c = self.d_cmd[s.trial]
             cmds.append(c[s.start : s.start + L])
@@ -245,6 +246,7 @@ class Replayer:
             hist.append(h)
             q0.append(self.d_q0[s.trial][s.start])
             qd0.append(self.d_qd0[s.trial][s.start])
+            tau0.append(self.d_tau0[s.trial][s.start])
             if self.floating:
                 base.append(self.d_base[s.trial][s.start])
         cmds, hist = torch.stack(cmds), torch.stack(hist)  # (W, L, 5J), (W, MAX_DELAY, 5J)
@@ -252,7 +254,10 @@ class Replayer:
         sim = self.sim
         qpos = self.qpos0.expand(self.chunk, -1).clone()
         qvel = torch.zeros_like(sim.qvel)
-        qpos[:, self.t_qadr] = q0 - self._offset
+        # the encoder reads the motor side: with backlash the joint sits half the band behind it,
+        # on the side the measured torque pushes
+        tau0 = torch.stack(tau0)
+        qpos[:, self.t_qadr] = q0 - self._offset - 0.5 * self.act.params["backlash"] * torch.sign(tau0) * (tau0.abs() > 0.3)
         qvel[:, self.t_dadr] = qd0
         if self.floating:
             b = torch.stack(base)
