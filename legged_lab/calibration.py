@@ -201,7 +201,15 @@ def apply_model_effects(spec: mujoco.MjSpec, robot, effects: list[dict]) -> None
         if typ in ("coulomb_friction", "viscous_damping", "armature"):
             attr = {"coulomb_friction": "frictionloss", "viscous_damping": "damping", "armature": "armature"}[typ]
             for j in e["joints"]:
-                setattr(spec.joint(j), attr, float(p[j]))
+                joint = spec.joint(j)
+                if attr == "damping":
+                    # MuJoCo 4 keeps joint damping as a polynomial [linear, quadratic, cubic];
+                    # the calibrated viscous coefficient is the linear term.
+                    damping = np.array(joint.damping, dtype=float)
+                    damping[0] = float(p[j])
+                    joint.damping = damping
+                else:
+                    setattr(joint, attr, float(p[j]))
         elif typ == "payload":
             body = spec.body(robot.base_body)
             model = spec.compile()

@@ -14,7 +14,17 @@ import time
 import torch
 
 from legged_lab.config import ConfigError
-from legged_lab.runner import Runner, RunCfg, TimeLimitReached, evaluate_tracking, load_run_cfg, make_env, run_dir, save_config, write_json
+from legged_lab.runner import (
+    RunCfg,
+    Runner,
+    TimeLimitReached,
+    evaluate_tracking,
+    load_run_cfg,
+    make_env,
+    run_dir,
+    save_config,
+    write_json,
+)
 
 
 def train(cfg: RunCfg) -> dict:

@@ -15,7 +15,8 @@ from legged_lab.envs.cfg import (
     TerminationTermCfg,
     VelocityCommandCfg,
 )
-from legged_lab.mdp import events, observations as obs, rewards, terminations
+from legged_lab.mdp import events, rewards, terminations
+from legged_lab.mdp import observations as obs
 from legged_lab.robots import RobotCfg
 from legged_lab.sim.scene import SceneCfg
 

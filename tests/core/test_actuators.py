@@ -2,7 +2,14 @@ import math
 
 import torch
 
-from legged_lab.actuators import DelayBuffer, JointActuator, backlash_pd, clip_torque, pd_torque, torque_speed_limit
+from legged_lab.actuators import (
+    DelayBuffer,
+    JointActuator,
+    backlash_pd,
+    clip_torque,
+    pd_torque,
+    torque_speed_limit,
+)
 
 
 def test_pd_law():

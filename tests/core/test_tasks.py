@@ -13,7 +13,7 @@ def test_task_builds_resets_and_steps(task):
     cfg.num_envs = 3
     env = LeggedEnv(cfg, device="cpu", seed=0)
     obs = env.reset()
-    for group, group_cfg in cfg.observations.items():
+    for group in cfg.observations:
         assert obs[group].shape == (3, env.observations.group_dim(group))
     layout_dim = sum(t["dim"] for t in env.observation_layout("policy"))
     assert layout_dim == obs["policy"].shape[1]

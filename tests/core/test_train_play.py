@@ -8,8 +8,8 @@ import onnx
 import torch
 
 from legged_lab.io.recording import read_recording
-from legged_lab.robots import get_robot
 from legged_lab.play import main as play_main
+from legged_lab.robots import get_robot
 from legged_lab.train import main as train_main
 
 
