@@ -78,7 +78,16 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
 
 
 def make_env(cfg: RunCfg) -> LeggedEnv:
-    return LeggedEnv(cfg.env, device=cfg.device, seed=cfg.seed)
+    device, seed = cfg.device, cfg.seed
+    if cfg.distributed:
+        # One GPU per rank, Warp pinned to it too; different rollouts per rank.
+        rank, _ = distributed_rank()
+        local = int(os.getenv("LOCAL_RANK", "0"))
+        if device in ("auto", "cuda") and torch.cuda.is_available():
+            device = f"cuda:{local}"
+            torch.cuda.set_device(local)
+        seed = cfg.seed + rank
+    return LeggedEnv(cfg.env, device=device, seed=seed)
 
 
 def policy_metadata(env: LeggedEnv, task: str) -> dict[str, Any]:
@@ -109,7 +118,8 @@ class Runner(OnPolicyRunner):
     tracking error of each iteration with its wall time."""
 
     def __init__(self, env: LeggedEnv, agent: AgentCfg, log_dir: str | None, device: str, task: str,
-                 time_limit_s: float | None = None):
+                 time_limit_s: float | None = None, distributed: bool = False):
+        self._distributed = distributed
         self.legged_env = env
         self.task = task
         self.history: list[dict[str, float]] = []
@@ -127,6 +137,20 @@ class Runner(OnPolicyRunner):
 
         self.logger.log = log_and_record
 
+    def _configure_multi_gpu(self) -> None:
+        """Data-parallel over torchrun ranks: NCCL on GPUs, gloo on CPU (rsl-rl itself knows only NCCL)."""
+        if not self._distributed:
+            super()._configure_multi_gpu()
+            return
+        rank, world = distributed_rank()
+        self.gpu_world_size, self.gpu_global_rank = world, rank
+        self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+        self.is_distributed = True
+        self.cfg["multi_gpu"] = {"global_rank": rank, "local_rank": self.gpu_local_rank, "world_size": world}
+        if not torch.distributed.is_initialized():
+            backend = "nccl" if str(self.device).startswith("cuda") else "gloo"
+            torch.distributed.init_process_group(backend=backend, rank=rank, world_size=world)
+
     def save(self, path: str, infos: dict | None = None) -> None:
         super().save(path, infos)
         from legged_lab.io.policy_export import export_policy_onnx
@@ -135,6 +159,11 @@ class Runner(OnPolicyRunner):
         policy.to("cpu").eval()
         export_policy_onnx(policy, int(policy.input_size), os.path.join(os.path.dirname(path), "policy.onnx"),
                            policy_metadata(self.legged_env, self.task))
+
+
+def distributed_rank() -> tuple[int, int]:
+    """(global rank, world size) from torchrun's environment; (0, 1) outside torchrun."""
+    return int(os.getenv("RANK", "0")), int(os.getenv("WORLD_SIZE", "1"))
 
 
 def run_dir(cfg: RunCfg) -> Path:

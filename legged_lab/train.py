@@ -18,6 +18,7 @@ from legged_lab.runner import (
     RunCfg,
     Runner,
     TimeLimitReached,
+    distributed_rank,
     evaluate_tracking,
     load_run_cfg,
     make_env,
@@ -28,10 +29,14 @@ from legged_lab.runner import (
 
 
 def train(cfg: RunCfg) -> dict:
+    rank, world = distributed_rank() if cfg.distributed else (0, 1)
     log_dir = run_dir(cfg)
-    save_config(cfg, log_dir)
+    if rank == 0:
+        save_config(cfg, log_dir)
     env = make_env(cfg)
-    runner = Runner(env, cfg.agent, str(log_dir), str(env.device), cfg.task, cfg.time_limit_s)
+    # Only rank 0 logs, saves checkpoints and exports.
+    runner = Runner(env, cfg.agent, str(log_dir) if rank == 0 else None, str(env.device), cfg.task,
+                    cfg.time_limit_s, distributed=cfg.distributed)
     if cfg.resume:
         runner.load(cfg.resume, map_location=str(env.device))
         print(f"resumed from {cfg.resume} at iteration {runner.current_learning_iteration}")
@@ -45,13 +50,15 @@ def train(cfg: RunCfg) -> dict:
         print(f"time limit of {cfg.time_limit_s} s reached at iteration {stop.args[0]}")
     wall = time.time() - t0
     iterations = runner.current_learning_iteration - start_it + 1
-    steps = iterations * cfg.agent.num_steps_per_env * env.num_envs
+    steps = iterations * cfg.agent.num_steps_per_env * env.num_envs * world
     summary = {
-        "task": cfg.task, "num_envs": env.num_envs, "device": str(env.device), "seed": cfg.seed,
+        "task": cfg.task, "num_envs": env.num_envs, "world_size": world, "device": str(env.device), "seed": cfg.seed,
         "gpu": torch.cuda.get_device_name(env.device) if env.device.type == "cuda" else "",
         "iterations": iterations, "wall_time_s": wall, "env_steps_per_s": steps / wall,
         "history": runner.history, "health": env.check_health(), "log_dir": str(log_dir),
     }
+    if rank != 0:
+        return summary
     if cfg.eval_steps > 0:
         summary["eval"] = evaluate_tracking(env, runner.get_inference_policy(str(env.device)), cfg.eval_steps)
     write_json(log_dir / "summary.json", summary)
