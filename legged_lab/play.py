@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from legged_lab.config import ConfigError
-from legged_lab.runner import RunCfg, Runner, load_run_cfg, make_env
+from legged_lab.runner import RunCfg, Runner, load_checkpoint, load_run_cfg, make_env
 
 
 def _policy(cfg: RunCfg, env):
@@ -32,7 +32,7 @@ def _policy(cfg: RunCfg, env):
     if not os.path.isfile(cfg.checkpoint):
         raise ConfigError(f"checkpoint: file {cfg.checkpoint!r} not found")
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
-    runner.load(cfg.checkpoint, map_location=str(env.device))
+    load_checkpoint(runner, cfg.checkpoint, str(env.device), "checkpoint")
     policy = runner.get_inference_policy(str(env.device))
     return lambda obs: policy(obs)
 

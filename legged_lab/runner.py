@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 import os
+import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -164,6 +165,17 @@ class Runner(OnPolicyRunner):
 def distributed_rank() -> tuple[int, int]:
     """(global rank, world size) from torchrun's environment; (0, 1) outside torchrun."""
     return int(os.getenv("RANK", "0")), int(os.getenv("WORLD_SIZE", "1"))
+
+
+def load_checkpoint(runner: Runner, path: str, device: str, key: str) -> None:
+    """``runner.load`` with a clear error when the file is not a checkpoint of this task."""
+    try:
+        runner.load(path, map_location=device)
+    except (RuntimeError, KeyError, EOFError, OSError, pickle.UnpicklingError) as e:  # torch's own messages are deep
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ConfigError(f"{key}: {path!r} is not a checkpoint of task {runner.task!r} with these "
+                          f"observation/action sizes ({runner.legged_env.observations.group_dim('policy')} obs, "
+                          f"{runner.legged_env.num_actions} actions): {first}") from None
 
 
 def run_dir(cfg: RunCfg) -> Path:

@@ -20,6 +20,7 @@ from legged_lab.runner import (
     TimeLimitReached,
     distributed_rank,
     evaluate_tracking,
+    load_checkpoint,
     load_run_cfg,
     make_env,
     run_dir,
@@ -38,7 +39,7 @@ def train(cfg: RunCfg) -> dict:
     runner = Runner(env, cfg.agent, str(log_dir) if rank == 0 else None, str(env.device), cfg.task,
                     cfg.time_limit_s, distributed=cfg.distributed)
     if cfg.resume:
-        runner.load(cfg.resume, map_location=str(env.device))
+        load_checkpoint(runner, cfg.resume, str(env.device), "resume")
         print(f"resumed from {cfg.resume} at iteration {runner.current_learning_iteration}")
     start_it = runner.current_learning_iteration
     t0 = time.time()
@@ -73,10 +74,10 @@ def train(cfg: RunCfg) -> dict:
 def main(argv: list[str] | None = None) -> int:
     try:
         cfg = load_run_cfg(sys.argv[1:] if argv is None else argv)
+        train(cfg)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    train(cfg)
     return 0
 
 

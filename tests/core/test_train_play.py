@@ -88,3 +88,12 @@ def test_play_renders_video_headless(tmp_path):
     frames = iio.imread(out)
     assert frames.shape[0] == 12 and frames.shape[1:3] == (120, 160)
     assert frames.std() > 1.0  # a rendered scene, not a blank frame
+
+
+def test_play_rejects_a_foreign_checkpoint(tmp_path, capsys):
+    bogus = tmp_path / "model_0.pt"
+    torch.save({"actor_state_dict": {"mlp.0.weight": torch.zeros(3, 3)}, "iter": 0, "infos": None}, bogus)
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={bogus}"]) == 2
+    assert "is not a checkpoint of task 'velocity-go1'" in capsys.readouterr().err
+    (tmp_path / "junk.pt").write_text("not a checkpoint")
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={tmp_path / 'junk.pt'}"]) == 2
