@@ -1,0 +1,123 @@
+"""python -m tools.reference robot=go1 gait=trot duration=20 out=PATH seed=0 [key=value ...]
+
+Runs the reference controller closed loop in MuJoCo under a scripted command sweep, saves the
+dataset (PATH.npz + PATH.json) and prints the baseline report (JSON on stdout).
+
+Keys: robot (go1 | mini_cheetah), gait (trot | pace | bound | stand), duration (s), out (path
+without suffix; default out/reference/ROBOT_GAIT_seedN), seed, hold and ramp (s, command
+schedule), command=vx,vy,wz (a fixed command instead of the sweep), vx / vy / yaw_rate = lo,hi
+(command ranges), period and duty (gait), horizon and mpc_dt (MPC), quiet (no progress bar).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+
+def parse(argv: list[str]) -> dict[str, str]:
+    out = {}
+    for a in argv:
+        if "=" not in a:
+            raise SystemExit(f"error: expected key=value, got {a!r}\n{__doc__}")
+        k, v = a.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "vx", "vy", "yaw_rate", "period", "duty",
+        "horizon", "mpc_dt", "quiet"}
+
+
+def pair(s: str) -> tuple[float, ...]:
+    return tuple(float(x) for x in s.split(","))
+
+
+def main(argv=None) -> int:
+    try:
+        return run(argv)
+    except (KeyError, ValueError) as e:  # bad robot, gait or value
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+def run(argv=None) -> int:
+    args = parse(sys.argv[1:] if argv is None else argv)
+    unknown = set(args) - KEYS
+    if unknown:
+        print(f"error: unknown keys {sorted(unknown)}\n{__doc__}", file=sys.stderr)
+        return 2
+
+    from dataclasses import replace
+
+    import numpy as np
+    from tqdm import tqdm
+
+    from legged_lab.robots import get_robot
+
+    from . import dataset
+    from .commands import ROBOT_RANGES, CommandRanges, CommandSchedule
+    from .controller import ControllerCfg
+    from .gait import get_gait
+    from .mpc import MPCCfg
+    from .rollout import Rollout, RolloutCfg, baseline_report
+
+    robot_name = args.get("robot", "go1")
+    if robot_name not in ROBOT_RANGES:
+        raise ValueError(f"robot: the reference controller is set up for {sorted(ROBOT_RANGES)}, got {robot_name!r}")
+    robot = get_robot(robot_name)
+    gait = get_gait(args.get("gait", "trot"), float(args["period"]) if "period" in args else None,
+                    float(args["duty"]) if "duty" in args else None)
+    duration = float(args.get("duration", 20.0))
+    seed = int(args.get("seed", 0))
+    ranges = ROBOT_RANGES.get(robot_name, CommandRanges())
+    for key in ("vx", "vy", "yaw_rate"):
+        if key in args:
+            ranges = replace(ranges, **{key: pair(args[key])})
+    mpc = MPCCfg()
+    if "horizon" in args:
+        mpc.horizon = int(args["horizon"])
+    if "mpc_dt" in args:
+        mpc.dt = float(args["mpc_dt"])
+    ctrl = ControllerCfg(mpc=mpc)
+    fixed = pair(args["command"]) if "command" in args else None
+    commands = CommandSchedule(ranges, duration, hold=float(args.get("hold", 2.0)), ramp=float(args.get("ramp", 1.0)),
+                               seed=seed, fixed=fixed)
+    out = args.get("out", f"out/reference/{robot_name}_{gait.name}_seed{seed}")
+    rcfg = RolloutCfg(duration=duration)
+    rollout = Rollout(robot, gait, ctrl, rcfg)
+    n = int(round(duration / rollout.control_dt))
+    quiet = args.get("quiet", "0") not in ("0", "false", "False")
+    t0 = time.perf_counter()
+    with tqdm(total=n, desc=f"{robot_name} {gait.name}", unit="step", disable=quiet, file=sys.stderr) as bar:
+        log = rollout.run(commands, progress=bar.update)
+    wall = time.perf_counter() - t0
+    torque_limit = np.asarray(robot.per_joint(robot.torque_limit, "torque_limit"))
+    report = baseline_report(log, rcfg.settle, torque_limit)
+    report["wall_s"] = round(wall, 2)
+    meta = {
+        "robot": robot_name,
+        "joint_names": list(robot.joint_names),
+        "foot_bodies": list(robot.foot_bodies),
+        "rates": {"physics_hz": 1.0 / rollout.model.opt.timestep, "control_hz": 1.0 / rollout.control_dt,
+                  "log_hz": 1.0 / rollout.control_dt, "mpc_hz": 1.0 / rollout.control_dt, "mpc_dt": mpc.dt,
+                  "torque_hold": "zero-order hold over each control step"},
+        "gait": {"name": gait.name, "period": gait.period, "duty": gait.duty, "offsets": list(gait.offsets)},
+        "command": {"ranges": ranges.to_dict(), "hold": commands.hold, "ramp": commands.ramp, "fixed": list(fixed) if fixed else None,
+                    "targets": commands.targets.tolist()},
+        "controller": ctrl.to_dict(),
+        "rollout": {"duration": duration, "decimation": rcfg.decimation, "fall_height": rcfg.fall_height, "fall_tilt": rcfg.fall_tilt, "settle": rcfg.settle},
+        "rigid_body": {"mass": rollout.ctrl.body.mass, "inertia_body": rollout.ctrl.body.inertia_body.tolist(), "com_height": rollout.ctrl.com_height},
+        "seed": seed,
+        "baseline": report,
+        "solver": "OSQP (condensed QP)",
+    }
+    npz, meta_path = dataset.save(out, log, meta)
+    print(json.dumps(report, indent=2))
+    print(f"wrote {npz} and {meta_path}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
