@@ -1,0 +1,69 @@
+"""The optimizer solves easy jumps; collision and friction constraints hold at the solution."""
+
+import numpy as np
+
+from tools.trajopt.heuristic import rot_rpy
+from tools.trajopt.problem import MU
+
+TOL = 1e-5
+
+
+def test_easy_jump_solves(easy_plan, obstacle_plan):
+    for plan in (easy_plan, obstacle_plan):
+        assert plan.success, plan.status
+        assert plan.max_violation < 1e-4
+        t = plan.trajectory
+        target = np.array(plan.command.landing_target())
+        assert np.linalg.norm(t.c[:2, -1] - target) < 0.1
+        assert np.all(np.abs(t.v[:, -1]) < 1e-6)
+        assert t.c[2].max() > t.c[2, 0] + 0.03  # it actually jumps
+        # a real flight phase: no force at all while no foot is in contact
+        flight = ~t.contact[:-1].any(axis=1)
+        assert flight.sum() >= 5 and np.abs(t.f[:, flight]).max() < 1e-6
+
+
+def test_collision_and_friction_hold(obstacle_plan, cheetah):
+    plan, model = obstacle_plan, cheetah
+    t, cmd, r = plan.trajectory, plan.command, cheetah.foot_radius
+    (x0, x1), _, (_, h) = cmd.obstacle_box()
+    base = t.base_pos(model)
+    crossed = False
+    for k in range(t.c.shape[1]):
+        rot = rot_rpy(t.rpy[:, k])
+        feet = base[:, k:k + 1] + rot @ np.array(model.feet_fn(t.q[:, k]))
+        np.testing.assert_allclose(t.p[:, k], feet.T.ravel(), atol=1e-4)
+        knees = base[:, k:k + 1] + rot @ np.array(model.knees_fn(t.q[:, k]))
+        hips = base[:, k:k + 1] + rot @ np.array(model.hips_fn(t.q[:, k]))
+        # exact box: a foot sphere over [x0 - r, x1 + r] must be a radius above the top; knees, hips and
+        # the base origin over [x0, x1] must be above it
+        for i in range(4):
+            if x0 - r <= feet[0, i] <= x1 + r:
+                crossed = True
+                assert feet[2, i] >= h + r - TOL, (k, i, feet[:, i])
+            for pt in (knees[:, i], hips[:, i]):
+                if x0 <= pt[0] <= x1:
+                    assert pt[2] >= h - TOL, (k, i, pt)
+        if x0 <= base[0, k] <= x1:
+            assert base[2, k] >= h - TOL
+        # every foot is above the ground
+        assert np.all(feet[2] >= r - TOL)
+    assert crossed, "no foot node over the obstacle: the check tested nothing"
+    # friction pyramid, unilateral forces, no force in the air
+    f = t.f.reshape(4, 3, -1)
+    contact = t.contact[:-1].T  # (4, N)
+    fz = f[:, 2]
+    assert np.all(fz[contact] >= -TOL)
+    assert np.all(np.abs(f[:, 0][contact]) <= MU * fz[contact] + TOL)
+    assert np.all(np.abs(f[:, 1][contact]) <= MU * fz[contact] + TOL)
+    assert np.abs(f[:, :, :][np.broadcast_to(~contact[:, None, :], f.shape)]).max() < TOL
+    # stance feet do not slide
+    p = t.p.reshape(4, 3, -1)
+    for i in range(4):
+        for k in range(t.c.shape[1] - 1):
+            if t.contact[k, i] and t.contact[k + 1, i]:
+                np.testing.assert_allclose(p[i, :2, k + 1], p[i, :2, k], atol=TOL)
+
+
+def test_rebuild_not_needed(solver, easy_plan, obstacle_plan):
+    # both commands were solved on the one transcription built by the fixture
+    assert solver.problem is not None and easy_plan.build_time >= 0.0 and obstacle_plan.build_time == 0.0
