@@ -2,10 +2,12 @@ import pytest
 import torch
 
 
-@pytest.fixture(scope="session", autouse=True)
+@pytest.fixture(autouse=True)
 def _no_grad():
-    torch.set_grad_enabled(False)
-    yield
+    """The calibrator's replays need no autograd; restored after each test so that other test
+    folders (training, latent models) are not affected."""
+    with torch.no_grad():
+        yield
 
 
 @pytest.fixture(scope="session")

@@ -109,9 +109,9 @@ def load_recordings(fit_paths, holdout_paths, robot_name=None):
         except RecordingError as e:
             raise InputError(str(e)) from None
     robots = {r.robot for r in recs}
+    if len(robots) > 1:
+        raise InputError(f"recordings of different robots: {sorted(robots)}")
     if robot_name is None:
-        if len(robots) > 1:
-            raise InputError(f"recordings of different robots: {sorted(robots)}")
         robot_name = robots.pop()
     try:
         robot = load_robot(robot_name)
@@ -204,7 +204,10 @@ class Calibrator:
         self.real_fit, self.real_hold = mk(self.fit_segs), mk(self.hold_segs)
         self.real_screen, self.real_cma = mk(self.screen_segs), mk(self.cma_segs)
         r0 = fit_recs[0]
-        self.replayer = Replayer(robot, self.setup, trials, r0.base_pos, r0.base_quat, o.device, o.chunk, L)
+        chunk = o.chunk
+        if str(o.device).startswith("cuda") and chunk == Options.chunk:
+            chunk = 512  # a GPU wants many worlds per launch; a screening round then is one chunk
+        self.replayer = Replayer(robot, self.setup, trials, r0.base_pos, r0.base_quat, o.device, chunk, L)
         self.nominal = fx.nominal_params(self.replayer.mj_model, robot, self.replayer.dadr)
         self.types = [t for t in (o.types or EFFECTS) if self.floating or not EFFECTS[t].floating_only]
         self.limit = np.array(robot.per_joint(robot.torque_limit, "torque_limit"))
@@ -627,5 +630,6 @@ def _round(x):
 
 
 def calibrate(fit_paths, holdout_paths=None, robot_name=None, opts: Options | None = None, log=print) -> Result:
-    torch.set_grad_enabled(False)
-    return Calibrator(fit_paths, holdout_paths, robot_name, opts, log).run()
+    # Replays need no gradients; scoped so that a caller's autograd state is left as it was.
+    with torch.no_grad():
+        return Calibrator(fit_paths, holdout_paths, robot_name, opts, log).run()
