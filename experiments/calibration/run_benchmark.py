@@ -126,7 +126,9 @@ def aggregate(device_timing: dict | None = None):
                  f"{'-' if err is None else f'{err:.1%}'} | {'yes' if r['identified'] else 'NO'} | "
                  f"{r['holdout_gap_before']:.3f} | {r['holdout_gap_after']:.3f} | {r['holdout_gap_reduction']:.0%} | {r['seconds']:.0f} |")
     L += ["", "Gap: aligned excess RMS error in sensor-noise units (see tools/calibrate/metrics.py); recordings "
-          f"of {rows[0]['duration_s'] if rows else '?'} s fit + the same holdout, device {rows[0]['device'] if rows else '?'}."]
+          f"of {rows[0]['duration_s'] if rows else '?'} s fit + the same holdout, device {rows[0]['device'] if rows else '?'}.",
+          "Wall seconds per case (and the 60 s timing run) were measured on the 2-core CPU while two or three "
+          "benchmark processes shared it (one torch thread each), so they are upper bounds for a machine running one."]
     (HERE / "results.md").write_text("\n".join(L) + "\n")
     return out
 

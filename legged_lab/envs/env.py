@@ -70,11 +70,18 @@ class LeggedEnv:
         if act.type not in ("ideal_pd", "dc_motor"):
             raise ValueError(f"env.actuator.type: expected 'ideal_pd' or 'dc_motor', got {act.type!r}")
         no_load = self.velocity_limit * act.no_load_speed_scale if act.type == "dc_motor" else math.inf
-        calibrated = self._calibrated_actuator_values(robot) if robot.calibration else {}
-        max_delay = max([act.max_delay_steps, act.delay_steps[1], *calibrated.get("delay_steps", [0])])
+        calibrated_delay = [0]
+        if robot.calibration:
+            from legged_lab.calibration import actuator_effects, apply_actuator_effects, load_calibration
+
+            effects = load_calibration(robot.calibration, robot)
+            calibrated_delay = actuator_effects(effects, self.joint_names, self.physics_dt).get("delay_steps", [0])
+        max_delay = max([act.max_delay_steps, act.delay_steps[1], *calibrated_delay])
         self.actuator = JointActuator(self.num_envs, self.num_joints, self.device, self.kp, self.kd,
                                       self.torque_limit, no_load, max_delay)
-        self._apply_actuator_values(calibrated)
+        if robot.calibration:
+            # The model-level effects went into the scene; these are the actuator-level ones.
+            apply_actuator_effects(self.actuator, effects, self.joint_names, self.physics_dt)
         self._nominal_actuator = {k: v.clone() for k, v in self.actuator.params.items()}
 
         # --- bodies ---------------------------------------------------------------------------
@@ -130,23 +137,6 @@ class LeggedEnv:
         self.update_state()
         self.observations = ObservationManager(self, cfg.observations)
         self.obs = self.observations.compute()
-
-    def _calibrated_actuator_values(self, robot) -> dict:
-        """Actuator-level effects of ``robot.calibration`` (the model-level ones are in the scene)."""
-        from legged_lab.calibration import actuator_effects, load_calibration
-
-        return actuator_effects(load_calibration(robot.calibration, robot), self.joint_names, self.physics_dt)
-
-    def _apply_actuator_values(self, values: dict) -> None:
-        values = dict(values)
-        delay = values.pop("delay_steps", None)
-        if delay is not None:
-            self.actuator.set_joint_delay(torch.as_tensor(delay, device=self.device).expand(self.num_envs, -1))
-        for name, value in values.items():
-            value = torch.as_tensor(value, dtype=torch.float32, device=self.device)
-            param = self.actuator.params[name]
-            # NaN marks joints the calibration leaves nominal.
-            param.copy_(torch.where(torch.isnan(value), param, value.expand_as(param)))
 
     # --- rsl-rl-facing attributes --------------------------------------------------------------
     @property

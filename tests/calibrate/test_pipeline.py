@@ -18,8 +18,7 @@ SMALL = dict(seg_len=250, n_fit_segments=8, n_screen_segments=4, n_cma_segments=
 
 # case name -> recording length, s (effects that need the slower parts of the excitation get more)
 FIXED = {"coulomb_friction": 8.0, "viscous_damping": 8.0, "armature": 8.0, "motor_strength": 8.0,
-         "pd_gain_scale": 8.0, "torque_speed_limit": 20.0, "actuator_latency": 20.0,
-         "concealed_encoder_offset_stand": 30.0}
+         "pd_gain_scale": 8.0, "torque_speed_limit": 20.0, "actuator_latency": 20.0}
 
 
 def _check(result, truth):
@@ -46,17 +45,17 @@ def test_backlash_identified_on_matching_model(tmp_path):
     from selfgen import record_with_replayer
 
     truth = {"type": "backlash", "joints": ["RL_thigh_joint"], "params": {"RL_thigh_joint": 0.03}}
-    fit, hold = record_with_replayer(tmp_path, [truth], duration_s=8.0)
-    res = calibrate([fit], [hold], None, Options(**SMALL), log=lambda m: None)
+    fit, hold = record_with_replayer(tmp_path, [truth], duration_s=20.0)
+    res = calibrate([fit], [hold], None, Options(**{**SMALL, "n_holdout_segments": 24}), log=lambda m: None)
     _check(res, [truth])
     assert abs(res.diagnosis["effects"][0]["params"]["RL_thigh_joint"] - 0.03) < 0.006
 
 
-@pytest.mark.parametrize("name", ["payload", "foot_friction"])
+@pytest.mark.parametrize("name", ["payload", "foot_friction", "encoder_offset"])
 def test_floating_base_effect_identified(synth_case, name):
     case = synth_case(name, 8.0)
     opts = Options(**{**SMALL, "n_fit_segments": 4, "n_screen_segments": 3, "n_cma_segments": 3,
-                      "n_holdout_segments": 6, "types": ("payload", "foot_friction", "motor_strength")})
+                      "n_holdout_segments": 6, "types": ("payload", "foot_friction", "encoder_offset")})
     res = calibrate(case["fit"], case["holdout"], None, opts, log=lambda m: None)
     _check(res, case["truth"])
 
