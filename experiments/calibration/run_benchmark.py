@@ -23,6 +23,8 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
+from tools.calibrate.diagnose import round_floats  # noqa: E402
+
 DEFAULT_CASES = ["null", "null_noiseless", "null_floor", "coulomb_friction", "viscous_damping", "armature",
                  "backlash", "encoder_offset", "motor_strength", "torque_speed_limit", "actuator_latency",
                  "pd_gain_scale", "payload", "foot_friction", "concealed_small_friction",
@@ -120,7 +122,7 @@ def aggregate(device_timing: dict | None = None):
          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         fmt = lambda es: "; ".join(f"{e['type']} {','.join(j.replace('_joint', '') for j in e['joints']) or 'all'} "
-                                   f"{json.dumps(_round(e['params']))}" for e in es) or "none"
+                                   f"{json.dumps(round_floats(e['params'], 3))}" for e in es) or "none"
         err = r["max_param_rel_error"]
         L.append(f"| {r['case']} | {r['setup']} | {fmt(r['truth'])} | {fmt(r['verdict'])} | "
                  f"{'-' if err is None else f'{err:.1%}'} | {'yes' if r['identified'] else 'NO'} | "
@@ -133,14 +135,6 @@ def aggregate(device_timing: dict | None = None):
     return out
 
 
-def _round(x):
-    if isinstance(x, dict):
-        return {k: _round(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_round(v) for v in x]
-    if isinstance(x, float):
-        return float(f"{x:.3g}")
-    return x
 
 
 def main():

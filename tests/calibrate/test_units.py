@@ -7,7 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from legged_lab.calibration import CalibrationError, actuator_effects, load_calibration, validate_effects, write_calibration
+from legged_lab.calibration import (
+    CalibrationError,
+    actuator_effects,
+    load_calibration,
+    validate_effects,
+    write_calibration,
+)
 from tools.calibrate import effects as fx
 from tools.calibrate.metrics import noise_sigma, sliced_wasserstein, wasserstein1
 from tools.calibrate.robot import load_robot

@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     except InputError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    for k, p in paths.items():
+    for p in paths.values():
         log(f"wrote {p}")
     return 0
 

@@ -33,8 +33,21 @@ from . import effects as fx
 from .effects import EFFECTS, ModelParams
 from .fit import cma_fit, parabolic_refine, separable_cma
 from .localize import localize, regimes
-from .metrics import CONTRACT_NAME, FLOATING_SIGNALS, SIGNALS, distributional, Real, bootstrap_gaps, excess, gap, gap2, joint_gap2, noise_sigma, ssr
-from .replay import BURN_IN, MAX_DELAY, Replayer, Segment, make_segments, prepare_trial
+from .metrics import (
+    CONTRACT_NAME,
+    FLOATING_SIGNALS,
+    SIGNALS,
+    Real,
+    bootstrap_gaps,
+    distributional,
+    excess,
+    gap,
+    gap2,
+    joint_gap2,
+    noise_sigma,
+    ssr,
+)
+from .replay import BURN_IN, MAX_DELAY, Replayer, make_segments, prepare_trial
 from .robot import load_robot
 
 MIN_EXCESS = 0.02     # noise variances: smallest squared-gap change that counts
@@ -609,7 +622,7 @@ class Calibrator:
 
     def _value_text(self, c) -> str:
         e = self.effect_dict(c)
-        return ", ".join(f"{k} {v}" for k, v in _round(e["params"]).items())
+        return ", ".join(f"{k} {v}" for k, v in round_floats(e["params"]).items())
 
     def _nominal_text(self, c) -> str:
         attr = {"coulomb_friction": "frictionloss", "viscous_damping": "damping", "armature": "armature"}.get(c.type)
@@ -619,13 +632,14 @@ class Calibrator:
         return f" (nominal {', '.join(f'{v:.3g}' for v in nom)})"
 
 
-def _round(x):
+def round_floats(x, digits: int = 4):
+    """``x`` (nested dicts/lists) with every float rounded to ``digits`` significant digits."""
     if isinstance(x, dict):
-        return {k: _round(v) for k, v in x.items()}
+        return {k: round_floats(v, digits) for k, v in x.items()}
     if isinstance(x, list):
-        return [_round(v) for v in x]
+        return [round_floats(v, digits) for v in x]
     if isinstance(x, float):
-        return float(f"{x:.4g}")
+        return float(f"{x:.{digits}g}")
     return x
 
 

@@ -208,7 +208,7 @@ class Replayer:
 
     # -- per-chunk setup ----------------------------------------------------------------------
     def _set_params(self, params: list[ModelParams]) -> None:
-        W, dev = self.chunk, self.device
+        dev = self.device
         f = lambda xs: torch.as_tensor(np.stack(xs), dtype=torch.float32, device=dev)
         sim = self.sim
         sim.field("dof_frictionloss")[:, self.t_dadr] = f([p.frictionloss for p in params])
@@ -234,7 +234,7 @@ class Replayer:
 
     def _set_state(self, segs: list[Segment]) -> torch.Tensor:
         """Initial state and delay history of each world; returns the (W, L, 5J) commands."""
-        L, J = self.seg_len, self.J
+        L = self.seg_len
         cmds, q0, qd0, tau0, hist, base = [], [], [], [], [], []
         for s in segs:
             c = self.d_cmd[s.trial]

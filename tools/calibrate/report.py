@@ -67,7 +67,7 @@ def _fig_traces(extra, joint, path):
         ax.hist(r[m], bins, histtype="step", color="k", density=True, label="real")
         ax.hist(nom[key][..., joint][m], bins, histtype="step", color="r", density=True, label="nominal")
         ax.hist(cal[key][..., joint][m], bins, histtype="step", color="b", density=True, label="calibrated")
-        ax.set_title(f"distribution over all holdout segments", fontsize=9)
+        ax.set_title("distribution over all holdout segments", fontsize=9)
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
