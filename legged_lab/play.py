@@ -143,7 +143,8 @@ def play(cfg: RunCfg) -> dict:
             recorder.close()
         if video:
             video.close()
-    result = {"steps": cfg.steps, "mean_return": float(total_reward.mean()), "falls": falls}
+    result = {"steps": cfg.steps, "mean_return": float(total_reward.mean()), "falls": falls,
+              "final_joint_pos": env.joint_pos[0].tolist(), "final_joint_target": env.joint_pos_target[0].tolist()}
     print(f"played {cfg.steps} steps: mean return {result['mean_return']:.3f}, falls {falls}"
           + (f", video {cfg.video}" if cfg.video else "") + (f", recording {cfg.record}" if cfg.record else ""))
     return result

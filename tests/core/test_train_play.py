@@ -9,7 +9,9 @@ import torch
 
 from legged_lab.io.recording import read_recording
 from legged_lab.play import main as play_main
+from legged_lab.play import play
 from legged_lab.robots import get_robot
+from legged_lab.runner import load_run_cfg
 from legged_lab.train import main as train_main
 
 
@@ -52,9 +54,12 @@ def test_train_rejects_bad_override(capsys):
 
 def test_play_records_mcap_that_reads_back(tmp_path):
     out = tmp_path / "roll.mcap"
-    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", "policy=random", "steps=10",
-                      f"record={out}"]) == 0
+    result = play(load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2", "policy=random", "steps=10",
+                                f"record={out}"]))
     rec = read_recording(str(out))
+    # the same values the simulation had: last measured joint state and last driver command of world 0
+    assert np.array_equal(rec.joint_states.position[-1], np.array(result["final_joint_pos"], dtype=np.float32))
+    assert np.array_equal(rec.joint_commands.position[-1], np.array(result["final_joint_target"], dtype=np.float32))
     assert rec.robot == "go1" and rec.setup == "floating_base" and rec.control == "joint_pd"
     assert rec.joint_names[0] == "FR_hip_joint" and len(rec.joint_names) == 12
     # 10 policy steps x 5 physics steps of joint states, one command per policy step
