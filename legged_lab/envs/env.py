@@ -192,7 +192,7 @@ class LeggedEnv:
         self._reset_worlds(done)
         self.command.step(self.dt)
         self.events.apply("interval", self.all_worlds, self.dt)
-        self.update_state()
+        self.update_state(contacts=False)
         self.obs = self.observations.compute()
         extras = {"time_outs": self.terminations.time_outs.clone(), "log": self._logs()}
         return self.obs, reward, done, extras
@@ -201,8 +201,11 @@ class LeggedEnv:
         return self.obs
 
     # --- state -----------------------------------------------------------------------------------
-    def update_state(self) -> None:
-        """Robot state the terms read, from qpos/qvel and contacts: each (num_envs, ...)."""
+    def update_state(self, contacts: bool = True) -> None:
+        """Robot state the terms read, from qpos/qvel and contacts: each (num_envs, ...).
+
+        ``contacts=False`` refreshes only what qpos/qvel give (after a reset, before the
+        observations), since contact arrays are not recomputed until the next physics step."""
         qpos, qvel = self.sim.qpos, self.sim.qvel
         b, v = self.base_qpos_adr, self.base_qvel_adr
         self.base_pos_w = qpos[:, b : b + 3]
@@ -215,6 +218,8 @@ class LeggedEnv:
         self.joint_pos = qpos[:, self.joint_qpos_idx]
         self.joint_vel = qvel[:, self.joint_qvel_idx]
         self.joint_torque = self.actuator.tau
+        if not contacts:
+            return
         self.body_contact = self.sim.body_ground_contact(self.ground_geom_id, self.cfg.contact_threshold)
         self.feet_contact = self.body_contact[:, self.foot_body_ids]
         self.feet_pos_w = self.sim.xpos[:, self.foot_body_ids]
