@@ -90,7 +90,14 @@ class EnvCfg:
     """Physics steps per policy step."""
     episode_length_s: float = 20.0
     actions: ActionCfg = field(default_factory=ActionCfg)
-    commands: VelocityCommandCfg = field(default_factory=VelocityCommandCfg)
+    commands: Any = field(default_factory=VelocityCommandCfg)
+    """Settings handed to ``command_class``."""
+    command_class: Callable[..., Any] | None = None
+    """Factory ``(env, commands_cfg)`` of the env's command; None is ``VelocityCommand``. The
+    object keeps ``command`` (num_envs, k) and implements ``resample(mask)`` (called at each reset,
+    before the reset events, so that an event can start a world from what was sampled),
+    ``step(dt)`` (once per policy step, after resets) and ``ranges()`` (the policy.md entry).
+    Tasks keep their per-world state here: a reference clock, a jump command, a style code."""
     observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
     rewards: dict[str, RewardTermCfg] = field(default_factory=dict)
     terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)

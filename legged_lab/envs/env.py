@@ -121,7 +121,7 @@ class LeggedEnv:
         self.all_worlds = torch.ones(n, dtype=torch.bool, device=dev)
         self._reset_mask_wp = wp.from_torch(self.reset_buf, dtype=wp.bool)
 
-        self.command = VelocityCommand(self, cfg.commands)
+        self.command = (cfg.command_class or VelocityCommand)(self, cfg.commands)
         self.update_state()
         self.events = EventManager(self, cfg.events)
         self.rewards = RewardManager(self, cfg.rewards)
@@ -250,6 +250,7 @@ class LeggedEnv:
             mjw.reset_data(self.sim.model, self.sim.data, reset=self._reset_mask_wp)
         self.reset_qpos.copy_(self.default_qpos.expand_as(self.reset_qpos))
         self.reset_qvel.zero_()
+        self.command.resample(mask)
         self.events.apply("reset", mask)
         m = mask.unsqueeze(-1)
         self.sim.qpos.copy_(torch.where(m, self.reset_qpos, self.sim.qpos))
@@ -265,7 +266,6 @@ class LeggedEnv:
         self._episode_length_buf.masked_fill_(mask, 0)
         for value in self.rewards.episode_sums.values():
             value.masked_fill_(mask, 0.0)
-        self.command.resample(mask)
         self.sim.commit_fields()
 
     def reset(self) -> dict[str, torch.Tensor]:

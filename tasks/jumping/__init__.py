@@ -1,0 +1,1 @@
+"""Imitation of optimized jumps: jump-mini_cheetah, jump-go1."""

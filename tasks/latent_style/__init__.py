@@ -1,0 +1,1 @@
+"""Locomotion that tracks a latent style code: latent-style-go1."""
