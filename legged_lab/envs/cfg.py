@@ -108,5 +108,6 @@ class EnvCfg:
     """A geom counts as touching the ground below this signed distance, m."""
     capture_graph: bool = True
     """Replay the physics step as a captured Warp graph (CUDA and CPU)."""
-    capture_full_loop: bool = False
-    """On CUDA, capture the whole decimation loop (actuator torch ops too) as one CUDA graph."""
+    capture_step: bool = True
+    """On CUDA, also capture the rest of the step (actions, actuator law, terms, masked resets) as
+    CUDA graphs around the physics graph, after a few eager steps. Needs ``capture_graph``."""

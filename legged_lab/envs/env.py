@@ -8,6 +8,7 @@ value back to the host.
 
 from __future__ import annotations
 
+import logging
 import math
 
 import mujoco
@@ -28,6 +29,54 @@ from legged_lab.utils.math import quat_rotate_inverse
 _BLOWUP_SPEED = 1.0e3
 # Per-step decay of the running per-episode statistics that are logged.
 _EPISODE_STAT_DECAY = 0.99
+# Eager steps before the step is captured: kernels compile and the allocator warms up first.
+_CAPTURE_AFTER_STEPS = 3
+# Tensors that ``update_state`` recomputes from scratch every step; any other tensor attribute
+# must be updated in place, or a captured step would keep reading the tensor of the capture.
+_DERIVED_STATE = ("base_pos_w", "base_quat_w", "base_lin_vel_w", "base_lin_vel_b", "base_ang_vel_b",
+                  "projected_gravity_b", "joint_pos", "joint_vel", "joint_torque", "body_contact", "feet_contact",
+                  "feet_pos_w")
+
+log = logging.getLogger(__name__)
+
+
+def _tensor_attributes(env) -> dict[str, torch.Tensor]:
+    """{"name" or "owner.name": tensor} over the env and the objects that keep its state."""
+    found = {}
+    owners = {"": env, "command.": env.command, "actuator.": env.actuator, "actuator.delay.": env.actuator.delay,
+              "rewards.": env.rewards, "terminations.": env.terminations, "events.": env.events}
+    for prefix, owner in owners.items():
+        for k, v in vars(owner).items():
+            if isinstance(v, torch.Tensor):
+                found[prefix + k] = v
+            elif isinstance(v, dict):
+                found.update({f"{prefix}{k}[{kk}]": vv for kk, vv in v.items() if isinstance(vv, torch.Tensor)})
+    found.pop("terminations.term_dones", None)
+    return {k: v for k, v in found.items() if not k.startswith("terminations.term_dones[")}
+
+
+class _StepGraph:
+    """The env step as CUDA graphs: ``pre``, ``decimation`` x (``actuator``, physics), ``post``."""
+
+    def __init__(self, env: LeggedEnv):
+        self.env = env
+        stream = torch.cuda.current_stream(env.device)  # Warp's stream (see Simulation)
+        pool = torch.cuda.graph_pool_handle()
+        self.graphs = []
+        for fn in (env._pre_physics, env._actuator_substep, env._post_physics):
+            graph = torch.cuda.CUDAGraph()
+            # Warp launches inside (the masked reset_data, set_const) join the capture on this stream.
+            with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
+                fn()
+            self.graphs.append(graph)
+
+    def replay(self) -> None:
+        pre, actuator, post = self.graphs
+        pre.replay()
+        for _ in range(self.env.decimation):
+            actuator.replay()
+            self.env.sim.physics_step()
+        post.replay()
 
 
 class LeggedEnv:
@@ -131,12 +180,22 @@ class LeggedEnv:
 
         self.events.apply("startup", self.all_worlds)
         self.sim.commit_fields()
-        self._decimation_step = (self.sim.capture(self._decimation, full=cfg.capture_full_loop)
-                                 if cfg.capture_graph else self._decimation)
+        if cfg.capture_graph:
+            self.sim.capture_physics()
         self._reset_worlds(self.all_worlds)
         self.update_state()
         self.observations = ObservationManager(self, cfg.observations)
         self.obs = self.observations.compute()
+        """{group: (num_envs, dim)}, overwritten in place by every step."""
+        self.reward_buf = torch.zeros(n, device=dev)
+        self.done_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._actions_in = torch.zeros(n, j, device=dev)
+        self._log_keys = list(self._logs())
+        self._log_buf = torch.zeros(len(self._log_keys), device=dev)
+        self._step_graph = None
+        self._graph_attrs: dict[str, torch.Tensor] = {}
+        self._eager_steps = 0
+        self._capture_wanted = cfg.capture_graph and cfg.capture_step and self.device.type == "cuda"
 
     # --- rsl-rl-facing attributes --------------------------------------------------------------
     @property
@@ -152,31 +211,48 @@ class LeggedEnv:
         return self.num_joints
 
     # --- the step ---------------------------------------------------------------------------------
-    def _decimation(self) -> None:
-        q_idx, v_idx = self.joint_qpos_idx, self.joint_qvel_idx
-        for _ in range(self.decimation):
-            tau = self.actuator.compute(self.sim.qpos[:, q_idx], self.sim.qvel[:, v_idx])
-            self.sim.ctrl.copy_(tau)
-            self.sim.physics_step()
-
     def step(self, actions: torch.Tensor):
         """Advance every world by one policy step.
 
         ``actions`` (num_envs, num_joints). Returns ``(obs, reward, done, extras)`` with obs a dict
         of groups, reward (num_envs,), done (num_envs,) bool, and extras holding ``time_outs``
-        and ``log``.
+        and ``log``; all are fresh tensors (the env's own buffers are overwritten next step).
         """
+        with torch.inference_mode():
+            self._actions_in.copy_(actions)
+            if self._step_graph is not None:
+                self._step_graph.replay()
+            else:
+                self._step_body()
+                self._eager_steps += 1
+                if self._capture_wanted and self._eager_steps == _CAPTURE_AFTER_STEPS:
+                    self._step_graph = self._capture_step()
+        return self._outputs()
+
+    def _step_body(self) -> None:
+        """The whole step over the env's own buffers, so that it can be captured and replayed."""
+        self._pre_physics()
+        for _ in range(self.decimation):
+            self._actuator_substep()
+            self.sim.physics_step()
+        self._post_physics()
+
+    def _pre_physics(self) -> None:
         self.last_actions.copy_(self.actions)
-        self.actions.copy_(actions.clamp(-self.cfg.actions.clip, self.cfg.actions.clip))
+        self.actions.copy_(self._actions_in.clamp(-self.cfg.actions.clip, self.cfg.actions.clip))
         torch.nan_to_num_(self.actions, nan=0.0, posinf=0.0, neginf=0.0)
-        self.joint_pos_target = self.default_joint_pos + self.action_scale * self.actions
+        self.joint_pos_target.copy_(self.default_joint_pos + self.action_scale * self.actions)
         self.actuator.set_command(self.joint_pos_target, tau_ff=None)
         self.last_joint_vel.copy_(self.sim.qvel[:, self.joint_qvel_idx])
 
-        self._decimation_step()
+    def _actuator_substep(self) -> None:
+        """The actuator law at the physics rate: torque from the joint state into ``ctrl``."""
+        tau = self.actuator.compute(self.sim.qpos[:, self.joint_qpos_idx], self.sim.qvel[:, self.joint_qvel_idx])
+        self.sim.ctrl.copy_(tau)
 
+    def _post_physics(self) -> None:
         nonfinite = self._nonfinite_worlds()
-        self._overflowed = self.sim.overflowed()
+        self._overflowed.copy_(self.sim.overflowed())
         self.overflow_count += self._overflowed.sum()
         self.update_state()
         self._update_feet_timers()
@@ -184,21 +260,72 @@ class LeggedEnv:
         done = self.terminations.compute() | nonfinite
         self.terminations.terminated |= nonfinite
         reward = self.rewards.compute(self.dt)
-        reward = torch.where(nonfinite, torch.zeros_like(reward), torch.nan_to_num(reward))
+        self.reward_buf.copy_(torch.where(nonfinite, torch.zeros_like(reward), torch.nan_to_num(reward)))
         self.nonfinite_count += nonfinite.sum()
-
-        self.reset_buf.copy_(done)
+        self.done_buf.copy_(done)
         self._log_episodes(done)
         self._reset_worlds(done)
         self.command.step(self.dt)
         self.events.apply("interval", self.all_worlds, self.dt)
         self.update_state(contacts=False)
-        self.obs = self.observations.compute()
-        extras = {"time_outs": self.terminations.time_outs.clone(), "log": self._logs()}
-        return self.obs, reward, done, extras
+        self._write_obs(self.observations.compute())
+        self._write_logs()
+
+    def _outputs(self):
+        obs = {k: v.clone() for k, v in self.obs.items()}
+        logs = self._log_buf.clone()
+        extras = {"time_outs": self.terminations.time_outs.clone(),
+                  "log": {k: logs[i] for i, k in enumerate(self._log_keys)}}
+        return obs, self.reward_buf.clone(), self.done_buf.clone(), extras
+
+    def _write_obs(self, obs: dict[str, torch.Tensor]) -> None:
+        for k, v in obs.items():
+            self.obs[k].copy_(v)
+
+    # --- CUDA graph capture of the step ------------------------------------------------------------
+    def _capture_step(self):
+        """Record the step as CUDA graphs around the physics graph; None (eager) if that fails.
+
+        MuJoCo Warp's solver loop is a conditional graph node, which a torch capture cannot
+        contain (Warp pauses and resumes the capture around it). So the torch work is captured in
+        three graphs (before the loop, one actuator substep, after the loop) that are replayed in
+        order with the Warp physics graph between them, all on one stream: one step costs
+        ``2 + 2 * decimation`` graph launches and no host work that grows with the terms.
+        """
+        before = _tensor_attributes(self)
+        try:
+            step = _StepGraph(self)
+        except Exception as e:  # keep training (slower) rather than die on a driver/runtime quirk
+            log.warning("CUDA graph capture of the env step failed (%s: %s); stepping eagerly", type(e).__name__, e)
+            torch.cuda.synchronize(self.device)
+            return None
+        reassigned = sorted(k for k, v in _tensor_attributes(self).items()
+                            if k in before and before[k] is not v and k.split(".")[-1] not in self._derived_names())
+        if reassigned:
+            log.warning("the step reassigns state tensors %s instead of updating them in place, so a captured "
+                        "step would not carry them over; stepping eagerly (write them with copy_ or [:] =)",
+                        reassigned)
+            return None
+        step.replay()  # capture records without running: this call's step runs now
+        self._graph_attrs = {k: getattr(self, k) for k in _DERIVED_STATE}
+        return step
+
+    def _derived_names(self) -> set[str]:
+        return set(_DERIVED_STATE) | set(getattr(self.command, "derived_attributes", ()))
+
+    def _restore_graph_attrs(self) -> None:
+        """After eager work on a captured env, point the derived-state names back at the graph's
+        tensors (holding the eager values) so that readers see what each replay writes."""
+        if self._step_graph is None:
+            return
+        for name, tensor in self._graph_attrs.items():
+            value = getattr(self, name)
+            if value is not tensor:
+                tensor.copy_(value)
+                setattr(self, name, tensor)
 
     def get_observations(self) -> dict[str, torch.Tensor]:
-        return self.obs
+        return {k: v.clone() for k, v in self.obs.items()}
 
     # --- state -----------------------------------------------------------------------------------
     def update_state(self, contacts: bool = True) -> None:
@@ -227,11 +354,11 @@ class LeggedEnv:
     def _update_feet_timers(self) -> None:
         """Air and contact time of each foot, (num_envs, num_feet) s; once per policy step."""
         contact = self.feet_contact
-        self.feet_first_contact = (self.feet_air_time > 0) & contact
-        self.last_feet_air_time = torch.where(self.feet_first_contact, self.feet_air_time, self.last_feet_air_time)
-        self.feet_air_time = torch.where(contact, torch.zeros_like(self.feet_air_time), self.feet_air_time + self.dt)
-        self.feet_contact_time = torch.where(contact, self.feet_contact_time + self.dt,
-                                             torch.zeros_like(self.feet_contact_time))
+        self.feet_first_contact.copy_((self.feet_air_time > 0) & contact)
+        self.last_feet_air_time.copy_(torch.where(self.feet_first_contact, self.feet_air_time, self.last_feet_air_time))
+        self.feet_air_time.copy_(torch.where(contact, torch.zeros_like(self.feet_air_time), self.feet_air_time + self.dt))
+        self.feet_contact_time.copy_(torch.where(contact, self.feet_contact_time + self.dt,
+                                                 torch.zeros_like(self.feet_contact_time)))
 
     def _nonfinite_worlds(self) -> torch.Tensor:
         """(num_envs,) bool: worlds whose state went NaN/inf or blew up; they are reset this step."""
@@ -257,7 +384,7 @@ class LeggedEnv:
         self.sim.qvel.copy_(torch.where(m, self.reset_qvel, self.sim.qvel))
         self.actions.masked_fill_(m, 0.0)
         self.last_actions.masked_fill_(m, 0.0)
-        self.joint_pos_target = torch.where(m, self.reset_qpos[:, self.joint_qpos_idx], self.joint_pos_target)
+        self.joint_pos_target.copy_(torch.where(m, self.reset_qpos[:, self.joint_qpos_idx], self.joint_pos_target))
         self.actuator.set_command(self.joint_pos_target)
         self.actuator.reset(mask)
         self.last_joint_vel.copy_(torch.where(m, self.reset_qvel[:, self.joint_qvel_idx], self.last_joint_vel))
@@ -269,10 +396,12 @@ class LeggedEnv:
         self.sim.commit_fields()
 
     def reset(self) -> dict[str, torch.Tensor]:
-        self._reset_worlds(self.all_worlds)
-        self.update_state()
-        self.obs = self.observations.compute()
-        return self.obs
+        with torch.inference_mode():
+            self._reset_worlds(self.all_worlds)
+            self.update_state()
+            self._write_obs(self.observations.compute())
+            self._restore_graph_attrs()
+        return {k: v.clone() for k, v in self.obs.items()}
 
     # --- logging ---------------------------------------------------------------------------------
     def _log_episodes(self, done: torch.Tensor) -> None:
@@ -289,6 +418,10 @@ class LeggedEnv:
             stat[0] += total
             stat[1] += count
 
+    def _write_logs(self) -> None:
+        """All logged scalars in one buffer, so handing them out costs one copy."""
+        self._log_buf.copy_(torch.stack(list(self._logs().values())))
+
     def _logs(self) -> dict[str, torch.Tensor]:
         logs = {}
         for k, (total, count) in self._episode_stats.items():
@@ -301,7 +434,7 @@ class LeggedEnv:
         self._lin_err_window[1] += 1.0
         logs["Metrics/lin_vel_error_mps"] = lin_err
         logs["Metrics/ang_vel_error_radps"] = (cmd[:, 2] - self.base_ang_vel_b[:, 2]).abs().mean()
-        logs["Health/nonfinite_resets"] = self.nonfinite_count.clone()
+        logs["Health/nonfinite_resets"] = self.nonfinite_count.float()
         logs["Health/overflow_worlds"] = self._overflowed.float().sum()
         return logs
 

@@ -9,15 +9,11 @@ when named in ``batched_fields``, and become (num_worlds, ...) views in ``sim.mo
 from __future__ import annotations
 
 import contextlib
-import logging
-from collections.abc import Callable
 
 import mujoco
 import mujoco_warp as mjw
 import torch
 import warp as wp
-
-log = logging.getLogger(__name__)
 
 # Module-load timing lines would drown the training log.
 wp.config.log_level = wp.LOG_WARNING
@@ -115,47 +111,6 @@ class Simulation:
         """Recompute positions, velocities and contacts from qpos/qvel (after a reset)."""
         with self._scope():
             mjw.forward(self.model, self.data)
-
-    def capture(self, fn: Callable[[], None], full: bool = False) -> Callable[[], None]:
-        """A replayable version of ``fn``, whose body mixes torch ops and ``physics_step``.
-
-        With ``full`` on CUDA the whole of ``fn`` (torch kernels and Warp launches on one stream)
-        becomes one CUDA graph. Otherwise, and always on CPU, where torch cannot be captured,
-        ``fn`` runs eagerly and only its physics steps replay a Warp graph. (MuJoCo Warp's
-        solver loop uses conditional graph nodes, which an external torch capture invalidates
-        on CUDA 13 / torch 2.11, so full capture is opt-in until that is solved.)
-        """
-        if self.device.type != "cuda" or not full:
-            if self._step_graph is None:
-                self.capture_physics()
-            return fn
-        try:
-            return self._capture_cuda(fn)
-        except Exception as e:  # keep training (slower) rather than die on a driver/runtime quirk
-            log.warning("CUDA graph capture of the decimation loop failed (%s); capturing physics only", e)
-            torch.cuda.synchronize(self.device)
-            self.capture_physics()
-            return fn
-
-    def _capture_cuda(self, fn: Callable[[], None]) -> Callable[[], None]:
-        # Run once eagerly so Warp compiles and torch allocates what fn needs outside the capture.
-        stream = torch.cuda.Stream(self.device)
-        stream.wait_stream(torch.cuda.current_stream(self.device))
-        with torch.cuda.stream(stream):
-            fn()
-        torch.cuda.current_stream(self.device).wait_stream(stream)
-        graph = torch.cuda.CUDAGraph()
-        with torch.cuda.graph(graph):
-            wp_stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
-            with wp.ScopedDevice(self.wp_device), wp.ScopedStream(wp_stream):
-                wp.capture_begin(stream=wp_stream, external=True)
-                try:
-                    saved, self._step_graph = self._step_graph, None
-                    fn()
-                finally:
-                    self._step_graph = saved
-                    wp.capture_end(stream=wp_stream)
-        return graph.replay
 
     # -- per-world fields ---------------------------------------------------------------------
     def field(self, name: str) -> torch.Tensor:

@@ -72,8 +72,9 @@ def test_play_records_mcap_that_reads_back(tmp_path):
     assert np.isclose(rec.joint_states.time[1] - rec.joint_states.time[0], 0.004)
     assert rec.imu is not None and rec.base_pose is not None
     assert np.allclose(np.linalg.norm(rec.imu.orientation, axis=1), 1.0, atol=1e-6)
-    # gravity seen by the accelerometer at rest ~ +9.81 along body z at the start
-    assert 5.0 < rec.imu.linear_acceleration[0, 2] < 15.0
+    # Specific force along body z averaged over the 0.2 s recorded is g plus the base's vertical
+    # velocity change over 0.2 s (the start state's vertical speed is at most 0.5 m/s).
+    assert 5.0 < rec.imu.linear_acceleration[:, 2].mean() < 15.0
     # exists -> not overwritten
     assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", "policy=zero", "steps=2",
                       f"record={out}"]) == 2
