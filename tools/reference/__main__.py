@@ -6,7 +6,8 @@ dataset (PATH.npz + PATH.json) and prints the baseline report (JSON on stdout).
 Keys: robot (go1 | mini_cheetah), gait (trot | pace | bound | stand), duration (s), out (path
 without suffix; default out/reference/ROBOT_GAIT_seedN), seed, hold and ramp (s, command
 schedule), command=vx,vy,wz (a fixed command instead of the sweep), vx / vy / yaw_rate = lo,hi
-(command ranges), period and duty (gait), horizon and mpc_dt (MPC), quiet (no progress bar).
+(command ranges), period and duty (gait), horizon and mpc_dt (MPC), quiet (no progress bar),
+precision (64 | 32: float bits in the file; 32 halves it, 64 replays bitwise).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ def parse(argv: list[str]) -> dict[str, str]:
 
 
 KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "vx", "vy", "yaw_rate", "period", "duty",
-        "horizon", "mpc_dt", "quiet"}
+        "horizon", "mpc_dt", "quiet", "precision"}
 
 
 def pair(s: str) -> tuple[float, ...]:
@@ -113,7 +114,10 @@ def run(argv=None) -> int:
         "baseline": report,
         "solver": "OSQP (condensed QP)",
     }
-    npz, meta_path = dataset.save(out, log, meta)
+    precision = args.get("precision", "64")
+    if precision not in ("64", "32"):
+        raise ValueError(f"precision: expected 64 or 32, got {precision!r}")
+    npz, meta_path = dataset.save(out, log, meta, float_dtype=f"float{precision}")
     print(json.dumps(report, indent=2))
     print(f"wrote {npz} and {meta_path}", file=sys.stderr)
     return 0

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .rollout import FIELDS
+from .fields import FIELDS
 
 FORMAT_VERSION = 1
 
@@ -27,7 +27,12 @@ def paths(path: str | Path) -> tuple[Path, Path]:
     return p.with_suffix(".npz"), p.with_suffix(".json")
 
 
-def save(path: str | Path, log: dict[str, np.ndarray], metadata: dict) -> tuple[Path, Path]:
+def save(path: str | Path, log: dict[str, np.ndarray], metadata: dict, float_dtype: str = "float64") -> tuple[Path, Path]:
+    """Write ``PATH.npz`` + ``PATH.json``. ``float_dtype="float32"`` halves the file (the loader
+    serves float32 anyway); the default float64 keeps the bitwise replay of the logged torques."""
+    if float_dtype not in ("float64", "float32"):
+        raise ValueError(f"dataset.save: float_dtype must be 'float64' or 'float32', got {float_dtype!r}")
+    log = {k: v.astype(float_dtype) if np.issubdtype(v.dtype, np.floating) else v for k, v in log.items()}
     npz, meta_path = paths(path)
     npz.parent.mkdir(parents=True, exist_ok=True)
     missing = set(FIELDS) - set(log)

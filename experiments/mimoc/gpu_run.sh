@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# MIMOC on one GPU, in one call of at most 540 s wall: three trainings side by side, 4096 envs each:
+#   go1            mimoc-go1            (all tracking terms)
+#   go1_no_torque  mimoc-go1-no_torque  (ablation: no torque term)
+#   mini_cheetah   mimoc-mini_cheetah
+# Each stops at a shared deadline (BUDGET_S after the start, less a reserve for its evaluation and
+# saving) or at ITERATIONS; every file lands flat in $OUT (see experiments/mimoc/train.py).
+# Local check: OUT=/tmp/t SMOKE=1 bash experiments/mimoc/gpu_run.sh
+set -euo pipefail
+: "${OUT:?set OUT to the output folder}"
+mkdir -p "$OUT"
+SMOKE=${SMOKE:-0}
+BUDGET_S=${BUDGET_S:-515}
+if [ "$SMOKE" = "1" ]; then
+  DEVICE=cpu; NUM_ENVS=8; ITERATIONS=2; EVAL_STEPS=10; SNAP=1; BUDGET_S=${BUDGET_S_SMOKE:-600}; RESERVE=5
+else
+  DEVICE=cuda; NUM_ENVS=4096; ITERATIONS=${ITERATIONS:-1500}; EVAL_STEPS=200; SNAP=10; RESERVE=${RESERVE:-45}
+  export MUJOCO_GL=${MUJOCO_GL:-glfw}  # the GPU image has no EGL
+fi
+START=$(date +%s)
+DEADLINE=$((START + BUDGET_S))
+PY=${PYTHON:-python3}
+{ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv 2>/dev/null || echo "no nvidia-smi"; } > "$OUT/gpu_info.txt"
+git rev-parse HEAD > "$OUT/commit.txt" 2>/dev/null || true
+
+run() {  # tag task
+  $PY experiments/mimoc/train.py --task "$2" --tag "$1" --out "$OUT" --device $DEVICE --num-envs $NUM_ENVS \
+    --iterations $ITERATIONS --deadline $DEADLINE --reserve $RESERVE --snapshot-every $SNAP --eval-steps $EVAL_STEPS \
+    --seed 1 > "$OUT/$1_log.txt" 2>&1
+}
+pids=()
+run go1 mimoc-go1 & pids+=($!)
+run go1_no_torque mimoc-go1-no_torque & pids+=($!)
+run mini_cheetah mimoc-mini_cheetah & pids+=($!)
+status=0
+for i in "${!pids[@]}"; do
+  wait "${pids[$i]}" || { echo "run $i failed (exit $?)"; status=1; }
+done
+for t in go1 go1_no_torque mini_cheetah; do
+  echo "== $t"; grep -E "built in|^\{|Error|error" "$OUT/${t}_log.txt" | tail -5 || true
+done
+echo "total wall $(( $(date +%s) - START )) s"
+exit $status
