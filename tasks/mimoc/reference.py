@@ -293,48 +293,51 @@ class ReferenceCommand:
         self.offset_xy = torch.zeros(n, 2, device=dev)
         self.command = torch.zeros(n, 3, device=dev)
         self.phase = torch.zeros(n, device=dev)
+        self.row = torch.zeros(n, dtype=torch.long, device=dev)
+        self.frame = torch.zeros(n, m.frames.shape[1], device=dev)
+        self.target = torch.zeros_like(self.frame)
         self._n_valid = int(m.valid_starts.shape[0])
         self.feet = FootPoints(env)
         # Squared-error sums of the velocity tracking since the last read (command and reference).
-        self._metric = torch.zeros(4, device=dev)
+        self._metric = torch.zeros(3, device=dev)
         self._gather()
 
-    # --- the clock ----------------------------------------------------------------------------------
+    # --- the clock (every state tensor is written in place: the env step is graph-captured) ------------
     def _gather(self) -> None:
         m = self.motion
-        row = self.start + self.k
-        self.row = torch.minimum(row, m.segment_last[self.start])
-        self.frame = m.frames[self.row]
-        nxt = torch.minimum(self.row + 1, m.segment_last[self.start])
-        self.target = m.frames[nxt]
-        self.command = m.view(self.frame, "command")
-        self.phase = m.view(self.frame, "phase")
+        last = m.segment_last[self.start]
+        self.row.copy_(torch.minimum(self.start + self.k, last))
+        self.frame.copy_(m.frames[self.row])
+        self.target.copy_(m.frames[torch.minimum(self.row + 1, last)])
+        self.command.copy_(m.view(self.frame, "command"))
+        self.phase.copy_(m.view(self.frame, "phase"))
 
     def resample(self, mask: torch.Tensor) -> None:
         """New reference start frames and episode lengths for the worlds in ``mask`` (num_envs,)."""
         m, n, dev = self.motion, self.env.num_envs, self.env.device
         pick = (torch.rand(n, device=dev) * self._n_valid).long().clamp_max(self._n_valid - 1)
-        start = m.valid_starts[pick]
-        self.start = torch.where(mask, start, self.start)
-        self.k = torch.where(mask, torch.zeros_like(self.k), self.k)
+        self.start.copy_(torch.where(mask, m.valid_starts[pick], self.start))
+        self.k.masked_fill_(mask, 0)
         length = self.len_lo + (torch.rand(n, device=dev) * (self.len_hi - self.len_lo + 1)).long()
-        self.length = torch.where(mask, length.clamp_max(self.len_hi), self.length)
+        self.length.copy_(torch.where(mask, length.clamp_max(self.len_hi), self.length))
         base = m.field(self.start, "base_pos")[:, :2]
-        self.offset_xy = torch.where(mask.unsqueeze(-1), -base, self.offset_xy)
+        self.offset_xy.copy_(torch.where(mask.unsqueeze(-1), -base, self.offset_xy))
         self._gather()
 
     def step(self, dt: float) -> None:
         """Advance the reference of every world not reset in this env step by one frame."""
         env = self.env
         fresh = env.episode_length_buf == 0
-        self.k = torch.where(fresh, torch.zeros_like(self.k), self.k + 1)
+        self.k.copy_(torch.where(fresh, torch.zeros_like(self.k), self.k + 1))
         self._gather()
         # Metric: velocity error of the state that the next step starts from.
         keep = (self.k >= self.settle_steps).float()
         v = env.base_lin_vel_b[:, :2]
         err_cmd = (v - self.command[:, :2]).square().sum(-1)
         err_ref = (v - self.motion.view(self.frame, "base_lin_vel_b")[:, :2]).square().sum(-1)
-        self._metric += torch.stack([(err_cmd * keep).sum(), (err_ref * keep).sum(), keep.sum(), keep.new_zeros(())])
+        self._metric[0] += (err_cmd * keep).sum()
+        self._metric[1] += (err_ref * keep).sum()
+        self._metric[2] += keep.sum()
 
     def read_metric(self) -> dict[str, torch.Tensor]:
         """RMS planar-velocity errors (m/s) since the last call, against the command and the
