@@ -211,3 +211,17 @@ def test_train_smoke(tmp_path):
     summary = json.loads((run / "summary.json").read_text())
     assert summary["iterations"] == 2
     assert (run / "policy.onnx").is_file() and any(run.glob("model_*.pt"))
+
+
+def test_step_updates_state_in_place(env):
+    """The env step is replayed as a CUDA graph on GPU: the reference clock must not rebind tensors."""
+    from legged_lab.envs.env import _tensor_attributes
+
+    env.step(torch.zeros(N, env.num_actions))
+    before = _tensor_attributes(env)
+    for _ in range(2):
+        env.step(torch.zeros(N, env.num_actions))
+    after = _tensor_attributes(env)
+    rebound = sorted(k for k, v in after.items() if k in before and before[k] is not v
+                     and k.split(".")[-1] not in env._derived_names())
+    assert rebound == []
