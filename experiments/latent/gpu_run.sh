@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# latent-style-go1 on one GPU: train (time-limited), then score every gait with the contact classifier.
+#   OUT=/path bash experiments/latent/gpu_run.sh            # the GPU run (~400 s wall, shares the GPU)
+#   OUT=/tmp/t SMOKE=1 bash experiments/latent/gpu_run.sh   # CPU smoke test of the same commands
+# Needs experiments/latent/style_go1.pt (committed; written by experiments/latent/run_models.py).
+# Writes FLAT into $OUT: latent_style_go1.pt (checkpoint), policy.onnx, summary.json, config.yaml,
+# train.log, policy_eval.json (gait_recognition_rate/<gait>, vel_error_mps, ...), eval.log, timing.json.
+set -euo pipefail
+: "${OUT:?set OUT to the output folder}"
+mkdir -p "$OUT"
+PY=${PYTHON:-python3}
+if [[ "${SMOKE:-0}" == "1" ]]; then
+  DEV=cpu; ENVS=8; ITERS=2; LIMIT=120; EVAL_ENVS=6; EVAL_STEPS=160; SETTLE=0.5
+else
+  # 4096 worlds as velocity-go1 (300 iterations took 242 s alone on an H100); 300 s of training
+  # leaves room for start-up and the evaluation inside 420 s while another job shares the GPU.
+  DEV=cuda; ENVS=${ENVS:-4096}; ITERS=${ITERS:-1500}; LIMIT=${LIMIT:-300}; EVAL_ENVS=768; EVAL_STEPS=500; SETTLE=2.0
+fi
+LOGS=$(mktemp -d /tmp/latent_style_logs.XXXX)
+T0=$(date +%s)
+$PY -m legged_lab.train task=latent-style-go1 device=$DEV seed=0 env.num_envs=$ENVS agent.max_iterations=$ITERS \
+    time_limit_s=$LIMIT eval_steps=0 log_root="$LOGS" run_name=gpu 2>&1 | tee "$OUT/train.log"
+T1=$(date +%s)
+RUN=$(ls -d "$LOGS"/latent-style-go1/*/ | head -n 1)
+CKPT=$(ls "$RUN"model_*.pt | sed 's/.*model_\([0-9]*\)\.pt/\1 &/' | sort -n | tail -n 1 | cut -d' ' -f2)
+cp "$CKPT" "$OUT/latent_style_go1.pt"
+cp "$RUN"summary.json "$RUN"config.yaml "$OUT/"
+[[ -f "$RUN"policy.onnx ]] && cp "$RUN"policy.onnx "$OUT/"
+$PY experiments/latent/eval_policy.py --checkpoint "$OUT/latent_style_go1.pt" --out "$OUT/policy_eval.json" \
+    --num-envs $EVAL_ENVS --steps $EVAL_STEPS --settle $SETTLE --device $DEV 2>&1 | tee "$OUT/eval.log"
+T2=$(date +%s)
+echo "{\"train_wall_s\": $((T1 - T0)), \"eval_wall_s\": $((T2 - T1)), \"total_wall_s\": $((T2 - T0)), \"checkpoint\": \"$(basename "$CKPT")\"}" > "$OUT/timing.json"
+cat "$OUT/timing.json"

@@ -1,0 +1,159 @@
+"""Latent motion models on the MIMOC go1 multi-gait data: train all four types, evaluate, export the style model.
+
+    python experiments/latent/make_data.py && python experiments/latent/make_data.py --seed 1 --duration 30 --split test
+    python experiments/latent/run_models.py [--steps 4000] [--out logs/latent/mimoc] [--device cpu]
+
+Trains ``ae``, ``vae``, ``vqvae`` and ``cvae_prior`` (categorical VAE + co-trained prior, the prior seeing
+m_0 and the velocity command) on ``data/train`` with ``tools.latent.train`` (same settings for all:
+window T = 24 steps = 0.48 s at 50 Hz, features measurable in the env), evaluates each on the held-out
+``data/test`` set (another seed of the generator: other command sweeps) with ``tools.latent.evaluate``,
+fits the foot-contact gait classifier on the train data and scores it on the test data, and writes
+
+- ``results.json`` (``models`` per type: recon_mse, perplexity, dead_codes, nmi, ari, ...; ``planner``:
+  best-of-K vs K=1; ``gait_classifier``; ``policy`` is filled in by ``process_gpu.py``),
+- ``plots/<model>_*.png`` (latent clusters, reconstruction, losses; decoded plans for cvae_prior),
+- ``style_go1.pt`` (the cvae_prior packed with normalization, gait code libraries and the classifier:
+  what ``latent-style-go1`` loads) and ``gait_classifier.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+HERE = Path(__file__).resolve().parent
+FEATURES = "joint_pos,joint_vel,base_ang_vel_b,projected_gravity,base_height,foot_contact"
+COMMON = {"features": FEATURES, "window": 24, "val_frac": 0.2, "hidden": 256, "layers": 2, "batch_size": 256,
+          "lr": 1e-3, "progress": False, "val_every": 500, "log_every": 50}
+MODELS = {
+    "ae": {"latent_dim": 16},
+    "vae": {"latent_dim": 16, "beta": 1e-2, "beta_anneal_steps": 1000},
+    "vqvae": {"n_tokens": 2, "code_dim": 16, "n_embed": 64},
+    "cvae_prior": {"n_codes": 4, "n_classes": 8, "command_key": "command", "tau_anneal_steps": 2000},
+}
+CLASSIFIER_WINDOW = 50  # steps = 1 s at 50 Hz: three or more cycles of every gait
+
+
+def contact_windows(paths, T: int) -> dict[str, torch.Tensor]:
+    """{gait: (N, T, 4) foot contacts} of every T-step window (stride T/4) inside one data piece."""
+    out: dict[str, list] = {}
+    for p in sorted(Path(paths).glob("*.npz")):
+        with np.load(p) as z:
+            c, ep, g = z["foot_contact"], z["episode"], str(z["gait"])
+        for e in np.unique(ep):
+            ce = c[ep == e]
+            for s in range(0, len(ce) - T + 1, T // 4):
+                out.setdefault(g, []).append(ce[s : s + T])
+    return {g: torch.as_tensor(np.stack(v)) for g, v in out.items()}
+
+
+@torch.no_grad()
+def style_reward_oracle(style_file, data_dir, draws: int = 32) -> dict:
+    """What the task's style reward would pay motion that is exactly the held-out data: for windows of
+    gait g and codes drawn from gait h's library, the mean of ``tasks.latent_style.mdp.style_agreement``'s
+    value (encoder probability of the commanded class, averaged over slots). A usable style reward
+    pays g == h clearly more than g != h. Returns {"g/h": value}."""
+    from tools.latent.data import load_episodes
+    from tools.latent.style import StyleModel
+
+    m = StyleModel.load(style_file)
+    norm_names = ",".join(m.feature_names)
+    out = {}
+    gen = torch.Generator().manual_seed(0)
+    for g in m.gait_names:
+        eps = load_episodes(str(Path(data_dir) / f"go1_{g}.npz"), norm_names, None, None)
+        x = torch.cat([torch.as_tensor(f) for f in eps.feats])
+        starts = torch.cat([torch.arange(0, len(f) - m.T + 1) + o for f, o in
+                            zip(eps.feats, np.cumsum([0] + [len(f) for f in eps.feats[:-1]]))])
+        win = x[starts[:, None] + torch.arange(m.T)]
+        probs = torch.softmax(m.encode_logits(win), -1)  # (N, n_codes, n_classes)
+        for h in m.gait_names:
+            vals = [(probs * m.sample_library(torch.full((len(win),), m.gait_index(h)), gen)).sum(-1).mean().item()
+                    for _ in range(draws // 8)]
+            out[f"{g}/{h}"] = float(np.mean(vals))
+    return out
+
+
+def main(argv=None) -> int:
+    a = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    a.add_argument("--steps", type=int, default=4000)
+    a.add_argument("--out", default="logs/latent/mimoc")
+    a.add_argument("--device", default="cpu")
+    a.add_argument("--threads", type=int, default=1)
+    a.add_argument("--seed", type=int, default=0)
+    a.add_argument("--models", default=",".join(MODELS))
+    a.add_argument("--K", type=int, default=16)
+    args = a.parse_args(argv)
+    sys.path.insert(0, str(HERE.parents[1]))
+    from tools.latent.evaluate import evaluate
+    from tools.latent.gait_classifier import GaitClassifier
+    from tools.latent.style import export_style
+    from tools.latent.train import train
+
+    train_dir, test_dir = HERE / "data" / "train", HERE / "data" / "test"
+    for d in (train_dir, test_dir):
+        if not any(d.glob("*.npz")):
+            raise SystemExit(f"{d}: no data; run experiments/latent/make_data.py first (see this file's docstring)")
+    out = Path(args.out)
+    plots = HERE / "plots"
+    plots.mkdir(exist_ok=True)
+    results_path = HERE / "results.json"
+    results: dict = {"models": {}}
+    log = lambda m: print(f"[run_models {time.strftime('%H:%M:%S')}] {m}", file=sys.stderr, flush=True)
+
+    # Gait classifier on foot contacts: fit on train windows, scored on held-out test windows.
+    dt = 0.02
+    clf = GaitClassifier.fit(contact_windows(train_dir, CLASSIFIER_WINDOW), dt)
+    test_w = contact_windows(test_dir, CLASSIFIER_WINDOW)
+    acc = {g: float((clf.predict(w) == clf.names.index(g)).float().mean()) for g, w in test_w.items()}
+    clf.save(HERE / "gait_classifier.json")
+    results["gait_classifier"] = {"window_s": CLASSIFIER_WINDOW * dt, "test_window_accuracy": acc,
+                                  "centroids": dict(zip(clf.names, clf.centroids.tolist())),
+                                  "features": list(clf.to_dict()["features"])}
+    log(f"gait classifier test accuracy per gait: {acc}")
+
+    for name in args.models.split(","):
+        ckpt = out / name
+        t0 = time.time()
+        train({**COMMON, **MODELS[name], "model": name, "data": str(train_dir), "out": str(ckpt),
+               "steps": args.steps, "device": args.device, "threads": args.threads, "seed": args.seed}, log)
+        m = evaluate(ckpt, str(test_dir), ckpt / "eval", {"K": args.K, "device": args.device, "threads": args.threads,
+                                                         "eval_windows": 6000, "plan_states": 1024}, log)
+        m["train_s"] = time.time() - t0
+        m["train_steps"] = args.steps
+        m["command"] = f"python experiments/latent/run_models.py --models {name} --steps {args.steps} --seed {args.seed}"
+        results["models"][name] = m
+        for png in (ckpt / "eval").glob("*.png"):
+            shutil.copy(png, plots / f"{name}_{png.name}")
+        log(f"{name}: recon {m['recon_mse']:.4f}, nmi {m.get('nmi', float('nan')):.3f}, "
+            f"perplexity {m.get('perplexity', '-')}, dead {m.get('dead_codes', '-')}")
+        if name == "cvae_prior":
+            stats = export_style(ckpt, str(train_dir), HERE / "style_go1.pt", classifier=clf)
+            results["style_library"] = stats
+            results["style_reward_oracle"] = style_reward_oracle(HERE / "style_go1.pt", test_dir)
+            log(f"style reward of held-out data windows vs library codes: {results['style_reward_oracle']}")
+            keys = [k for k in m if k.startswith(("plan_", "ood_", "mismatch_", "distinct_", "prior_"))]
+            results["planner"] = {k: m[k] for k in ["K"] + keys}
+    results["settings"] = {"common": COMMON, "models": MODELS, "steps": args.steps, "seed": args.seed,
+                           "train_data": "experiments/latent/data/train (go1 trot/pace/bound, 60 s each, seed 0)",
+                           "test_data": "experiments/latent/data/test (go1 trot/pace/bound, 30 s each, seed 1)",
+                           }
+    # Merge into what is there (the models may be trained by separate processes, --models a,b).
+    merged = json.loads(results_path.read_text()) if results_path.exists() else {}
+    models = {**merged.get("models", {}), **results.pop("models")}
+    merged.update(results)
+    merged["models"] = {k: models[k] for k in MODELS if k in models}
+    results_path.write_text(json.dumps(merged, indent=1))
+    log(f"wrote {results_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

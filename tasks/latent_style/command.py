@@ -1,0 +1,220 @@
+"""Per-world task state of latent-style locomotion: velocity command, style code, motion window, planner timer.
+
+``LatentStyleCommand`` is the env's ``command_class``. ``command`` (num_envs, 3) is the task (vx, vy m/s,
+yaw rate rad/s), resampled as in velocity tracking. ``style`` (num_envs, n_codes, n_classes) is the
+commanded style code (one-hot per categorical slot), set from one of two sources per world:
+
+- ``planner``: every ``planning_interval_s`` the style model's best-of-K planner proposes the code of
+  the coming motion window from the world's current state (and its velocity command);
+- ``library``: a code drawn from one gait's code library (the encoder's codes of that gait's data
+  windows), held for a time drawn from ``library_hold_s``. This is how ``play`` forces a style.
+
+Each world keeps a rolling window (num_envs, T, D) of its own raw motion features on the device; the
+style reward encodes it with the style model's encoder and compares with ``style``. ``valid`` counts
+the steps of the current episode in the window, so a window that still holds the previous episode
+earns no style reward.
+
+Forcing (``forced_style``): "" = training mix (each episode is a planner world with probability
+``planner_fraction``, otherwise a library world of a uniformly drawn gait); "planner"; a gait name
+("trot"); a schedule "trot@0;bound@5" (gait or "planner" from that episode time in s on, ";" or
+"," separated) for a style switch during the rollout; or "split": world b holds gait b mod n_gaits
+(library codes) for whole episodes, for evaluating every gait in one batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import torch
+
+from legged_lab.config import ConfigError
+from legged_lab.envs.cfg import VelocityCommandCfg
+from legged_lab.mdp.commands import VelocityCommand
+from tools.latent.style import StyleModel
+
+if TYPE_CHECKING:
+    from legged_lab.envs.env import LeggedEnv
+
+PLANNER = -1  # source id of planner worlds in ``gait``
+
+DEFAULT_STYLE_FILE = str(Path(__file__).resolve().parents[2] / "experiments" / "latent" / "style_go1.pt")
+
+
+@dataclass
+class LatentStyleCommandCfg(VelocityCommandCfg):
+    style_file: str = DEFAULT_STYLE_FILE
+    """Style model file written by ``tools.latent.style.export_style`` (model, normalization, libraries)."""
+    planning_interval_s: float = 0.48
+    """Time between planner calls of a planner world, s (one motion window of the style model)."""
+    planner_k: int = 8
+    """Samples of the best-of-K planner."""
+    planner_temperature: float = 1.0
+    """Prior logits / temperature while planning (>1 samples more diverse styles)."""
+    planner_fraction: float = 0.25
+    """Share of training episodes whose style comes from the planner; the rest draw library codes."""
+    library_hold_s: tuple[float, float] = (2.0, 4.0)
+    """How long a library code is held before the next one is drawn from the same gait, s."""
+    forced_style: str = ""
+    """"" (training mix), "planner", a gait name, or a schedule "GAIT@T_S;GAIT@T_S" (see module doc)."""
+
+
+def parse_schedule(spec: str, gait_names: list[str]) -> list[tuple[float, int]]:
+    """``forced_style`` -> [(start time s, gait index or PLANNER)], sorted, starting at 0."""
+    out = []
+    for part in spec.replace(",", ";").split(";"):
+        part = part.strip()
+        if not part:
+            continue
+        name, _, at = part.partition("@")
+        name = name.strip()
+        try:
+            t = float(at) if at else 0.0
+        except ValueError:
+            raise ConfigError(f"env.commands.forced_style: bad time in {part!r}; expected GAIT@SECONDS") from None
+        if name == "planner":
+            idx = PLANNER
+        elif name in gait_names:
+            idx = gait_names.index(name)
+        else:
+            raise ConfigError(f"env.commands.forced_style: unknown style {name!r}; expected 'planner' or one of "
+                             f"{gait_names} (optionally @SECONDS, ';'-separated)")
+        out.append((t, idx))
+    out.sort()
+    if not out or out[0][0] > 0.0:
+        raise ConfigError(f"env.commands.forced_style: {spec!r} must say the style from time 0 on")
+    return out
+
+
+class LatentStyleCommand:
+    def __init__(self, env: LeggedEnv, cfg: LatentStyleCommandCfg):
+        self.env, self.cfg = env, cfg
+        dev, n = env.device, env.num_envs
+        self.velocity = VelocityCommand(env, cfg)
+        self.command = self.velocity.command
+        """(num_envs, 3): vx m/s, vy m/s, yaw rate rad/s."""
+        try:
+            self.model = StyleModel.load(cfg.style_file, dev)
+        except (OSError, ValueError) as e:
+            raise ConfigError(f"env.commands.style_file: {e}") from None
+        m = self.model
+        self.T, self.D = m.T, m.D
+        self.gen = torch.Generator(device=dev).manual_seed(int(env.seed) + 7919)
+        self.style = torch.zeros(n, m.n_codes, m.n_classes, device=dev)
+        """(num_envs, n_codes, n_classes) commanded style code, one-hot per slot."""
+        self.window = torch.zeros(n, self.T, self.D, device=dev)
+        """(num_envs, T, D) raw motion features of the last T policy steps, oldest first."""
+        self.valid = torch.zeros(n, dtype=torch.long, device=dev)
+        self.gait = torch.zeros(n, dtype=torch.long, device=dev)
+        """(num_envs,) gait whose library the code comes from, or PLANNER."""
+        self.next_draw = torch.zeros(n, device=dev)
+        """(num_envs,) time until the next planner call or library draw, s."""
+        self.split = cfg.forced_style == "split"
+        self.schedule = parse_schedule(cfg.forced_style, m.gait_names) if cfg.forced_style and not self.split else None
+        if self.schedule is not None:
+            self._uses_planner = any(g == PLANNER for _, g in self.schedule)
+        else:
+            self._uses_planner = cfg.planner_fraction > 0 and not self.split
+        if not 0.0 <= cfg.planner_fraction <= 1.0:
+            raise ConfigError(f"env.commands.planner_fraction: expected a value in [0, 1], got {cfg.planner_fraction}")
+        if cfg.planning_interval_s <= 0:
+            raise ConfigError(f"env.commands.planning_interval_s: expected > 0 s, got {cfg.planning_interval_s}")
+        self.schedule_t = None if self.schedule is None else torch.tensor([t for t, _ in self.schedule], device=dev)
+        self.schedule_g = None if self.schedule is None else torch.tensor([g for _, g in self.schedule], device=dev)
+        # Until the first step plans, every world holds a library code of its gait (never an all-zero code).
+        self.resample(torch.ones(n, dtype=torch.bool, device=dev))
+        self._draw_library(torch.ones(n, dtype=torch.bool, device=dev))
+
+    # --- features -----------------------------------------------------------------------------
+    def features(self) -> torch.Tensor:
+        """(num_envs, D) raw per-step motion features of the current env state, in the model's order."""
+        return torch.cat([env_feature(self.env, name) for name in self.model.feature_names], -1)
+
+    def window_with_current(self) -> torch.Tensor:
+        """(num_envs, T, D) the window ending at the current state (the last T-1 stored steps + now)."""
+        return torch.cat([self.window[:, 1:], self.features()[:, None]], 1)
+
+    # --- command interface ---------------------------------------------------------------------
+    def _scheduled_gait(self) -> torch.Tensor:
+        t = self.env.episode_length_buf.float() * self.env.dt
+        seg = (t[:, None] >= self.schedule_t[None]).long().sum(-1).clamp_min(1) - 1
+        return self.schedule_g[seg]
+
+    def resample(self, mask: torch.Tensor) -> None:
+        """New episode in the worlds of ``mask``: velocity command, style source, empty window."""
+        self.velocity.resample(mask)
+        n, dev = self.env.num_envs, self.env.device
+        n_gaits = len(self.model.gait_names)
+        if self.split:
+            gait = torch.arange(n, device=dev) % n_gaits
+        elif self.schedule is None:
+            gait = torch.randint(n_gaits, (n,), device=dev, generator=self.gen)
+            planner = torch.rand(n, device=dev, generator=self.gen) < self.cfg.planner_fraction
+            gait = torch.where(planner, torch.full_like(gait, PLANNER), gait)
+        else:
+            gait = self.schedule_g[0].expand(n)
+        self.gait.copy_(torch.where(mask, gait, self.gait))
+        self.valid.masked_fill_(mask, 0)
+        self.next_draw.masked_fill_(mask, 0.0)
+
+    def _draw_library(self, due: torch.Tensor) -> None:
+        lib_gait = self.gait.clamp_min(0)
+        code = self.model.sample_library(lib_gait, self.gen)
+        take = due & (self.gait != PLANNER)
+        self.style.copy_(torch.where(take[:, None, None], code, self.style))
+        lo, hi = self.cfg.library_hold_s
+        hold = lo + (hi - lo) * torch.rand(self.env.num_envs, device=self.env.device, generator=self.gen)
+        self.next_draw.copy_(torch.where(take, hold, self.next_draw))
+
+    def step(self, dt: float) -> None:
+        env = self.env
+        self.velocity.step(dt)
+        feat = self.features()
+        self.window.copy_(torch.cat([self.window[:, 1:], feat[:, None]], 1))
+        # A world reset in this step holds its terminal state in ``feat``: it starts counting afresh.
+        self.valid.copy_(torch.where(env.reset_buf, torch.zeros_like(self.valid), (self.valid + 1).clamp_max(self.T)))
+        self.next_draw -= dt
+        if self.schedule is not None:
+            gait = self._scheduled_gait()
+            switched = gait != self.gait
+            self.gait.copy_(gait)
+            self.next_draw.masked_fill_(switched, 0.0)
+        due = self.next_draw <= 0
+        self._draw_library(due)
+        if self._uses_planner:
+            # Reset worlds wait one step: their env state is refreshed only after this call.
+            plan_now = due & (self.gait == PLANNER) & ~env.reset_buf
+            code = self.model.plan(feat, self.command, K=self.cfg.planner_k,
+                                   temperature=self.cfg.planner_temperature, gen=self.gen)
+            self.style.copy_(torch.where(plan_now[:, None, None], code, self.style))
+            self.next_draw.copy_(torch.where(plan_now, torch.full_like(self.next_draw, self.cfg.planning_interval_s),
+                                             self.next_draw))
+
+    def ranges(self) -> dict:
+        r = self.velocity.ranges()
+        # The style code is a second command input (the ``style_code`` observation term): one-hot slots.
+        r["style_code"] = {"name": "style_code", "dim": self.model.code_dim, "range": [0.0, 1.0],
+                           "n_codes": self.model.n_codes, "n_classes": self.model.n_classes,
+                           "gaits": self.model.gait_names}
+        return r
+
+
+def env_feature(env: LeggedEnv, name: str) -> torch.Tensor:
+    """(num_envs, d) the env's measurement of the per-step data feature ``name`` (same units as the data)."""
+    if name == "joint_pos":
+        return env.joint_pos
+    if name == "joint_vel":
+        return env.joint_vel
+    if name in ("base_lin_vel_b", "base_lin_vel"):
+        return env.base_lin_vel_b
+    if name == "base_ang_vel_b":
+        return env.base_ang_vel_b
+    if name == "projected_gravity":
+        return env.projected_gravity_b
+    if name == "base_height":
+        return env.base_pos_w[:, 2:3]
+    if name == "foot_contact":
+        return env.feet_contact.float()
+    raise ValueError(f"style model feature {name!r} has no env counterpart; known: joint_pos, joint_vel, "
+                     "base_lin_vel_b, base_ang_vel_b, projected_gravity, base_height, foot_contact")

@@ -1,0 +1,80 @@
+"""Latent-style locomotion: track a velocity command in the style a latent motion code commands.
+
+The style comes from data, not from reward terms: ``LatentStyleCommand`` holds a style code per world
+(from the best-of-K planner of a categorical VAE + prior trained on MIMOC multi-gait data, or from a
+gait's code library), and the policy earns the style reward when the model's encoder, run on the
+policy's own last T steps, gives that code. The rest is velocity tracking and regularization that
+favours no gait: torque, joint acceleration, action rate, joint limits, no knee or trunk contact. There
+is no foot-air-time, gait-clock or orientation term.
+
+Per-robot files in ``robots/`` take this config and change what their robot needs.
+"""
+
+from __future__ import annotations
+
+from legged_lab.agent import AgentCfg
+from legged_lab.envs.cfg import (
+    EnvCfg,
+    EventTermCfg,
+    ObsTermCfg,
+    RewardTermCfg,
+    TerminationTermCfg,
+)
+from legged_lab.mdp import events, rewards, terminations
+from legged_lab.mdp import observations as obs
+from legged_lab.robots import RobotCfg
+from legged_lab.sim.scene import SceneCfg
+from tasks.latent_style import mdp
+from tasks.latent_style.command import LatentStyleCommand, LatentStyleCommandCfg
+from tasks.velocity.env_cfg import policy_observations
+
+
+def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> EnvCfg:
+    policy = policy_observations(noise=True)
+    policy.terms["style_code"] = ObsTermCfg(mdp.style_code)
+    critic = policy_observations(noise=False)
+    critic.terms["style_code"] = ObsTermCfg(mdp.style_code)
+    critic.terms["base_height"] = ObsTermCfg(obs.base_height)
+    critic.terms["feet_contact"] = ObsTermCfg(obs.feet_contact)
+    critic.terms["own_style"] = ObsTermCfg(mdp.own_style_probs)
+    return EnvCfg(
+        num_envs=4096,
+        robot=robot,
+        # 250 Hz physics, 50 Hz policy: the rate the MIMOC data is resampled to for the style model.
+        scene=SceneCfg(timestep=0.004),
+        decimation=5,
+        episode_length_s=20.0,
+        commands=commands,
+        command_class=LatentStyleCommand,
+        observations={"policy": policy, "critic": critic},
+        rewards={
+            "style": RewardTermCfg(mdp.style_agreement, weight=4.0),
+            "track_lin_vel_xy": RewardTermCfg(rewards.track_lin_vel_xy_exp, weight=1.5, params={"std": 0.5}),
+            "track_ang_vel_z": RewardTermCfg(rewards.track_ang_vel_z_exp, weight=0.75, params={"std": 0.5}),
+            "joint_torques": RewardTermCfg(rewards.joint_torques_l2, weight=-2.0e-4),
+            "joint_acc": RewardTermCfg(rewards.joint_acc_l2, weight=-2.5e-7),
+            "action_rate": RewardTermCfg(rewards.action_rate_l2, weight=-0.01),
+            "joint_pos_limits": RewardTermCfg(rewards.joint_pos_limits, weight=-10.0),
+            "undesired_contacts": RewardTermCfg(rewards.undesired_contacts, weight=-1.0),
+        },
+        terminations={
+            "time_out": TerminationTermCfg(terminations.time_out, time_out=True),
+            "illegal_contact": TerminationTermCfg(terminations.illegal_contact),
+            "bad_orientation": TerminationTermCfg(terminations.bad_orientation, params={"limit_angle": 1.0}),
+        },
+        events={
+            "ground_friction": EventTermCfg(events.randomize_ground_friction, mode="startup",
+                                            params={"friction_range": (0.5, 1.25)}),
+            "base_mass": EventTermCfg(events.randomize_base_mass, mode="startup",
+                                      params={"added_mass_range": (-0.5, 1.5), "com_range": 0.02}),
+            "reset_base": EventTermCfg(events.reset_base, mode="reset",
+                                       params={"yaw_range": 3.14159, "lin_vel_range": 0.5, "ang_vel_range": 0.5}),
+            "reset_joints": EventTermCfg(events.reset_joints, mode="reset", params={"position_scale": (0.8, 1.2)}),
+            "push": EventTermCfg(events.push_base, mode="interval", interval_s=(10.0, 15.0),
+                                 params={"velocity_range": (-0.5, 0.5)}),
+        },
+    )
+
+
+def latent_style_agent_cfg(experiment_name: str) -> AgentCfg:
+    return AgentCfg(max_iterations=1500, num_steps_per_env=24, save_interval=50, experiment_name=experiment_name)

@@ -1,0 +1,39 @@
+"""Terms of latent-style locomotion; they read the task state kept by ``LatentStyleCommand``."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import torch
+
+if TYPE_CHECKING:
+    from legged_lab.envs.env import LeggedEnv
+
+
+def style_code(env: LeggedEnv) -> torch.Tensor:
+    """(num_envs, n_codes * n_classes) the commanded style code, one-hot per slot (observation)."""
+    return env.command.style.flatten(1)
+
+
+def own_style_probs(env: LeggedEnv) -> torch.Tensor:
+    """(num_envs, n_codes * n_classes) the encoder's class probabilities of the world's own window
+    ending now (privileged critic observation: what the style reward sees)."""
+    cmd = env.command
+    return torch.softmax(cmd.model.encode_logits(cmd.window_with_current()), -1).flatten(1)
+
+
+def style_agreement(env: LeggedEnv) -> torch.Tensor:
+    """(num_envs,) in [0, 1]: mean over code slots of the probability the encoder gives the commanded
+    class for the world's own last T steps (window ending at the current state). Zero until the
+    window holds T steps of the current episode."""
+    cmd = env.command
+    probs = torch.softmax(cmd.model.encode_logits(cmd.window_with_current()), -1)  # (n, n_codes, n_classes)
+    agree = (probs * cmd.style).sum(-1).mean(-1)
+    return agree * (cmd.valid >= cmd.T - 1)
+
+
+def style_match(env: LeggedEnv) -> torch.Tensor:
+    """(num_envs,) share of slots where the encoder's argmax equals the commanded class (for logs and tests)."""
+    cmd = env.command
+    code = cmd.model.encode_logits(cmd.window_with_current()).argmax(-1)
+    return (code == cmd.style.argmax(-1)).float().mean(-1) * (cmd.valid >= cmd.T - 1)

@@ -1,0 +1,1 @@
+"""Per-robot configs of latent-style locomotion."""

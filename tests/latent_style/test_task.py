@@ -1,0 +1,98 @@
+"""latent-style-go1: per-world style state, rolling window, planner/library sources, forcing, rewards."""
+
+import pytest
+import torch
+
+from legged_lab.runner import load_run_cfg, make_env
+from tasks.latent_style import mdp
+from tasks.latent_style.command import PLANNER, env_feature, parse_schedule
+from tools.latent.style import StyleModel
+
+
+def make(style_file, *overrides, n=6):
+    cfg = load_run_cfg(["task=latent-style-go1", f"env.num_envs={n}", "device=cpu", "seed=3",
+                        f"env.commands.style_file={style_file}", *overrides])
+    return make_env(cfg)
+
+
+def in_library(model, gait, style):
+    """(n,) bool: each world's one-hot code is one of gait[b]'s library codes (with weight > 0)."""
+    ids = style.argmax(-1)  # (n, n_codes)
+    lib, w = model.library[gait], model.library_weights[gait]  # (n, M, n_codes), (n, M)
+    return ((lib == ids[:, None]).all(-1) & (w > 0)).any(-1)
+
+
+def test_schedule_parsing():
+    names = ["bound", "pace", "trot"]
+    assert parse_schedule("trot", names) == [(0.0, 2)]
+    assert parse_schedule("bound@4; trot@0,planner@8", names) == [(0.0, 2), (4.0, 0), (8.0, PLANNER)]
+    with pytest.raises(ValueError, match="unknown style 'gallop'"):
+        parse_schedule("gallop", names)
+    with pytest.raises(ValueError, match="from time 0"):
+        parse_schedule("trot@1", names)
+    with pytest.raises(ValueError, match="bad time"):
+        parse_schedule("trot@soon", names)
+
+
+def test_training_mix_window_planner_and_rewards(style_file):
+    env = make(style_file, "env.commands.planner_fraction=0.5")
+    cmd = env.command
+    m = cmd.model
+    assert env.obs["policy"].shape[1] == 48 + m.code_dim  # velocity proprioception (48) + style code
+    n = env.num_envs
+    frames, style_before = [], None
+    planner = cmd.gait == PLANNER
+    assert planner.any() and (~planner).any()  # seed 3 draws both sources
+    for i in range(m.T + 6):
+        if i == 1:
+            style_before = cmd.style.clone()
+        _, reward, done, _ = env.step(0.3 * torch.randn(n, 12))
+        assert not done.any()
+        frames.append(cmd.features().clone())
+        assert torch.isfinite(reward).all()
+        # One-hot per slot at every step.
+        assert torch.equal(cmd.style.sum(-1), torch.ones(n, m.n_codes))
+        agree = mdp.style_agreement(env)
+        if i < m.T - 2:
+            assert (agree == 0).all()  # the window does not yet hold T steps of this episode
+    assert (agree > 0).all() and (agree <= 1).all()
+    # The rolling buffer holds exactly the last T feature frames, oldest first.
+    assert torch.allclose(cmd.window, torch.stack(frames[-m.T:], 1))
+    assert (cmd.valid == m.T).all()
+    # Planner worlds replanned after the first planning interval; library worlds hold library codes.
+    assert in_library(m, cmd.gait.clamp_min(0), cmd.style)[~planner].all()
+    assert (cmd.next_draw[planner] <= env.cfg.commands.planning_interval_s).all()
+    assert style_before is not None
+
+
+def test_forced_switch_and_agreement_is_highest_for_own_code(style_file):
+    env = make(style_file, "env.commands.forced_style=trot@0;bound@0.2", n=4)
+    cmd, m = env.command, env.command.model
+    trot, bound = m.gait_index("trot"), m.gait_index("bound")
+    env.step(torch.zeros(4, 12))
+    assert (cmd.gait == trot).all() and in_library(m, cmd.gait, cmd.style).all()
+    for _ in range(m.T + 2):
+        env.step(torch.zeros(4, 12))
+    assert (cmd.gait == bound).all() and in_library(m, cmd.gait, cmd.style).all()
+    # The reward prefers the code the encoder gives the world's own motion over every other code.
+    own = torch.nn.functional.one_hot(m.encode_logits(cmd.window_with_current()).argmax(-1), m.n_classes).float()
+    cmd.style.copy_(own)
+    best = mdp.style_agreement(env)
+    for g in range(len(m.gait_names)):
+        cmd.style.copy_(m.sample_library(torch.full((4,), g), torch.Generator().manual_seed(g)))
+        assert (mdp.style_agreement(env) <= best + 1e-6).all()
+    assert (mdp.style_match(env) <= 1).all()
+
+
+def test_env_features_match_the_data_layout(style_file):
+    m = StyleModel.load(style_file)
+    env = make(style_file, "env.commands.forced_style=pace", n=2)
+    dims = [env_feature(env, name).shape[1] for name in m.feature_names]
+    assert dims == m.feature_dims and sum(dims) == m.D
+    with pytest.raises(ValueError, match="no env counterpart"):
+        env_feature(env, "foot_pos")
+
+
+def test_missing_style_file_is_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match="env.commands.style_file: style model file"):
+        make(str(tmp_path / "none.pt"), n=2)

@@ -1,0 +1,139 @@
+"""A trained categorical VAE + prior packed into one file for control: the style model of latent-style tasks.
+
+``export_style(ckpt_dir, data, path)`` writes ``path`` (a torch file) with the model weights and config,
+its normalization (so raw per-step features go in), the per-step feature names and sizes, a code
+library per gait, and optionally a gait classifier (``gait_classifier.py``). ``StyleModel.load(path)``
+gives a module on a device with
+
+- ``encode_logits(window)``: raw feature windows (B, T, D) -> encoder logits (B, n_codes, n_classes);
+- ``plan(m0, command, K)``: best-of-K planner (``planner.py``) from raw current states (B, D) and,
+  when the prior was trained with one, raw commands (B, C) -> one-hot codes (B, n_codes, n_classes);
+- ``sample_library(gait, gen)``: per row a code drawn from gait ``gait[b]``'s library -> one-hot codes.
+
+The library of a gait holds the encoder's codes of that gait's data windows (the most frequent
+``max_codes`` code tuples, weighted by frequency). Gait labels only choose which codes belong to
+which named gait, for forcing a style and for evaluation; the model never trained on them.
+Everything is batched tensor work, no host synchronization (for use inside an env step).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .data import Normalizer, WindowDataset, load_episodes
+from .models import build_model
+from .models.cvae import CategoricalVAE
+from .planner import plan as plan_best_of_k
+
+FORMAT = "legged_lab.latent_style/1"
+
+
+@torch.no_grad()
+def export_style(ckpt_dir, data, path, classifier=None, max_codes: int = 64, device="cpu") -> dict:
+    """Pack checkpoint folder ``ckpt_dir`` (a cvae_prior) and the library of ``data`` into ``path``."""
+    from .train import load_checkpoint
+
+    model, cfg, norm = load_checkpoint(ckpt_dir, device)
+    if not isinstance(model, CategoricalVAE):
+        raise ValueError(f"{ckpt_dir}: style export needs a categorical VAE (model=cvae_prior), got {cfg['model']!r}")
+    eps = load_episodes(data, ",".join(norm.feature_names), cfg["label_key"] or "gait", None)
+    if not eps.label_names:
+        raise ValueError(f"data {data}: no gait labels ({cfg['label_key']!r}); the library needs them to name gaits")
+    ds = WindowDataset(eps, cfg["window"], norm, 1, device)
+    b = ds.all()
+    codes = model.codes(b["x"]).cpu().numpy()
+    labels = b["label"].cpu().numpy()
+    library, weights, stats = [], [], {}
+    for g, name in enumerate(map(str, eps.label_names)):
+        tuples, counts = np.unique(codes[labels == g], axis=0, return_counts=True)
+        order = np.argsort(-counts)[:max_codes]
+        library.append(torch.as_tensor(tuples[order]))
+        weights.append(torch.as_tensor(counts[order], dtype=torch.float32))
+        stats[name] = {"windows": int((labels == g).sum()), "distinct_codes": int(len(tuples)),
+                       "library_codes": int(len(order)), "library_coverage": float(counts[order].sum() / counts.sum())}
+    M = max(len(c) for c in library)
+    lib = torch.zeros(len(library), M, model.n_codes, dtype=torch.long)
+    w = torch.zeros(len(library), M)
+    for g, (c, cw) in enumerate(zip(library, weights)):
+        lib[g, : len(c)], w[g, : len(c)] = c, cw / cw.sum()
+    blob = {"format": FORMAT, "state_dict": {k: v.cpu() for k, v in model.state_dict().items()}, "config": cfg,
+            "T": model.T, "D": model.D, "command_dim": model.command_dim, "normalization": norm.to_dict(),
+            "gait_names": [str(s) for s in eps.label_names], "library": lib, "library_weights": w, "library_stats": stats,
+            "classifier": None if classifier is None else classifier.to_dict()}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    torch.save(blob, path)
+    return stats
+
+
+class StyleModel(nn.Module):
+    def __init__(self, blob: dict, source: str = "<memory>"):
+        super().__init__()
+        if blob.get("format") != FORMAT:
+            raise ValueError(f"{source}: not a style model file (format {blob.get('format')!r}, expected {FORMAT!r})")
+        self.cfg = blob["config"]
+        self.model: CategoricalVAE = build_model(self.cfg, blob["T"], blob["D"], blob["command_dim"])
+        self.model.load_state_dict(blob["state_dict"])
+        self.model.eval()
+        self.model.requires_grad_(False)
+        norm = Normalizer(**{k: blob["normalization"][k] for k in ("mean", "std", "feature_names", "feature_dims")},
+                          cmd_mean=blob["normalization"].get("cmd_mean"), cmd_std=blob["normalization"].get("cmd_std"),
+                          eps=0.0)
+        self.feature_names, self.feature_dims = norm.feature_names, norm.feature_dims
+        self.register_buffer("mean", torch.as_tensor(norm.mean))
+        self.register_buffer("std", torch.as_tensor(norm.std))
+        has_cmd = norm.cmd_mean is not None and blob["command_dim"] > 0
+        self.register_buffer("cmd_mean", torch.as_tensor(norm.cmd_mean) if has_cmd else torch.zeros(0))
+        self.register_buffer("cmd_std", torch.as_tensor(norm.cmd_std) if has_cmd else torch.ones(0))
+        self.register_buffer("library", blob["library"])  # (G, M, n_codes) class ids
+        self.register_buffer("library_weights", blob["library_weights"])  # (G, M), rows sum to 1
+        self.gait_names = list(blob["gait_names"])
+        self.library_stats = blob.get("library_stats", {})
+        self.classifier_dict = blob.get("classifier")
+        self.T, self.D = int(blob["T"]), int(blob["D"])
+        self.n_codes, self.n_classes = self.model.n_codes, self.model.n_classes
+        self.command_dim = int(blob["command_dim"])
+
+    @classmethod
+    def load(cls, path, device="cpu") -> StyleModel:
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"style model file {str(p)!r} not found (write it with tools.latent.style.export_style)")
+        return cls(torch.load(p, map_location="cpu", weights_only=False), str(p)).to(device)
+
+    @property
+    def code_dim(self) -> int:
+        return self.n_codes * self.n_classes
+
+    def normalize(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) / self.std
+
+    def encode_logits(self, window: torch.Tensor) -> torch.Tensor:
+        """Raw windows (B, T, D) -> encoder logits (B, n_codes, n_classes)."""
+        return self.model.enc_logits(self.normalize(window))
+
+    def plan(self, m0: torch.Tensor, command: torch.Tensor | None = None, K: int = 8, temperature: float = 1.0,
+             gen: torch.Generator | None = None) -> torch.Tensor:
+        """Raw states (B, D) [+ raw commands (B, C)] -> best-of-K one-hot codes (B, n_codes, n_classes)."""
+        cmd = None
+        if self.command_dim > 0:
+            if command is None:
+                raise ValueError("style model: its prior was trained with a command; pass one")
+            cmd = (command - self.cmd_mean) / self.cmd_std
+        out = plan_best_of_k(self.model, self.normalize(m0), cmd, K=K, gen=gen, temperature=temperature)
+        ar = torch.arange(m0.shape[0], device=m0.device)
+        return F.one_hot(out["codes"][ar, out["choice"]], self.n_classes).float()
+
+    def sample_library(self, gait: torch.Tensor, gen: torch.Generator | None = None) -> torch.Tensor:
+        """``gait`` (B,) long indices into ``gait_names`` -> one-hot codes (B, n_codes, n_classes)."""
+        pick = torch.multinomial(self.library_weights[gait], 1, generator=gen).squeeze(1)  # (B,)
+        return F.one_hot(self.library[gait, pick], self.n_classes).float()
+
+    def gait_index(self, name: str) -> int:
+        if name not in self.gait_names:
+            raise ValueError(f"style gait {name!r}: expected one of {self.gait_names}")
+        return self.gait_names.index(name)
