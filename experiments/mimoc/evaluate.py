@@ -1,0 +1,230 @@
+"""Turn the GPU run's files into experiments/mimoc/results.json, plots and the README table (CPU).
+
+    python experiments/mimoc/evaluate.py --results experiments/mimoc/gpu_results [--quick]
+
+1. Time to threshold: every actor snapshot of each run is rolled out deterministically in plain
+   C MuJoCo on the training model (``sim2sim.py`` setting ``train``, no pushes) over the command
+   schedule of the dataset's range; the first snapshot under 0.1 m/s planar RMS error gives
+   ``iterations`` and ``wall_time_s`` (training wall time on the GPU at that snapshot). The
+   training-rollout metric's first crossing is reported beside it.
+2. Ablation and MPC comparison: the final policies (with / without the torque term) and the MPC
+   controller, on the same commands and the same pushes, in the ``train`` and the ``sim2sim``
+   settings (different integrator, timestep and actuator model): velocity error, torque
+   smoothness, falls under pushes, ground-reaction-force profiles.
+
+Writes ``results.json``, ``results.md`` (the tables) and ``plots/*.png`` under ``--dest``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parents[1]))
+sys.path.insert(0, str(HERE))
+
+import sim2sim  # noqa: E402
+
+THRESHOLD = 0.1
+RUNS = {  # tag: (robot, task, variant)
+    "go1": ("go1", "mimoc-go1", "torque_term"),
+    "go1_no_torque": ("go1", "mimoc-go1-no_torque", "no_torque_term"),
+    "mini_cheetah": ("mini_cheetah", "mimoc-mini_cheetah", "torque_term"),
+}
+
+
+def read_metrics(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def first_below(rows, key, threshold=THRESHOLD):
+    for r in rows:
+        if r[key] is not None and r[key] < threshold:
+            return r
+    return None
+
+
+def snapshot_curve(results: Path, tag: str, task: str, robot: str, duration: float, every: int) -> list[dict]:
+    import torch
+
+    snaps = torch.load(results / f"{tag}_snapshots.pt", map_location="cpu", weights_only=False)["snapshots"]
+    make_for, _ = sim2sim.snapshot_factory(task, next(iter(snaps.values()))["state"])
+    its = sorted(snaps)
+    chosen = [it for i, it in enumerate(its) if i % every == 0 or it == its[-1]]
+    curve = []
+    for it in chosen:
+        res = sim2sim.evaluate(robot, make_for(snaps[it]["state"]), sim2sim.SETTINGS["train"], duration, 0.0, 3.0, seed=0)
+        curve.append({"iteration": it, "wall_time_s": snaps[it]["wall_time_s"], "vel_rms_error_mps": res["vel_rms_error_mps"],
+                      "falls": res["falls"]})
+        print(f"  {tag} it {it}: {res['vel_rms_error_mps']:.3f} m/s, falls {res['falls']}", flush=True)
+    return curve
+
+
+def compare(robot: str, factories: dict, duration: float, push: float, seeds: list[int]) -> dict:
+    """{setting: {controller: metrics averaged over seeds (falls summed), and per-seed}}."""
+    out = {}
+    for sname in ("train", "sim2sim"):
+        out[sname] = {}
+        for cname, factory in factories.items():
+            runs = {}
+            for label, p in (("no_push", 0.0), ("push", push)):
+                rs = [sim2sim.evaluate(robot, factory, sim2sim.SETTINGS[sname], duration, p, 3.0, seed=s) for s in seeds]
+                runs[label] = {
+                    "vel_rms_error_mps": float(np.sqrt(np.mean([r["vel_rms_error_mps"] ** 2 for r in rs]))),
+                    "yaw_rate_rms_error_radps": float(np.sqrt(np.mean([r["yaw_rate_rms_error_radps"] ** 2 for r in rs]))),
+                    "falls": int(sum(r["falls"] for r in rs)), "minutes": len(rs) * duration / 60.0,
+                    "torque_rms_Nm": float(np.mean([r["torque_rms_Nm"] for r in rs])),
+                    "torque_rate_rms_Nm_per_s": float(np.mean([r["torque_rate_rms_Nm_per_s"] for r in rs])),
+                    "grf_z_peak_N": np.max([r["grf_z_peak_N"] for r in rs], axis=0).tolist(),
+                    "grf_z_profile_N": np.mean([r["grf_z_profile_N"] for r in rs], axis=0).round(2).tolist(),
+                    "push_mps": p,
+                }
+                runs[label]["falls_per_min"] = runs[label]["falls"] / runs[label]["minutes"]
+                print(f"  {robot} {sname} {cname} {label}: vel {runs[label]['vel_rms_error_mps']:.3f} m/s, falls "
+                      f"{runs[label]['falls']}, torque rate {runs[label]['torque_rate_rms_Nm_per_s']:.0f} N·m/s", flush=True)
+            out[sname][cname] = runs
+    return out
+
+
+def plots(dest: Path, results: dict, metrics: dict) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    (dest / "plots").mkdir(parents=True, exist_ok=True)
+    written = []
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for tag, rows in metrics.items():
+        ax[0].plot([r["wall_time_s"] for r in rows], [r["vel_rms_error_mps"] for r in rows], label=f"{tag} (training rollouts)")
+        curve = results["training"].get(tag, {}).get("snapshot_curve", [])
+        if curve:
+            ax[0].plot([c["wall_time_s"] for c in curve], [c["vel_rms_error_mps"] for c in curve], "o--",
+                       label=f"{tag} (deterministic, MuJoCo C)")
+        ax[1].plot([r["iteration"] for r in rows], [r["mean_episode_length"] or 0 for r in rows], label=tag)
+    ax[0].axhline(THRESHOLD, color="k", lw=0.8, ls=":")
+    ax[0].set_xlabel("GPU training wall time, s")
+    ax[0].set_ylabel("planar velocity RMS error, m/s")
+    ax[0].set_ylim(0, 0.8)
+    ax[0].legend(fontsize=7)
+    ax[1].set_xlabel("iteration")
+    ax[1].set_ylabel("mean episode length, steps")
+    ax[1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(dest / "plots" / "training.png", dpi=110)
+    written.append("plots/training.png")
+    plt.close(fig)
+    for robot, comp in results.get("comparison", {}).items():
+        for sname, ctrls in comp.items():
+            fig, axes = plt.subplots(1, 4, figsize=(14, 3.2), sharey=True)
+            for cname, runs in ctrls.items():
+                prof = np.array(runs["no_push"]["grf_z_profile_N"])
+                x = (np.arange(prof.shape[1]) + 0.5) / prof.shape[1]
+                for i in range(prof.shape[0]):
+                    axes[i].plot(x, prof[i], label=cname)
+            for i, name in enumerate(("FR", "FL", "RR", "RL")):
+                axes[i].set_title(f"{robot} {sname}: {name} foot")
+                axes[i].set_xlabel("gait phase")
+            axes[0].set_ylabel("mean vertical GRF, N")
+            axes[0].legend(fontsize=7)
+            fig.tight_layout()
+            name = f"plots/grf_{robot}_{sname}.png"
+            fig.savefig(dest / name, dpi=110)
+            written.append(name)
+            plt.close(fig)
+    return written
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--results", default=str(HERE / "gpu_results"))
+    ap.add_argument("--dest", default=str(HERE))
+    ap.add_argument("--curve-duration", type=float, default=24.0, help="s per snapshot rollout (the axis sweep takes 24 s)")
+    ap.add_argument("--snapshot-stride", type=int, default=1, help="evaluate every n-th snapshot")
+    ap.add_argument("--duration", type=float, default=30.0, help="s per comparison rollout")
+    ap.add_argument("--push", type=float, default=0.5, help="push size, m/s (every 3 s)")
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--tags", default=",".join(RUNS))
+    ap.add_argument("--label", default="GPU", help="what the run was (written into results.json)")
+    a = ap.parse_args(argv)
+    results_dir, dest = Path(a.results), Path(a.dest)
+    t0 = time.time()
+    out: dict = {"threshold_mps": THRESHOLD, "source": str(results_dir), "label": a.label, "training": {}, "comparison": {},
+                 "settings": {k: vars(v) for k, v in sim2sim.SETTINGS.items()},
+                 "sim2sim_actuator": {"no_load_scale": sim2sim.NO_LOAD_SCALE, "delay_s": sim2sim.DELAY_S,
+                                      "motor_strength": sim2sim.MOTOR_STRENGTH}}
+    metrics = {}
+    tags = [t for t in a.tags.split(",") if (results_dir / f"{t}_summary.json").is_file()]
+    for tag in tags:
+        robot, task, variant = RUNS[tag]
+        summary = json.loads((results_dir / f"{tag}_summary.json").read_text())
+        rows = read_metrics(results_dir / f"{tag}_metrics.jsonl")
+        metrics[tag] = rows
+        print(f"{tag}: {summary['iterations']} iterations in {summary['wall_time_s']} s", flush=True)
+        curve = snapshot_curve(results_dir, tag, task, robot, a.curve_duration, a.snapshot_stride)
+        hit = first_below(curve, "vel_rms_error_mps")
+        train_hit = first_below(rows, "vel_rms_error_mps")
+        final = curve[-1]
+        out["training"][tag] = {
+            "robot": robot, "variant": variant, "task": task, "gpu": summary.get("gpu", ""), "num_envs": summary["num_envs"],
+            "iterations_total": summary["iterations"], "wall_time_total_s": summary["wall_time_s"],
+            "iterations": hit["iteration"] + 1 if hit else None,
+            "wall_time_s": hit["wall_time_s"] if hit else None,
+            "vel_rms_error_mps": final["vel_rms_error_mps"],
+            "reached_threshold": hit is not None,
+            "training_metric_first_below": {"iteration": train_hit["iteration"] + 1, "wall_time_s": train_hit["wall_time_s"]}
+            if train_hit else None,
+            "final_training_metric_vel_rms_mps": rows[-1]["vel_rms_error_mps"],
+            "final_eval_in_training_env": summary.get("final_eval_deterministic"),
+            "env_steps_per_s": summary.get("env_steps_per_s"),
+            "snapshot_curve": curve,
+        }
+    policies = {tag: results_dir / f"{tag}_policy.onnx" for tag in tags}
+    for robot in sorted({RUNS[t][0] for t in tags}):
+        factories = {}
+        for tag in tags:
+            if RUNS[tag][0] == robot:
+                factories[f"mimoc_{RUNS[tag][2]}"] = sim2sim.policy_factory(str(policies[tag]))[0]
+        factories["mpc"] = lambda model, rb, dt: sim2sim.MPCController(model, rb, "trot", dt)
+        out["comparison"][robot] = compare(robot, factories, a.duration, a.push, list(range(a.seeds)))
+    out["eval_wall_s"] = round(time.time() - t0, 1)
+    out["plots"] = plots(dest, out, metrics)
+    (dest / "results.json").write_text(json.dumps(out, indent=2))
+    (dest / "results.md").write_text(tables(out))
+    print(tables(out))
+    return 0
+
+
+def fmt(v, nd=3):
+    return "-" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
+
+
+def tables(out: dict) -> str:
+    lines = [f"Source: {out['source']} ({out['label']})", "",
+             "| run | GPU | envs | iterations to < 0.1 m/s | wall time to < 0.1 m/s | final vel RMS (MuJoCo C) | training-metric first < 0.1 | total iterations / s |",
+             "|---|---|---|---|---|---|---|---|"]
+    for tag, r in out["training"].items():
+        tm = r["training_metric_first_below"]
+        lines.append(f"| {tag} | {r['gpu']} | {r['num_envs']} | {fmt(r['iterations'])} | {fmt(r['wall_time_s'], 1)} | "
+                     f"{fmt(r['vel_rms_error_mps'])} | {'-' if not tm else str(tm['iteration']) + ' it, ' + fmt(tm['wall_time_s'], 1) + ' s'} | "
+                     f"{r['iterations_total']} / {fmt(r['wall_time_total_s'], 1)} |")
+    lines += ["", "| robot | setting | controller | vel RMS m/s | yaw RMS rad/s | falls (pushes) / min | vel RMS under pushes | torque RMS N·m | torque rate RMS N·m/s | peak GRF N |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for robot, comp in out["comparison"].items():
+        for sname, ctrls in comp.items():
+            for cname, runs in ctrls.items():
+                n, p = runs["no_push"], runs["push"]
+                lines.append(f"| {robot} | {sname} | {cname} | {fmt(n['vel_rms_error_mps'])} | {fmt(n['yaw_rate_rms_error_radps'])} | "
+                             f"{p['falls']} ({fmt(p['falls_per_min'], 2)}) | {fmt(p['vel_rms_error_mps'])} | {fmt(n['torque_rms_Nm'], 2)} | "
+                             f"{fmt(n['torque_rate_rms_Nm_per_s'], 0)} | {fmt(float(max(n['grf_z_peak_N'])), 0)} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
