@@ -62,6 +62,27 @@ def env_steps(env, steps: int, repeats: int) -> list[float]:
     return rates
 
 
+def step_graph_ms(env, steps: int, repeats: int) -> list[float] | None:
+    """Milliseconds per env step of the captured torch graphs alone (physics launches left out):
+    what the step costs beyond its physics. None when the step is not captured (CPU, or off)."""
+    graph = env._step_graph
+    if graph is None:
+        return None
+    pre, actuator, post = graph.graphs
+    times = []
+    for _ in range(repeats):
+        _sync(env.device)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            pre.replay()
+            for _ in range(env.decimation):
+                actuator.replay()
+            post.replay()
+        _sync(env.device)
+        times.append(1e3 * (time.perf_counter() - t0) / steps)
+    return times
+
+
 def ppo_iterations(env, cfg, repeats: int) -> list[dict]:
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
     times = []
@@ -96,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     dev = env.device
     env_rates = env_steps(env, steps, repeats)
     raw_rates = raw_physics(env, steps * env.decimation, repeats)
+    graph_ms = step_graph_ms(env, steps, repeats)
     ppo = ppo_iterations(env, cfg, repeats)
 
     raw = statistics.median(raw_rates)
@@ -112,16 +134,21 @@ def main(argv: list[str] | None = None) -> int:
         "env_steps_per_s": env_rate,
         "env_physics_steps_per_s": implied,
         "overhead_ratio": implied / raw,
+        "step_captured": env._step_graph is not None,
+        "physics_ms_per_env_step": 1e3 * env.num_envs * env.decimation / raw,
+        "env_ms_per_env_step": 1e3 * env.num_envs / env_rate,
+        "torch_graphs_ms_per_env_step": statistics.median(graph_ms) if graph_ms else None,
         "ppo_env_steps_per_s": statistics.median(p["env_steps_per_s"] for p in ppo),
         "ppo_collect_s": statistics.median(p["collect_s"] for p in ppo),
         "ppo_learn_s": statistics.median(p["learn_s"] for p in ppo),
-        "repeats": {"raw_physics_steps_per_s": raw_rates, "env_steps_per_s": env_rates, "ppo": ppo},
+        "repeats": {"raw_physics_steps_per_s": raw_rates, "env_steps_per_s": env_rates, "ppo": ppo,
+                    "torch_graphs_ms_per_env_step": graph_ms},
         "versions": {p: version(p) for p in ("torch", "mujoco", "mujoco-warp", "warp-lang", "rsl-rl-lib")},
         "command": "python -m legged_lab.bench " + " ".join(argv),
     }
     out = Path(str(bench_keys["out"]))
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"bench_{cfg.task}_{env.num_envs}_{dev.type}"
+    stem = f"bench_{cfg.task}_{env.num_envs}_{dev.type}" + ("" if env.cfg.capture_step else "_eager")
     (out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
     table = "\n".join(f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
                       for k, v in result.items() if k not in ("repeats", "versions"))
