@@ -273,6 +273,8 @@ def apply_actuator_effects(actuator, effects: list[dict], joint_names: list[str]
     import torch
 
     vals = actuator_effects(effects, joint_names, dt)
+    # the gear-play lag integrates over the simulation's physics step
+    actuator.params["backlash_dt"].fill_(dt)
     for key in ("backlash", "encoder_offset", "motor_strength", "stall_torque", "no_load_speed"):
         if key in vals:
             v = torch.tensor(vals[key], dtype=torch.float32, device=actuator.device)

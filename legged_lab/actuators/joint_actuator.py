@@ -55,6 +55,10 @@ class JointActuator:
             "kp_scale": full(1.0), "kd_scale": full(1.0), "torque_limit": full(torque_limit),
             "stall_torque": full(torque_limit), "no_load_speed": full(no_load_speed),
             "motor_strength": full(1.0), "encoder_offset": full(0.0), "backlash": full(0.0),
+            # Gear-play state (see backlash.py), updated in place by compute: the slack
+            # q_motor - q_joint (rad), its rate (rad/s; the encoder reads qd + rate), and the
+            # physics step it integrates over (s; apply_actuator_effects sets the sim's).
+            "backlash_slack": full(0.0), "backlash_slack_rate": full(0.0), "backlash_dt": full(0.002),
         }
         # command layout: q_target, qd_target, tau_ff, kp, kd, each (num_worlds, num_joints)
         self.command = torch.zeros(num_worlds, 5 * num_joints, device=self.device)
@@ -97,7 +101,9 @@ class JointActuator:
         q_target, qd_target, tau_ff = cmd[:, :n], cmd[:, n : 2 * n], cmd[:, 2 * n : 3 * n]
         kp = cmd[:, 3 * n : 4 * n] * p["kp_scale"]
         kd = cmd[:, 4 * n :] * p["kd_scale"]
-        tau, q_motor = backlash_pd(self.measure(q), qd, q_target, qd_target, tau_ff, kp, kd, p["backlash"])
+        tau, q_motor, qd_motor = backlash_pd(self.measure(q), qd, q_target, qd_target, tau_ff, kp, kd,
+                                             p["backlash"], p["backlash_slack"], p["backlash_dt"])
+        p["backlash_slack_rate"].copy_(qd_motor - qd)
         limit = torch.minimum(p["torque_limit"], torque_speed_limit(qd, p["stall_torque"], p["no_load_speed"]))
         self.tau.copy_(p["motor_strength"] * clip_torque(tau, limit))
         self.q_measured.copy_(q_motor)

@@ -37,18 +37,14 @@ def test_fixed_base_effect_identified(synth_case, name):
     _check(res, case["truth"])
 
 
-def test_backlash_identified_on_matching_model(tmp_path):
-    """Backlash: the synth generator's backlash (a motor that follows with a first-order lag) is not
-    the training actuator's (massless, instantaneous), and the calibrator cannot fit one with the
-    other (see the report). So this test records the robot through the training actuator itself
-    (``Replayer`` with a hidden backlash, plus sensor noise) and checks the pipeline finds it."""
-    from selfgen import record_with_replayer
-
-    truth = {"type": "backlash", "joints": ["RL_thigh_joint"], "params": {"RL_thigh_joint": 0.03}}
-    fit, hold = record_with_replayer(tmp_path, [truth], duration_s=20.0)
-    res = calibrate([fit], [hold], None, Options(**{**SMALL, "n_holdout_segments": 24}), log=lambda m: None)
-    _check(res, [truth])
-    assert abs(res.diagnosis["effects"][0]["params"]["RL_thigh_joint"] - 0.03) < 0.006
+def test_backlash_identified(synth_case):
+    """Backlash from the synth generator (its own numpy implementation of the lagging motor-side
+    play) is found on the right joint with the training actuator's model of the same physics."""
+    case = synth_case("backlash", 16.0)
+    opts = Options(**{**SMALL, "n_fit_segments": 12, "n_cma_segments": 6, "n_holdout_segments": 24})
+    res = calibrate(case["fit"], case["holdout"], None, opts, log=lambda m: None)
+    _check(res, case["truth"])
+    assert res.diagnosis["effects"][0]["params"]["RL_thigh_joint"] == pytest.approx(0.03, rel=0.2)
 
 
 @pytest.mark.parametrize("name", ["payload", "foot_friction", "encoder_offset"])

@@ -50,7 +50,7 @@ from .metrics import (
 from .replay import BURN_IN, MAX_DELAY, Replayer, make_segments, prepare_trial
 from .robot import load_robot
 
-MIN_EXCESS = 0.02     # noise variances: smallest squared-gap change that counts
+MIN_EXCESS = 0.01     # noise variances: smallest squared-gap change that counts
 MIN_SHARE = 0.10      # an effect must remove this share of the current squared holdout gap
 PARAM_PENALTY = 0.01  # per fitted parameter, in shares of the nominal squared gap
 

@@ -30,6 +30,7 @@ from .effects import DT, ModelParams
 log = logging.getLogger(__name__)
 
 BURN_IN = 10  # physics steps at a segment start left out of the gap (initial-state noise)
+Q0_WINDOW_S = 0.06  # s, smoothing window of the initial joint positions (see Replayer)
 MAX_DELAY = 16  # physics steps of latency the replay can represent (32 ms at 500 Hz)
 
 
@@ -184,6 +185,7 @@ class Replayer:
         kd = robot.per_joint(robot.kd, "kd") if robot.kd else 0.0
         self.act = JointActuator(chunk, self.J, self.device, kp, kd, limit, max_delay_steps=MAX_DELAY)
         self.act.set_joint_delay(torch.zeros(chunk, self.J, dtype=torch.long))
+        self.act.params["backlash_dt"].fill_(DT)
         self.t_qadr = torch.as_tensor(self.qadr, device=self.device)
         self.t_dadr = torch.as_tensor(self.dadr, device=self.device)
         self.qpos0 = torch.as_tensor(m.qpos0, dtype=torch.float32, device=self.device)
@@ -198,7 +200,9 @@ class Replayer:
         self.d_cmd = [torch.as_tensor(tr.cmd, device=self.device) for tr in trials]
         # initial states from locally smoothed measurements: the sensor noise of a single sample
         # would otherwise persist through the segment as a state error
-        self.d_q0 = [t(smooth_valid(tr.q, tr.has)) for tr in trials]
+        # (positions over a wider window: on a stand the joints' dry friction holds an initial
+        # position error for the whole segment, while the quadratic fit stays exact to third order)
+        self.d_q0 = [t(smooth_valid(tr.q, tr.has, Q0_WINDOW_S)) for tr in trials]
         self.d_qd0 = [t(smooth_valid(tr.qd, tr.has)) for tr in trials]
         self.d_tau0 = [t(smooth_valid(tr.tau, tr.has)) for tr in trials]
         if self.floating:
@@ -257,7 +261,9 @@ class Replayer:
         # the encoder reads the motor side: with backlash the joint sits half the band behind it,
         # on the side the measured torque pushes
         tau0 = torch.stack(tau0)
-        qpos[:, self.t_qadr] = q0 - self._offset - 0.5 * self.act.params["backlash"] * torch.sign(tau0) * (tau0.abs() > 0.3)
+        slack0 = 0.5 * self.act.params["backlash"] * torch.sign(tau0) * (tau0.abs() > 0.3)
+        qpos[:, self.t_qadr] = q0 - self._offset - slack0
+        self.act.params["backlash_slack"].copy_(slack0)
         qvel[:, self.t_dadr] = qd0
         if self.floating:
             b = torch.stack(base)
@@ -306,7 +312,7 @@ class Replayer:
                     tau = act.compute(sim.qpos[:, self.t_qadr], qd)
                     sim.ctrl.copy_(tau)
                     buf["q"][:, k] = act.q_measured
-                    buf["qd"][:, k] = qd
+                    buf["qd"][:, k] = qd + act.params["backlash_slack_rate"]  # the motor-side encoder
                     buf["tau"][:, k] = tau
                     if self.floating:
                         bb[:, k] = sim.qpos[:, 0:3]
