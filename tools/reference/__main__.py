@@ -7,7 +7,8 @@ Keys: robot (go1 | mini_cheetah), gait (trot | pace | bound | stand), duration (
 without suffix; default out/reference/ROBOT_GAIT_seedN), seed, hold and ramp (s, command
 schedule), command=vx,vy,wz (a fixed command instead of the sweep), vx / vy / yaw_rate = lo,hi
 (command ranges), period and duty (gait), horizon and mpc_dt (MPC), quiet (no progress bar),
-precision (64 | 32: float bits in the file; 32 halves it, 64 replays bitwise).
+precision (64 | 32: float bits in the file; 32 halves it, 64 replays bitwise), wbc (force |
+id: the whole-body step, torque-feasible force allocation or the Pinocchio inverse-dynamics QP).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ def parse(argv: list[str]) -> dict[str, str]:
 
 
 KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "vx", "vy", "yaw_rate", "period", "duty",
-        "horizon", "mpc_dt", "quiet", "precision"}
+        "horizon", "mpc_dt", "quiet", "precision", "wbc"}
 
 
 def pair(s: str) -> tuple[float, ...]:
@@ -82,6 +83,9 @@ def run(argv=None) -> int:
     if "mpc_dt" in args:
         mpc.dt = float(args["mpc_dt"])
     ctrl = ControllerCfg(mpc=mpc)
+    ctrl.wbc.mode = args.get("wbc", ctrl.wbc.mode)
+    if ctrl.wbc.mode not in ("force", "id"):
+        raise ValueError(f"wbc: expected force or id, got {ctrl.wbc.mode!r}")
     fixed = pair(args["command"]) if "command" in args else None
     commands = CommandSchedule(ranges, duration, hold=float(args.get("hold", 2.0)), ramp=float(args.get("ramp", 1.0)),
                                seed=seed, fixed=fixed)

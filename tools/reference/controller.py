@@ -32,6 +32,7 @@ from .mpc import ConvexMPC, MPCCfg, reference_trajectory
 from .srbd import GRAVITY, NX, composite_rigid_body
 from .swing import SwingCfg, SwingPlanner
 from .wbc import ForceRefinement, WBCCfg
+from .wbid import WBIDCfg
 
 
 @dataclass
@@ -39,6 +40,8 @@ class ControllerCfg:
     mpc: MPCCfg = field(default_factory=MPCCfg)
     swing: SwingCfg = field(default_factory=SwingCfg)
     wbc: WBCCfg = field(default_factory=WBCCfg)
+    wbid: WBIDCfg = field(default_factory=WBIDCfg)
+    """Settings of the inverse-dynamics QP (used when ``wbc.mode == "id"``)."""
     height_offset: float = 0.0
     """COM height reference relative to the default pose's, m."""
     integral_gain: tuple = (1.0, 1.0, 2.0)
@@ -81,11 +84,23 @@ class ReferenceController:
         self.control_dt = control_dt
         m = self.cfg.mpc
         self.wbc = ForceRefinement(self.body.mass, m.mu, m.fz_min, m.fz_max_factor, self.torque_limit, self.cfg.wbc)
+        if self.cfg.wbc.mode not in ("force", "id"):
+            raise ValueError(f"controller.wbc.mode: expected 'force' or 'id', got {self.cfg.wbc.mode!r}")
+        self.wbid = None
+        if self.cfg.wbc.enabled and self.cfg.wbc.mode == "id":
+            from .wbid import InverseDynamicsQP
+
+            self.wbid = InverseDynamicsQP(robot, m.mu, m.fz_min, m.fz_max_factor * self.body.mass * GRAVITY,
+                                          self.torque_limit, self.cfg.wbid)
+        self.wbid_used = 0
+        self.wbid_failed = 0
 
     def reset(self, data: mujoco.MjData):
         self.swing.reset(self.kin.read(data))
         self.mpc.solver = None
         self.wbc.solver = None
+        if self.wbid is not None:
+            self.wbid.solver = None
         self.integral = np.zeros(3)
 
     def mpc_state(self, s: RobotState) -> np.ndarray:
@@ -113,18 +128,29 @@ class ReferenceController:
         leg_jac = np.stack([s.foot_jac[i][:, 3 * i : 3 * i + 3] for i in range(4)])
         tau_ff = s.bias - self.cfg.damping_compensation * s.passive
         planned = forces
-        if self.cfg.wbc.enabled:
-            forces = self.wbc.refine(forces, stance, feet_rel, leg_jac, tau_ff)
         pos_des, vel_des = self.swing.targets(s, self.gait, t, command)
-        f_swing = self.swing.forces(s, pos_des, vel_des)
-        tau = np.zeros(12)
-        for i in range(4):
-            j = leg_jac[i]
-            sl = slice(3 * i, 3 * i + 3)
-            if stance[i]:
-                tau[sl] = -j.T @ forces[i] + tau_ff[sl]
-            else:
-                tau[sl] = j.T @ f_swing[i] + s.bias[sl]
-        tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        whole_body = None
+        if self.wbid is not None:
+            qpos = np.concatenate([s.base_pos, s.base_quat, s.joint_pos])
+            qvel = np.concatenate([s.base_lin_vel_w, s.base_ang_vel_b, s.joint_vel])
+            whole_body = self.wbid.compute(qpos, qvel, stance, forces, feet_rel, pos_des, vel_des,
+                                           self.cfg.damping_compensation * s.passive)
+            self.wbid_used += whole_body is not None
+            self.wbid_failed += whole_body is None
+        if whole_body is not None:
+            tau, forces = whole_body
+        else:
+            if self.cfg.wbc.enabled:
+                forces = self.wbc.refine(forces, stance, feet_rel, leg_jac, tau_ff)
+            f_swing = self.swing.forces(s, pos_des, vel_des)
+            tau = np.zeros(12)
+            for i in range(4):
+                j = leg_jac[i]
+                sl = slice(3 * i, 3 * i + 3)
+                if stance[i]:
+                    tau[sl] = -j.T @ forces[i] + tau_ff[sl]
+                else:
+                    tau[sl] = j.T @ f_swing[i] + s.bias[sl]
+            tau = np.clip(tau, -self.torque_limit, self.torque_limit)
         self.last_forces = forces
         return tau, {"grf": forces, "grf_planned": planned, "wbc_active": self.wbc.active, "contact_plan": stance, "foot_pos_des": pos_des, "foot_vel_des": vel_des, "mpc_status": self.mpc.last_status}

@@ -31,6 +31,9 @@ from .srbd import GRAVITY, skew
 @dataclass
 class WBCCfg:
     enabled: bool = True
+    mode: str = "force"
+    """"force": this module's torque-feasible force allocation; "id": the whole-body
+    inverse-dynamics QP of ``wbid`` (Pinocchio), which falls back to "force" when it fails."""
     wrench_weight: tuple = (1.0, 1.0, 1.0, 10.0, 10.0, 10.0)
     """Weights of the net force (N) and moment (N·m) errors."""
     regularization: float = 1e-3
