@@ -25,15 +25,19 @@ from tasks.mimoc import mdp
 from tasks.mimoc.reference import ReferenceCommand, ReferenceCommandCfg
 
 # Tracked quantity -> (importance per second, number of elements i in its sum). The term weight is
-# importance / elements, so each quantity contributes at most its importance per second.
+# importance / elements, so each quantity contributes at most its importance per second. The
+# dataset widths are wide (sigma = (2 / range)^2: a 0.5 m/s velocity error still earns 76 % of the
+# term), so the base velocities, what the commands ask for, get the largest importance: with them
+# at 2 / 1 a 96-env CPU run learned to stand on the spot (episodes 0.5 -> 2.9 s in 38 iterations,
+# velocity error flat at 0.47 m/s).
 TRACKING = {
     "joint_pos": ("joint_pos", 1.0, 12),
     "joint_vel": ("joint_vel", 0.5, 12),
     "joint_torque": ("joint_torque", 0.5, 12),
     "base_pos": ("base_pos", 1.0, 1),
-    "base_lin_vel": ("base_lin_vel_b", 2.0, 1),
+    "base_lin_vel": ("base_lin_vel_b", 3.0, 1),
     "base_orientation": ("base_rpy", 0.5, 1),
-    "base_ang_vel": ("base_ang_vel_b", 1.0, 1),
+    "base_ang_vel": ("base_ang_vel_b", 1.5, 1),
     "foot_pos": ("foot_pos", 1.0, 4),
     "foot_vel": ("foot_vel", 0.5, 4),
 }
