@@ -100,7 +100,8 @@ class LatentStyleCommand:
             raise ConfigError(f"env.commands.style_file: {e}") from None
         m = self.model
         self.T, self.D = m.T, m.D
-        self.gen = torch.Generator(device=dev).manual_seed(int(env.seed) + 7919)
+        # Draws use torch's default generator (seeded by the env): the env step may be replayed as a
+        # CUDA graph, which advances only the default generator's state between replays.
         self.style = torch.zeros(n, m.n_codes, m.n_classes, device=dev)
         """(num_envs, n_codes, n_classes) commanded style code, one-hot per slot."""
         self.window = torch.zeros(n, self.T, self.D, device=dev)
@@ -149,8 +150,8 @@ class LatentStyleCommand:
         if self.split:
             gait = torch.arange(n, device=dev) % n_gaits
         elif self.schedule is None:
-            gait = torch.randint(n_gaits, (n,), device=dev, generator=self.gen)
-            planner = torch.rand(n, device=dev, generator=self.gen) < self.cfg.planner_fraction
+            gait = torch.randint(n_gaits, (n,), device=dev)
+            planner = torch.rand(n, device=dev) < self.cfg.planner_fraction
             gait = torch.where(planner, torch.full_like(gait, PLANNER), gait)
         else:
             gait = self.schedule_g[0].expand(n)
@@ -160,11 +161,11 @@ class LatentStyleCommand:
 
     def _draw_library(self, due: torch.Tensor) -> None:
         lib_gait = self.gait.clamp_min(0)
-        code = self.model.sample_library(lib_gait, self.gen)
+        code = self.model.sample_library(lib_gait)
         take = due & (self.gait != PLANNER)
         self.style.copy_(torch.where(take[:, None, None], code, self.style))
         lo, hi = self.cfg.library_hold_s
-        hold = lo + (hi - lo) * torch.rand(self.env.num_envs, device=self.env.device, generator=self.gen)
+        hold = lo + (hi - lo) * torch.rand(self.env.num_envs, device=self.env.device)
         self.next_draw.copy_(torch.where(take, hold, self.next_draw))
 
     def step(self, dt: float) -> None:
@@ -186,7 +187,7 @@ class LatentStyleCommand:
             # Reset worlds wait one step: their env state is refreshed only after this call.
             plan_now = due & (self.gait == PLANNER) & ~env.reset_buf
             code = self.model.plan(feat, self.command, K=self.cfg.planner_k,
-                                   temperature=self.cfg.planner_temperature, gen=self.gen)
+                                   temperature=self.cfg.planner_temperature)
             self.style.copy_(torch.where(plan_now[:, None, None], code, self.style))
             self.next_draw.copy_(torch.where(plan_now, torch.full_like(self.next_draw, self.cfg.planning_interval_s),
                                              self.next_draw))

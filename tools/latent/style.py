@@ -13,7 +13,8 @@ gives a module on a device with
 The library of a gait holds the encoder's codes of that gait's data windows (the most frequent
 ``max_codes`` code tuples, weighted by frequency). Gait labels only choose which codes belong to
 which named gait, for forcing a style and for evaluation; the model never trained on them.
-Everything is batched tensor work, no host synchronization (for use inside an env step).
+Everything is batched tensor work, no host synchronization (for use inside an env step); with
+``gen=None`` the draws use torch's default generator, which a captured CUDA graph replays correctly.
 """
 
 from __future__ import annotations
@@ -22,12 +23,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from .data import Normalizer, WindowDataset, load_episodes
 from .models import build_model
-from .models.cvae import CategoricalVAE
+from .models.cvae import CategoricalVAE, one_hot
 from .planner import plan as plan_best_of_k
 
 FORMAT = "legged_lab.latent_style/1"
@@ -126,12 +126,15 @@ class StyleModel(nn.Module):
             cmd = (command - self.cmd_mean) / self.cmd_std
         out = plan_best_of_k(self.model, self.normalize(m0), cmd, K=K, gen=gen, temperature=temperature)
         ar = torch.arange(m0.shape[0], device=m0.device)
-        return F.one_hot(out["codes"][ar, out["choice"]], self.n_classes).float()
+        return one_hot(out["codes"][ar, out["choice"]], self.n_classes)
 
     def sample_library(self, gait: torch.Tensor, gen: torch.Generator | None = None) -> torch.Tensor:
         """``gait`` (B,) long indices into ``gait_names`` -> one-hot codes (B, n_codes, n_classes)."""
-        pick = torch.multinomial(self.library_weights[gait], 1, generator=gen).squeeze(1)  # (B,)
-        return F.one_hot(self.library[gait, pick], self.n_classes).float()
+        # Inverse-CDF draw (elementwise ops only, so it can run inside a captured CUDA graph).
+        cdf = self.library_weights[gait].cumsum(-1)  # (B, M)
+        u = torch.rand(gait.shape[0], 1, device=gait.device, generator=gen) * cdf[:, -1:]
+        pick = (cdf <= u).sum(-1).clamp_max(cdf.shape[1] - 1)  # (B,)
+        return one_hot(self.library[gait, pick], self.n_classes)
 
     def gait_index(self, name: str) -> int:
         if name not in self.gait_names:

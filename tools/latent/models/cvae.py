@@ -21,6 +21,13 @@ from .base import LatentModel, anneal
 from .nets import mlp
 
 
+def one_hot(index: torch.Tensor, n: int, like: torch.Tensor | None = None) -> torch.Tensor:
+    """(...,) class ids -> (..., n) one-hots, by comparison with arange (no value checks, so no host
+    sync: usable inside a captured CUDA graph), in ``like``'s dtype (float32 by default)."""
+    out = index[..., None] == torch.arange(n, device=index.device)
+    return out.to(like.dtype if like is not None else torch.float32)
+
+
 def gumbel_softmax(logits: torch.Tensor, tau: float, hard: bool = True, gen: torch.Generator | None = None) -> torch.Tensor:
     """Gumbel-softmax over the last dim; ``hard`` returns straight-through one-hots (value one-hot, soft gradient)."""
     u = torch.rand(logits.shape, generator=gen, device=logits.device, dtype=logits.dtype) if gen is not None \
@@ -29,7 +36,7 @@ def gumbel_softmax(logits: torch.Tensor, tau: float, hard: bool = True, gen: tor
     y = F.softmax((logits + g) / tau, -1)
     if not hard:
         return y
-    y_hard = F.one_hot(y.argmax(-1), logits.shape[-1]).to(y)
+    y_hard = one_hot(y.argmax(-1), logits.shape[-1], y)
     return y_hard + y - y.detach()
 
 
@@ -56,7 +63,7 @@ class CategoricalVAE(LatentModel):
         return self.prior_net(inp).view(-1, self.n_codes, self.n_classes)
 
     def one_hot(self, logits):
-        return F.one_hot(logits.argmax(-1), self.n_classes).to(logits)
+        return one_hot(logits.argmax(-1), self.n_classes, logits)
 
     def decode(self, code):  # (B, n_codes, n_classes) -> (B,T,D)
         return self.decoder(code.flatten(1))

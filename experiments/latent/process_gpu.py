@@ -1,0 +1,57 @@
+"""Fold the GPU run's policy evaluation into results.json (``policy``).
+
+    python experiments/latent/process_gpu.py [--results experiments/latent/gpu_results]
+
+Reads ``policy_eval.json``, ``summary.json`` and ``timing.json`` written by ``gpu_run.sh`` and stores,
+under ``results.json["policy"]``: ``gait_recognition_rate`` {gait: rate}, ``vel_error_mps``, the per-gait
+velocity errors, fall rates, style agreement and classifier confusion, the training iterations and wall
+time, the GPU, and whether the issue's bar (every gait >= 0.8, velocity error <= 0.15 m/s) is met.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def main(argv=None) -> int:
+    a = argparse.ArgumentParser(description=__doc__)
+    a.add_argument("--results", default=str(HERE / "gpu_results"))
+    args = a.parse_args(argv)
+    d = Path(args.results)
+    ev = json.loads((d / "policy_eval.json").read_text())
+    summary = json.loads((d / "summary.json").read_text())
+    timing = json.loads((d / "timing.json").read_text()) if (d / "timing.json").exists() else {}
+    gaits = ev["gaits"]
+    per = lambda key: {g: ev[f"{key}/{g}"] for g in gaits}
+    policy = {
+        "gait_recognition_rate": per("gait_recognition_rate"),
+        "vel_error_mps": ev["vel_error_mps"],
+        "vel_error_mps_per_gait": per("vel_error_mps"),
+        "yaw_rate_error_radps": ev["yaw_rate_error_radps"],
+        "fall_rate": per("fall_rate"),
+        "style_agreement": per("style_agreement"),
+        "confusion": {g: {k.split("/")[2]: v for k, v in ev.items() if k.startswith(f"confusion/{g}/")} for g in gaits},
+        "eval": {k: ev[k] for k in ("num_envs", "steps", "rollout_s", "settle_s", "device", "gpu")},
+        "train": {"iterations": summary["iterations"], "wall_time_s": summary["wall_time_s"],
+                  "num_envs": summary["num_envs"], "env_steps_per_s": summary["env_steps_per_s"],
+                  "gpu": summary.get("gpu", "")},
+        "timing": timing,
+        "command": "OUT=... bash experiments/latent/gpu_run.sh",
+    }
+    policy["meets_issue_bar"] = bool(min(policy["gait_recognition_rate"].values()) >= 0.8
+                                     and policy["vel_error_mps"] <= 0.15)
+    path = HERE / "results.json"
+    results = json.loads(path.read_text()) if path.exists() else {}
+    results["policy"] = policy
+    path.write_text(json.dumps(results, indent=1))
+    print(json.dumps({k: policy[k] for k in ("gait_recognition_rate", "vel_error_mps", "meets_issue_bar")}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
