@@ -1,0 +1,49 @@
+"""Style-model file: export from a cvae_prior checkpoint, load, plan, draw library codes."""
+
+import pytest
+import torch
+
+from tools.latent import toy
+from tools.latent.style import StyleModel, export_style
+from tools.latent.train import train
+
+
+@pytest.fixture(scope="module")
+def style(tmp_path_factory):
+    d = tmp_path_factory.mktemp("style")
+    toy.write(d / "toy.npz", n_episodes=12, episode_len=120, seed=1)
+    train({"model": "cvae_prior", "data": str(d / "toy.npz"), "out": str(d / "ck"), "window": 8, "hidden": 32,
+           "steps": 5, "n_codes": 3, "n_classes": 5, "command_key": "command", "progress": False, "threads": 1,
+           "device": "cpu", "val_every": 1000})
+    stats = export_style(d / "ck", str(d / "toy.npz"), d / "s.pt", max_codes=4)
+    return StyleModel.load(d / "s.pt"), stats, d
+
+
+def test_plan_and_library_codes_are_one_hot_and_from_the_library(style):
+    m, stats, _ = style
+    assert m.gait_names == ["bound", "pace", "trot"] and set(stats) == set(m.gait_names)
+    assert all(s["library_codes"] <= 4 for s in stats.values())
+    code = m.plan(torch.randn(7, m.D), torch.randn(7, 3), K=4)
+    assert code.shape == (7, m.n_codes, m.n_classes) and torch.equal(code.sum(-1), torch.ones(7, m.n_codes))
+    with pytest.raises(ValueError, match="trained with a command"):
+        m.plan(torch.randn(2, m.D))
+    g = m.gait_index("pace")
+    m.library_weights[g] = torch.tensor([0.0, 1.0, 0.0, 0.0])[: m.library_weights.shape[1]]
+    draws = m.sample_library(torch.full((200,), g)).argmax(-1)
+    assert (draws == m.library[g, 1]).all()  # zero-weight codes are never drawn
+    with pytest.raises(ValueError, match="expected one of"):
+        m.gait_index("gallop")
+
+
+def test_encoder_logits_normalize_raw_windows(style):
+    m, _, _ = style
+    raw = m.mean + m.std * torch.randn(5, m.T, m.D)
+    assert torch.allclose(m.encode_logits(raw), m.model.enc_logits((raw - m.mean) / m.std))
+
+
+def test_not_a_style_file(style, tmp_path):
+    torch.save({"state_dict": {}}, tmp_path / "x.pt")
+    with pytest.raises(ValueError, match="not a style model file"):
+        StyleModel.load(tmp_path / "x.pt")
+    with pytest.raises(FileNotFoundError, match="not found"):
+        StyleModel.load(tmp_path / "missing.pt")
