@@ -8,7 +8,8 @@ without suffix; default out/reference/ROBOT_GAIT_seedN), seed, hold and ramp (s,
 schedule), command=vx,vy,wz (a fixed command instead of the sweep), vx / vy / yaw_rate = lo,hi
 (command ranges), period and duty (gait), horizon and mpc_dt (MPC), quiet (no progress bar),
 precision (64 | 32: float bits in the file; 32 halves it, 64 replays bitwise), wbc (force |
-id: the whole-body step, torque-feasible force allocation or the Pinocchio inverse-dynamics QP).
+id: the whole-body step, torque-feasible force allocation or the Pinocchio inverse-dynamics QP;
+default per robot and gait, WBC_DEFAULT).
 """
 
 from __future__ import annotations
@@ -30,6 +31,12 @@ def parse(argv: list[str]) -> dict[str, str]:
 
 KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "vx", "vy", "yaw_rate", "period", "duty",
         "horizon", "mpc_dt", "quiet", "precision", "wbc"}
+
+
+# Whole-body step per robot and gait where the inverse-dynamics QP measured better over the 20 s
+# default sweep (README table): everything on go1, pace on mini_cheetah (6 falls -> 0). Elsewhere
+# the force allocation stays (mini_cheetah bound fell once with the QP, trot was a wash).
+WBC_DEFAULT = {("go1", "trot"): "id", ("go1", "pace"): "id", ("go1", "bound"): "id", ("mini_cheetah", "pace"): "id"}
 
 
 def pair(s: str) -> tuple[float, ...]:
@@ -83,7 +90,7 @@ def run(argv=None) -> int:
     if "mpc_dt" in args:
         mpc.dt = float(args["mpc_dt"])
     ctrl = ControllerCfg(mpc=mpc)
-    ctrl.wbc.mode = args.get("wbc", ctrl.wbc.mode)
+    ctrl.wbc.mode = args.get("wbc", WBC_DEFAULT.get((robot_name, gait.name), ctrl.wbc.mode))
     if ctrl.wbc.mode not in ("force", "id"):
         raise ValueError(f"wbc: expected force or id, got {ctrl.wbc.mode!r}")
     fixed = pair(args["command"]) if "command" in args else None
