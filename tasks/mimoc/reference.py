@@ -55,7 +55,7 @@ class ReferenceCommandCfg:
 
     datasets: list[str] = field(default_factory=list)
     """Reference datasets (``tools.reference`` output, path without suffix, or .npz); relative
-    paths are taken from the repository root."""
+    paths are taken from the working directory, else from the repository root."""
     episode_length_s: tuple[float, float] = (1.0, 5.0)
     """Range each world's episode length is drawn from at reset, s."""
     min_start_margin_s: float = 1.0
@@ -225,8 +225,13 @@ class FootPoints:
 
 
 def resolve(path: str | Path) -> Path:
+    """A dataset path: absolute, or relative to the working directory if it is there, else to the
+    repository root (an installed copy of the package has no data beside it)."""
     p = Path(path)
-    return p if p.is_absolute() else REPO_ROOT / p
+    if p.is_absolute():
+        return p
+    here = Path.cwd() / p
+    return here if ref_dataset.paths(here)[0].is_file() else REPO_ROOT / p
 
 
 def gait_period_s(paths: list[str]) -> float:
