@@ -13,6 +13,7 @@ markdown table under ``out``.
 from __future__ import annotations
 
 import json
+import os
 import platform
 import statistics
 import sys
@@ -129,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         "device": str(dev),
         "gpu": torch.cuda.get_device_name(dev) if dev.type == "cuda" else "",
         "cpu": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "load_average_1min": os.getloadavg()[0],
         "decimation": env.decimation,
         "raw_physics_steps_per_s": raw,
         "env_steps_per_s": env_rate,

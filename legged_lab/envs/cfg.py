@@ -111,3 +111,6 @@ class EnvCfg:
     capture_step: bool = True
     """On CUDA, also capture the rest of the step (actions, actuator law, terms, masked resets) as
     CUDA graphs around the physics graph, after a few eager steps. Needs ``capture_graph``."""
+    compile_step: bool = True
+    """On CUDA, fuse the step's pure-torch parts (actuator law, terms) with ``torch.compile``
+    (Inductor + Triton), compiled during the first eager steps, before capture."""

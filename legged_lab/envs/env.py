@@ -196,6 +196,8 @@ class LeggedEnv:
         self._graph_attrs: dict[str, torch.Tensor] = {}
         self._eager_steps = 0
         self._capture_wanted = cfg.capture_graph and cfg.capture_step and self.device.type == "cuda"
+        if cfg.compile_step and self.device.type == "cuda":
+            self._compile_pure_torch_parts()
 
     # --- rsl-rl-facing attributes --------------------------------------------------------------
     @property
@@ -237,6 +239,17 @@ class LeggedEnv:
             self.sim.physics_step()
         self._post_physics()
 
+    def _compile_pure_torch_parts(self) -> None:
+        """Fuse the pure-torch parts of the step (the actuator law, the terms) into few kernels with
+        ``torch.compile``; in a captured step each unfused op would cost a kernel of its own."""
+        try:
+            import triton  # noqa: F401  (Inductor's GPU backend)
+        except ImportError:
+            log.info("triton is not installed; the step's terms run unfused")
+            return
+        for name in ("_actuator_substep", "_evaluate_step", "_prepare_next_step"):
+            setattr(self, name, torch.compile(getattr(self, name), dynamic=False, fullgraph=False))
+
     def _pre_physics(self) -> None:
         self.last_actions.copy_(self.actions)
         self.actions.copy_(self._actions_in.clamp(-self.cfg.actions.clip, self.cfg.actions.clip))
@@ -251,6 +264,12 @@ class LeggedEnv:
         self.sim.ctrl.copy_(tau)
 
     def _post_physics(self) -> None:
+        self._evaluate_step()
+        self._reset_worlds(self.done_buf)
+        self._prepare_next_step()
+
+    def _evaluate_step(self) -> None:
+        """State, terminations, rewards and episode logs of the step just simulated (pure torch)."""
         nonfinite = self._nonfinite_worlds()
         self._overflowed.copy_(self.sim.overflowed())
         self.overflow_count += self._overflowed.sum()
@@ -264,7 +283,9 @@ class LeggedEnv:
         self.nonfinite_count += nonfinite.sum()
         self.done_buf.copy_(done)
         self._log_episodes(done)
-        self._reset_worlds(done)
+
+    def _prepare_next_step(self) -> None:
+        """Commands, interval events and the observations the policy acts on next (pure torch)."""
         self.command.step(self.dt)
         self.events.apply("interval", self.all_worlds, self.dt)
         self.update_state(contacts=False)
