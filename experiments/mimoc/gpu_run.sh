@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# MIMOC on one GPU, in one call of at most 540 s wall: three trainings side by side, 4096 envs each:
+# MIMOC on one GPU, in one call of at most 540 s wall: four trainings side by side, 4096 envs each:
 #   go1            mimoc-go1            (all tracking terms)
 #   go1_no_torque  mimoc-go1-no_torque  (ablation: no torque term)
 #   mini_cheetah   mimoc-mini_cheetah
+#   go1_element    mimoc-go1 with env.commands.width=element (a reward width per joint/foot instead of
+#                  one per term: the formula's per-term widths are wide, so this checks what they cost)
 # Each stops at a shared deadline (BUDGET_S after the start, less a reserve for its evaluation and
 # saving) or at ITERATIONS; every file lands flat in $OUT (see experiments/mimoc/train.py).
 # Local check: OUT=/tmp/t SMOKE=1 bash experiments/mimoc/gpu_run.sh
@@ -23,20 +25,22 @@ PY=${PYTHON:-python3}
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv 2>/dev/null || echo "no nvidia-smi"; } > "$OUT/gpu_info.txt"
 git rev-parse HEAD > "$OUT/commit.txt" 2>/dev/null || true
 
-run() {  # tag task
-  $PY experiments/mimoc/train.py --task "$2" --tag "$1" --out "$OUT" --device $DEVICE --num-envs $NUM_ENVS \
+run() {  # tag task [key=value overrides]
+  tag=$1; task=$2; shift 2
+  $PY experiments/mimoc/train.py --task "$task" --tag "$tag" --out "$OUT" --device $DEVICE --num-envs $NUM_ENVS \
     --iterations $ITERATIONS --deadline $DEADLINE --reserve $RESERVE --snapshot-every $SNAP --eval-steps $EVAL_STEPS \
-    --seed 1 > "$OUT/$1_log.txt" 2>&1
+    --seed 1 "$@" > "$OUT/${tag}_log.txt" 2>&1
 }
 pids=()
 run go1 mimoc-go1 & pids+=($!)
 run go1_no_torque mimoc-go1-no_torque & pids+=($!)
 run mini_cheetah mimoc-mini_cheetah & pids+=($!)
+run go1_element mimoc-go1 env.commands.width=element & pids+=($!)
 status=0
 for i in "${!pids[@]}"; do
   wait "${pids[$i]}" || { echo "run $i failed (exit $?)"; status=1; }
 done
-for t in go1 go1_no_torque mini_cheetah; do
+for t in go1 go1_no_torque mini_cheetah go1_element; do
   echo "== $t"; grep -E "built in|^\{|Error|error" "$OUT/${t}_log.txt" | tail -5 || true
 done
 echo "total wall $(( $(date +%s) - START )) s"

@@ -146,7 +146,7 @@ def main(argv=None) -> int:
         "threshold_mps": THRESHOLD_MPS,
         "first_below_threshold_training_metric": first_below,
         "final_eval_deterministic": ev, "eval_s": round(time.time() - t_eval, 2),
-        "command_ranges": env.command.ranges(), "reward_sigma": env.command.sigma,
+        "command_ranges": env.command.ranges(), "reward_sigma": {k: v.tolist() if torch.is_tensor(v) else v for k, v in env.command.sigma.items()},
         "reward_weights": {k: t.weight for k, t in cfg.env.rewards.items()},
         "health": env.check_health(), "seed": a.seed,
     }

@@ -63,6 +63,11 @@ class ReferenceCommandCfg:
     fall_margin_s: float = 1.0
     """Frames this close before an MPC fall (an episode that the dataset ends with a reset) are
     never followed: the controller was already failing there, s."""
+    width: str = "term"
+    """How the reward widths are taken from the dataset: "term" (the MIMOC formula as written: one
+    sigma_phi = (2 / (max - min))^2 per tracked quantity, over all its elements and components) or
+    "element" (the same formula over each element i's own reference values: a sigma per joint and
+    per foot)."""
     settle_s: float = 0.0
     """Steps this soon after a reset are left out of the logged tracking metric, s."""
 
@@ -158,31 +163,47 @@ class ReferenceMotion:
         return [[min(m["command"]["ranges"][k][0] for m in self.metadata),
                  max(m["command"]["ranges"][k][1] for m in self.metadata)] for k in keys]
 
-    def tracked_values(self, name: str, window_s: float, control_dt: float) -> tuple[float, float]:
-        """(min, max) of the reference values of a tracked quantity over the dataset.
+    def tracked_values(self, name: str, window_s: float, control_dt: float,
+                       per_element: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) of the reference values of a tracked quantity over the dataset: scalars, or
+        with ``per_element`` arrays (num_elements,) over each element's own values (joints: one
+        element each; feet: one each, over its x, y, z; base quantities: one element).
 
         Positions are tracked relative to the episode start (see the module docstring), so for
         ``base_pos`` and ``foot_pos`` this is the range of ``p(t + j) - p_base_xy(t)``, t a start and
         0 <= j <= the longest episode (``window_s``), within one segment; everything else is the
         range of the logged values themselves."""
         a = self.arrays
+        n = len(a["base_pos"])
+
+        def per(v):  # (N, elements, components) view of the logged values
+            if name.startswith("joint"):
+                return v.reshape(n, -1, 1)
+            if name.startswith("foot"):
+                return v.reshape(n, -1, 3)
+            return v.reshape(n, 1, -1)
+
         if name not in ("base_pos", "foot_pos"):
-            v = a[name]
-            return float(v.min()), float(v.max())
-        base = a["base_pos"]
-        vals = a[name].reshape(len(base), -1, 3)
-        w = int(round(window_s / control_dt))
-        last = self.segment_last.cpu().numpy()
-        lo, hi = np.inf, -np.inf
-        idx = np.arange(len(base))
-        for j in range(0, w + 1, 5):  # every 50 ms: the range moves by < 5 cm between samples at 1 m/s
-            ok = idx + j <= last
-            if not ok.any():
-                break
-            d = vals[idx[ok] + j].copy()
-            d[..., :2] -= base[idx[ok], None, :2]
-            lo, hi = min(lo, float(d.min())), max(hi, float(d.max()))
-        return lo, hi
+            v = per(a[name])
+            lo, hi = v.min(axis=(0, 2)), v.max(axis=(0, 2))
+        else:
+            base = a["base_pos"]
+            vals = per(a[name])
+            w = int(round(window_s / control_dt))
+            last = self.segment_last.cpu().numpy()
+            lo = np.full(vals.shape[1], np.inf)
+            hi = np.full(vals.shape[1], -np.inf)
+            idx = np.arange(n)
+            for j in range(0, w + 1, 5):  # every 50 ms: the range moves by < 5 cm between samples at 1 m/s
+                ok = idx + j <= last
+                if not ok.any():
+                    break
+                d = vals[idx[ok] + j].copy()
+                d[..., :2] -= base[idx[ok], None, :2]
+                lo, hi = np.minimum(lo, d.min(axis=(0, 2))), np.maximum(hi, d.max(axis=(0, 2)))
+        if per_element:
+            return lo, hi
+        return np.asarray(lo.min()), np.asarray(hi.max())
 
 
 class FootPoints:
@@ -261,7 +282,8 @@ class ReferenceCommand:
     ``command`` (num_envs, 3) is the reference's velocity command at the current frame;
     ``frame``/``target``/``torque_frame`` (num_envs, F) the gathered rows (see the module docstring);
     ``offset_xy`` (num_envs, 2) the per-world position offset; ``length`` (num_envs,) long, the
-    episode length in policy steps; ``sigma`` {term: float} the reward widths.
+    episode length in policy steps; ``sigma`` {term: float, or (num_elements,) tensor with
+    ``width="element"``} the reward widths.
     """
 
     TRACKED = ("joint_pos", "joint_vel", "joint_torque", "base_pos", "base_lin_vel_b", "base_rpy",
@@ -286,12 +308,18 @@ class ReferenceCommand:
             raise ValueError(f"env.commands.episode_length_s: expected 0 < lo <= hi s, got {cfg.episode_length_s}")
         self.len_lo, self.len_hi = int(round(lo / env.dt)), int(round(hi / env.dt))
         self.settle_steps = int(round(cfg.settle_s / env.dt))
-        self.sigma = {}
+        if cfg.width not in ("term", "element"):
+            raise ValueError(f"env.commands.width: expected 'term' or 'element', got {cfg.width!r}")
+        self.sigma: dict[str, float | torch.Tensor] = {}
         self.value_range = {}
         for name in self.TRACKED:
-            vlo, vhi = m.tracked_values(name, hi, env.dt)
-            self.value_range[name] = (vlo, vhi)
-            self.sigma[name] = reward_width(vlo, vhi)
+            vlo, vhi = m.tracked_values(name, hi, env.dt, per_element=cfg.width == "element")
+            self.value_range[name] = (vlo.tolist(), vhi.tolist())
+            if cfg.width == "term":
+                self.sigma[name] = reward_width(float(vlo), float(vhi))
+            else:
+                widths = [reward_width(float(a), float(b)) for a, b in zip(vlo, vhi)]
+                self.sigma[name] = torch.tensor(widths, dtype=torch.float32, device=dev)
         self.start = m.valid_starts[torch.zeros(n, dtype=torch.long, device=dev)].clone()
         self.k = torch.zeros(n, dtype=torch.long, device=dev)
         self.length = torch.full((n,), self.len_hi, dtype=torch.long, device=dev)

@@ -61,6 +61,26 @@ def test_reward_widths_match_the_formula(env, arrays):
         reward_width(1.0, 1.0)
 
 
+def test_element_widths_match_the_formula_per_element(arrays):
+    """width="element": one sigma per joint (and per foot), each from that element's own range."""
+    a, _ = arrays
+    cfg = registry.get("mimoc-go1").env_cfg()
+    cfg.num_envs = 2
+    cfg.commands.width = "element"
+    env = LeggedEnv(cfg, device="cpu", seed=0)
+    q = np.asarray(a["joint_pos"], dtype=np.float64)
+    expected = (2.0 / (q.max(0) - q.min(0))) ** 2
+    np.testing.assert_allclose(env.command.sigma["joint_pos"].numpy(), expected, rtol=1e-5)
+    fv = np.asarray(a["foot_vel"], dtype=np.float64).reshape(len(q), 4, 3)
+    np.testing.assert_allclose(env.command.sigma["foot_vel"].numpy(), (2.0 / (fv.max((0, 2)) - fv.min((0, 2)))) ** 2, rtol=1e-5)
+    # The per-joint widths are tighter than the one per-term width (joints span different ranges).
+    assert np.all(expected >= (2.0 / (q.max() - q.min())) ** 2)
+    env.step(torch.zeros(2, env.num_actions))
+    ref = env.command.ref("joint_pos")
+    torch.testing.assert_close(mdp.tracking_exp(env, "joint_pos"),
+                               torch.exp(-env.command.sigma["joint_pos"] * (ref - env.joint_pos) ** 2).sum(-1))
+
+
 def test_tracking_reward_is_the_sum_of_exponentials(env):
     c = env.command
     env.step(torch.zeros(N, env.num_actions))
