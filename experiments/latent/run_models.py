@@ -90,6 +90,7 @@ def main(argv=None) -> int:
     a.add_argument("--seed", type=int, default=0)
     a.add_argument("--models", default=",".join(MODELS))
     a.add_argument("--K", type=int, default=16)
+    a.add_argument("--eval-only", action="store_true", help="re-evaluate the checkpoints in --out (no training)")
     args = a.parse_args(argv)
     sys.path.insert(0, str(HERE.parents[1]))
     from tools.latent.evaluate import evaluate
@@ -122,13 +123,15 @@ def main(argv=None) -> int:
     for name in args.models.split(","):
         ckpt = out / name
         t0 = time.time()
-        train({**COMMON, **MODELS[name], "model": name, "data": str(train_dir), "out": str(ckpt),
-               "steps": args.steps, "device": args.device, "threads": args.threads, "seed": args.seed}, log)
+        previous = json.loads(results_path.read_text()).get("models", {}).get(name, {}) if results_path.exists() else {}
+        if not args.eval_only:
+            train({**COMMON, **MODELS[name], "model": name, "data": str(train_dir), "out": str(ckpt),
+                   "steps": args.steps, "device": args.device, "threads": args.threads, "seed": args.seed}, log)
         m = evaluate(ckpt, str(test_dir), ckpt / "eval", {"K": args.K, "device": args.device, "threads": args.threads,
                                                          "eval_windows": 6000, "plan_states": 1024}, log)
-        m["train_s"] = time.time() - t0
-        m["train_steps"] = args.steps
-        m["command"] = f"python experiments/latent/run_models.py --models {name} --steps {args.steps} --seed {args.seed}"
+        m["train_s"] = previous.get("train_s") if args.eval_only else time.time() - t0
+        m["train_steps"] = previous.get("train_steps") if args.eval_only else args.steps
+        m["command"] = f"python experiments/latent/run_models.py --models {name} --steps {m['train_steps']} --seed {args.seed}"
         results["models"][name] = m
         for png in (ckpt / "eval").glob("*.png"):
             shutil.copy(png, plots / f"{name}_{png.name}")

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from tools.latent.evaluate import evaluate
 from tools.latent.metrics import ari, nmi, perplexity
@@ -71,3 +72,17 @@ def test_toy_bench_summary(tiny, tmp_path):
     rows = run(out=tmp_path, models=("ae", "cvae_prior"), log=lambda m: None, **{**tiny, "steps": 3})
     assert set(rows) == {"ae", "cvae_prior"} and _finite(rows["cvae_prior"])
     assert (tmp_path / "summary.md").read_text().startswith("SYNTHETIC")
+
+
+def test_purity_and_linear_probe():
+    from tools.latent.metrics import linear_probe_accuracy, purity
+
+    labels = np.array([0, 0, 0, 1, 1, 1])
+    assert purity(labels, np.array([0, 0, 1, 2, 2, 3])) == 1.0  # finer clusters, each pure
+    assert purity(labels, np.zeros(6, int)) == 0.5
+    g = torch.Generator().manual_seed(0)
+    y = torch.randint(3, (300,), generator=g)
+    x = torch.randn(300, 5, generator=g) * 0.3 + torch.nn.functional.one_hot(y, 5).float() * 2.0
+    assert linear_probe_accuracy(x[:200], y[:200].numpy(), x[200:], y[200:].numpy()) > 0.95
+    noise = torch.randn(300, 5, generator=g)
+    assert linear_probe_accuracy(noise[:200], y[:200].numpy(), noise[200:], y[200:].numpy()) < 0.6

@@ -7,7 +7,9 @@ Gait labels are used here only; no model ever sees them.
 - ``perplexity`` / ``dead_codes`` (discrete models): VQ over all tokens of the shared codebook; categorical
   VAE per categorical slot (mean perplexity, total unused (slot, class) pairs).
 - ``nmi`` / ``ari``: k-means (k = number of gaits) on the latent embedding vs gait labels; discrete models
-  also ``nmi_codes``: the full code tuple as the cluster id.
+  also ``nmi_codes``: the full code tuple as the cluster id. ``purity_over`` / ``nmi_over``: k-means with
+  4 clusters per gait (gait purity of the latent's finer clusters); ``linear_probe_acc``: accuracy of a
+  ridge linear classifier fit on the training windows' embeddings (labels used only by this probe).
 - ``prior_agreement`` (categorical prior): fraction of slots where the prior's argmax equals the encoder's;
   ``prior_code_mse``: MSE between encoder one-hots and prior samples (the training term).
 - planner (categorical prior): ``plan_err_best_of_k`` / ``plan_err_single``: RMSE of frames 1..T-1 of the
@@ -32,7 +34,7 @@ import torch
 
 from .config import DEFAULTS
 from .data import WindowDataset
-from .metrics import ari, kmeans, nearest_distance, nmi, perplexity
+from .metrics import ari, kmeans, linear_probe_accuracy, nearest_distance, nmi, perplexity, purity
 from .planner import plan
 from .train import load_checkpoint, load_data, make_datasets, resolve_device
 
@@ -94,6 +96,21 @@ def evaluate(ckpt, data: str | None = None, out=None, overrides: dict | None = N
     if n_gaits >= 2:
         clusters = kmeans(emb[torch.as_tensor(known, device=emb.device)], n_gaits, seed=cfg["seed"])
         m["nmi"], m["ari"] = nmi(labels[known], clusters), ari(labels[known], clusters)
+        # Over-clustering (4 clusters per gait): are the latent's natural clusters gait-pure even when
+        # each gait spreads over several (phase, speed) clusters? And a linear probe fit on the training
+        # windows' embeddings: is the gait linearly decodable from the latent at all?
+        over = kmeans(emb[torch.as_tensor(known, device=emb.device)], 4 * n_gaits, seed=cfg["seed"])
+        m["purity_over"], m["nmi_over"] = purity(labels[known], over), nmi(labels[known], over)
+        try:
+            ds_train = make_datasets(cfg, device)[0]
+            tr = ds_train.all(cfg["eval_windows"], seed=2)
+            ok = tr["label"] >= 0
+            # Label ids must mean the same gaits in both sets.
+            if ds_train.label_names == ds.label_names and len(np.unique(tr["label"][ok].cpu().numpy())) >= 2:
+                m["linear_probe_acc"] = linear_probe_accuracy(model.embed(tr["x"][ok]), tr["label"][ok].cpu().numpy(),
+                                                              emb[torch.as_tensor(known, device=emb.device)], labels[known])
+        except (ValueError, OSError):
+            pass
         if codes is not None:
             tuples = np.unique(c[known], axis=0, return_inverse=True)[1].ravel()
             m["nmi_codes"] = nmi(labels[known], tuples)

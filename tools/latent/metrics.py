@@ -80,3 +80,26 @@ def nearest_distance(q: torch.Tensor, ref: torch.Tensor, chunk: int = 1024) -> t
     q, ref = q.flatten(1), ref.flatten(1)
     out = [torch.cdist(q[i:i + chunk], ref).min(1).values for i in range(0, len(q), chunk)]
     return torch.cat(out) / q.shape[1] ** 0.5
+
+
+def purity(labels, clusters) -> float:
+    """Share of points whose cluster's majority label is their own label (1 = every cluster is pure)."""
+    labels, clusters = np.asarray(labels), np.asarray(clusters)
+    hit = 0
+    for c in np.unique(clusters):
+        hit += np.bincount(labels[clusters == c]).max()
+    return float(hit / max(len(labels), 1))
+
+
+def linear_probe_accuracy(x_train: torch.Tensor, y_train, x_test: torch.Tensor, y_test, ridge: float = 1e-2) -> float:
+    """Accuracy of a ridge-regression one-vs-rest linear classifier fit on (x_train, y_train) and
+    scored on (x_test, y_test): how linearly decodable the labels are from an embedding."""
+    y_train, y_test = np.asarray(y_train), np.asarray(y_test)
+    mu, sd = x_train.mean(0), x_train.std(0).clamp_min(1e-6)
+    a = torch.cat([(x_train - mu) / sd, torch.ones(len(x_train), 1, dtype=x_train.dtype, device=x_train.device)], 1).double()
+    n_cls = int(max(y_train.max(), y_test.max())) + 1
+    t = torch.as_tensor(np.eye(n_cls)[y_train], dtype=torch.float64, device=a.device)
+    w = torch.linalg.solve(a.T @ a + ridge * len(a) * torch.eye(a.shape[1], dtype=a.dtype, device=a.device), a.T @ t)
+    b = torch.cat([(x_test - mu) / sd, torch.ones(len(x_test), 1, dtype=x_test.dtype, device=x_test.device)], 1).double()
+    pred = (b @ w).argmax(1).cpu().numpy()
+    return float((pred == y_test).mean())
