@@ -47,3 +47,11 @@ def test_not_a_style_file(style, tmp_path):
         StyleModel.load(tmp_path / "x.pt")
     with pytest.raises(FileNotFoundError, match="not found"):
         StyleModel.load(tmp_path / "missing.pt")
+
+
+def test_min_purity_filters_shared_codes(style):
+    _, _, d = style
+    with pytest.raises(ValueError, match="lower min_purity"):
+        export_style(d / "ck", str(d / "toy.npz"), d / "p.pt", min_purity=1.01)
+    stats = export_style(d / "ck", str(d / "toy.npz"), d / "p.pt", min_purity=0.9)
+    assert all(s["library_purity"] >= 0.9 for s in stats.values())

@@ -11,7 +11,8 @@ gives a module on a device with
 - ``sample_library(gait, gen)``: per row a code drawn from gait ``gait[b]``'s library -> one-hot codes.
 
 The library of a gait holds the encoder's codes of that gait's data windows (the most frequent
-``max_codes`` code tuples, weighted by frequency). Gait labels only choose which codes belong to
+``max_codes`` code tuples, weighted by frequency), keeping only codes of which at least ``min_purity``
+of all uses are in that gait (a code that trot and pace share commands neither). Gait labels only choose which codes belong to
 which named gait, for forcing a style and for evaluation; the model never trained on them.
 Everything is batched tensor work, no host synchronization (for use inside an env step); with
 ``gen=None`` the draws use torch's default generator, which a captured CUDA graph replays correctly.
@@ -34,7 +35,8 @@ FORMAT = "legged_lab.latent_style/1"
 
 
 @torch.no_grad()
-def export_style(ckpt_dir, data, path, classifier=None, max_codes: int = 64, device="cpu") -> dict:
+def export_style(ckpt_dir, data, path, classifier=None, max_codes: int = 64, min_purity: float = 0.0,
+                 device="cpu") -> dict:
     """Pack checkpoint folder ``ckpt_dir`` (a cvae_prior) and the library of ``data`` into ``path``."""
     from .train import load_checkpoint
 
@@ -48,14 +50,26 @@ def export_style(ckpt_dir, data, path, classifier=None, max_codes: int = 64, dev
     b = ds.all()
     codes = model.codes(b["x"]).cpu().numpy()
     labels = b["label"].cpu().numpy()
+    # Count every code tuple per gait: a code shared by several gaits says little about any of them.
+    all_tuples, inverse = np.unique(codes, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    n_gaits = len(eps.label_names)
+    table = np.zeros((len(all_tuples), n_gaits), np.int64)
+    np.add.at(table, (inverse[labels >= 0], labels[labels >= 0]), 1)
     library, weights, stats = [], [], {}
     for g, name in enumerate(map(str, eps.label_names)):
-        tuples, counts = np.unique(codes[labels == g], axis=0, return_counts=True)
-        order = np.argsort(-counts)[:max_codes]
-        library.append(torch.as_tensor(tuples[order]))
-        weights.append(torch.as_tensor(counts[order], dtype=torch.float32))
-        stats[name] = {"windows": int((labels == g).sum()), "distinct_codes": int(len(tuples)),
-                       "library_codes": int(len(order)), "library_coverage": float(counts[order].sum() / counts.sum())}
+        counts = table[:, g]
+        share = counts / np.maximum(table.sum(1), 1)  # how much of the code's use is this gait's
+        keep = np.flatnonzero((counts > 0) & (share >= min_purity))
+        if len(keep) == 0:
+            raise ValueError(f"style export: gait {name!r} has no code with >= {min_purity:.0%} of its uses in "
+                             "that gait; lower min_purity")
+        keep = keep[np.argsort(-counts[keep])][:max_codes]
+        library.append(torch.as_tensor(all_tuples[keep]))
+        weights.append(torch.as_tensor(counts[keep], dtype=torch.float32))
+        stats[name] = {"windows": int(counts.sum()), "distinct_codes": int((counts > 0).sum()),
+                       "library_codes": int(len(keep)), "library_coverage": float(counts[keep].sum() / counts.sum()),
+                       "library_purity": float((counts[keep] / table[keep].sum(1)).mean())}
     M = max(len(c) for c in library)
     lib = torch.zeros(len(library), M, model.n_codes, dtype=torch.long)
     w = torch.zeros(len(library), M)
