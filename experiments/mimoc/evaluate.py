@@ -36,7 +36,7 @@ RUNS = {  # tag: (robot, task, variant)
     "go1": ("go1", "mimoc-go1", "torque_term"),
     "go1_no_torque": ("go1", "mimoc-go1-no_torque", "no_torque_term"),
     "mini_cheetah": ("mini_cheetah", "mimoc-mini_cheetah", "torque_term"),
-    "go1_element": ("go1", "mimoc-go1", "torque_term_element_widths"),
+    "go1_term": ("go1", "mimoc-go1", "torque_term_per_term_widths"),
 }
 
 

@@ -3,8 +3,8 @@
 #   go1            mimoc-go1            (all tracking terms)
 #   go1_no_torque  mimoc-go1-no_torque  (ablation: no torque term)
 #   mini_cheetah   mimoc-mini_cheetah
-#   go1_element    mimoc-go1 with env.commands.width=element (a reward width per joint/foot instead of
-#                  one per term: the formula's per-term widths are wide, so this checks what they cost)
+#   go1_term       mimoc-go1 with env.commands.width=term (one reward width per tracked quantity
+#                  instead of one per joint/foot: the formula read literally; its widths are wide)
 # Each stops at a shared deadline (BUDGET_S after the start, less a reserve for its evaluation and
 # saving) or at ITERATIONS; every file lands flat in $OUT (see experiments/mimoc/train.py).
 # Local check: OUT=/tmp/t SMOKE=1 bash experiments/mimoc/gpu_run.sh
@@ -35,12 +35,12 @@ pids=()
 run go1 mimoc-go1 & pids+=($!)
 run go1_no_torque mimoc-go1-no_torque & pids+=($!)
 run mini_cheetah mimoc-mini_cheetah & pids+=($!)
-run go1_element mimoc-go1 env.commands.width=element & pids+=($!)
+run go1_term mimoc-go1 env.commands.width=term & pids+=($!)
 status=0
 for i in "${!pids[@]}"; do
   wait "${pids[$i]}" || { echo "run $i failed (exit $?)"; status=1; }
 done
-for t in go1 go1_no_torque mini_cheetah go1_element; do
+for t in go1 go1_no_torque mini_cheetah go1_term; do
   echo "== $t"; grep -E "built in|^\{|Error|error" "$OUT/${t}_log.txt" | tail -5 || true
 done
 echo "total wall $(( $(date +%s) - START )) s"

@@ -28,7 +28,7 @@ from tasks.mimoc.reference import ReferenceCommand, ReferenceCommandCfg
 # importance / elements, so each quantity contributes at most its importance per second. The
 # dataset widths are wide (sigma = (2 / range)^2: a 0.5 m/s velocity error still earns 76 % of the
 # term), so the base velocities, what the commands ask for, get the largest importance: with them
-# at 2 / 1 a 96-env CPU run learned to stand on the spot (episodes 0.5 -> 2.9 s in 38 iterations,
+# at 2 / 1 (and per-term widths) a 96-env CPU run learned to stand on the spot (episodes 0.5 -> 2.9 s,
 # velocity error flat at 0.47 m/s).
 TRACKING = {
     "joint_pos": ("joint_pos", 1.0, 12),
@@ -58,9 +58,13 @@ def policy_observations(noise: bool, gait_period_s: float) -> ObsGroupCfg:
 
 
 def mimoc_env_cfg(robot: RobotCfg, datasets: list[str], gait_period_s: float, added_mass_kg: tuple[float, float],
-                  torque_term: bool = True) -> EnvCfg:
+                  torque_term: bool = True, width: str = "element") -> EnvCfg:
     """``gait_period_s`` is the reference gait's period (written into the policy metadata so that a
-    deployment advances the clock); ``added_mass_kg`` the base-mass randomization range."""
+    deployment advances the clock); ``added_mass_kg`` the base-mass randomization range; ``width``
+    how the reward widths come from the dataset: "element" (default), the formula over each element's
+    own reference values (a sigma per joint and per foot), or "term", one sigma over all elements of
+    a quantity (all 12 joints share one: the joints' ranges differ, so that width is 3-50x wider
+    than each joint's own, and joint imitation earns nearly nothing; a CPU run that way stood still)."""
     critic = policy_observations(noise=False, gait_period_s=gait_period_s)
     # Privileged robot state for the value function (still no reference).
     critic.terms["projected_gravity"] = ObsTermCfg(obs.projected_gravity)
@@ -78,7 +82,7 @@ def mimoc_env_cfg(robot: RobotCfg, datasets: list[str], gait_period_s: float, ad
         scene=SceneCfg(timestep=0.002),
         decimation=5,
         episode_length_s=5.0,
-        commands=ReferenceCommandCfg(datasets=list(datasets), episode_length_s=(1.0, 5.0)),
+        commands=ReferenceCommandCfg(datasets=list(datasets), episode_length_s=(1.0, 5.0), width=width),
         command_class=ReferenceCommand,
         observations={"policy": policy_observations(noise=True, gait_period_s=gait_period_s), "critic": critic},
         rewards=rewards,

@@ -37,10 +37,14 @@ def arrays():
     return a, meta
 
 
-def test_reward_widths_match_the_formula(env, arrays):
-    """sigma = (2 / (max(ref) - min(ref)))^2, from the dataset's own arrays (computed here again)."""
+def test_reward_widths_match_the_formula(arrays):
+    """width="term": sigma = (2 / (max(ref) - min(ref)))^2 over all of a quantity's reference values,
+    from the dataset's own arrays (computed here again)."""
     a, _ = arrays
-    c = env.command
+    cfg = registry.get("mimoc-go1").env_cfg()
+    cfg.num_envs = 2
+    cfg.commands.width = "term"
+    c = LeggedEnv(cfg, device="cpu", seed=0).command
     for name in ("joint_pos", "joint_vel", "joint_torque", "base_lin_vel_b", "base_rpy", "base_ang_vel_b", "foot_vel"):
         v = np.asarray(a[name], dtype=np.float64)
         assert c.sigma[name] == pytest.approx((2.0 / (v.max() - v.min())) ** 2, rel=1e-9), name
@@ -61,13 +65,11 @@ def test_reward_widths_match_the_formula(env, arrays):
         reward_width(1.0, 1.0)
 
 
-def test_element_widths_match_the_formula_per_element(arrays):
-    """width="element": one sigma per joint (and per foot), each from that element's own range."""
+def test_element_widths_match_the_formula_per_element(env, arrays):
+    """width="element" (the tasks' default): one sigma per joint (and per foot), each from that
+    element's own range; base quantities have one element, so one sigma."""
     a, _ = arrays
-    cfg = registry.get("mimoc-go1").env_cfg()
-    cfg.num_envs = 2
-    cfg.commands.width = "element"
-    env = LeggedEnv(cfg, device="cpu", seed=0)
+    assert env.cfg.commands.width == "element"
     q = np.asarray(a["joint_pos"], dtype=np.float64)
     expected = (2.0 / (q.max(0) - q.min(0))) ** 2
     np.testing.assert_allclose(env.command.sigma["joint_pos"].numpy(), expected, rtol=1e-5)
@@ -75,7 +77,7 @@ def test_element_widths_match_the_formula_per_element(arrays):
     np.testing.assert_allclose(env.command.sigma["foot_vel"].numpy(), (2.0 / (fv.max((0, 2)) - fv.min((0, 2)))) ** 2, rtol=1e-5)
     # The per-joint widths are tighter than the one per-term width (joints span different ranges).
     assert np.all(expected >= (2.0 / (q.max() - q.min())) ** 2)
-    env.step(torch.zeros(2, env.num_actions))
+    env.step(torch.zeros(N, env.num_actions))
     ref = env.command.ref("joint_pos")
     torch.testing.assert_close(mdp.tracking_exp(env, "joint_pos"),
                                torch.exp(-env.command.sigma["joint_pos"] * (ref - env.joint_pos) ** 2).sum(-1))
@@ -85,7 +87,7 @@ def test_tracking_reward_is_the_sum_of_exponentials(env):
     c = env.command
     env.step(torch.zeros(N, env.num_actions))
     ref = c.ref("joint_pos")
-    expected = torch.exp(-c.sigma["joint_pos"] * (ref - env.joint_pos) ** 2).sum(-1)
+    expected = torch.exp(-c.sigma["joint_pos"][None] * (ref - env.joint_pos) ** 2).sum(-1)
     torch.testing.assert_close(mdp.tracking_exp(env, "joint_pos"), expected)
     ref_v = c.ref("base_lin_vel_b")
     expected_v = torch.exp(-c.sigma["base_lin_vel_b"] * (ref_v - env.base_lin_vel_b).square().sum(-1))
