@@ -32,9 +32,8 @@ def _stub_unused_modules() -> None:
 
 def main(num_envs: int, device: str, out: str, steps: int = 100, repeats: int = 5) -> dict:
     _stub_unused_modules()
-    import torch
-
     import mjlab.tasks  # noqa: F401  (registers the tasks)
+    import torch
     from mjlab.envs import ManagerBasedRlEnv
     from mjlab.tasks.registry import load_env_cfg
 
