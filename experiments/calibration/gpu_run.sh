@@ -19,7 +19,7 @@ left() { echo $(( BUDGET - ($(date +%s) - start) )); }
   echo "gpu_run: device $DEVICE, timing recording ${DURATION} s, budget ${BUDGET} s"
   $PY -c "import torch; print('torch', torch.__version__, 'cuda', torch.cuda.is_available(), torch.cuda.get_device_name(0) if torch.cuda.is_available() else '')"
   timeout --signal=KILL "$(left)" $PY experiments/calibration/gpu_timing.py --out "$OUT" --device "$DEVICE" \
-      --duration "$DURATION" --case coulomb_friction --tag timing
+      --duration "$DURATION" --case coulomb_friction --tag timing --warmup
   echo "timing rc $? after $(( $(date +%s) - start )) s"
   for c in $EXTRA; do
     l=$(left)

@@ -7,7 +7,9 @@ Generates the case's fit and holdout recordings (``tools.calibrate.synth``, plai
 not timed), then times ``tools.calibrate`` end to end on them (the benchmark's ``run_case``: the CLI's
 code path) and writes ``DIR/<tag>_<case>.json`` (the benchmark's case record plus the device, its name
 and the generation time) and the calibrator's ``diagnosis.json`` / ``report.md`` as
-``DIR/<tag>_<case>_diagnosis.json`` / ``..._report.md``. Everything goes flat into ``DIR``.
+``DIR/<tag>_<case>_diagnosis.json`` / ``..._report.md``. Everything goes flat into ``DIR``. With
+``--warmup`` a tiny replay first compiles the MuJoCo Warp kernels (``warmup_seconds``), so that
+``seconds`` is the calibrator itself, as on a machine that has run it before.
 """
 
 from __future__ import annotations
@@ -24,6 +26,24 @@ sys.path.insert(0, str(HERE.parents[1]))
 sys.path.insert(0, str(HERE))
 
 
+def warmup(recording: Path, device: str) -> float:
+    """Seconds to build and run one tiny replay on ``device``: Warp compiles (or loads from its
+    cache) the MuJoCo Warp kernels here, so the timed run that follows measures the calibrator, not
+    a cold kernel cache."""
+    from legged_lab.io import read_recording
+    from tools.calibrate import effects as fx
+    from tools.calibrate.replay import Replayer, Segment, prepare_trial
+    from tools.calibrate.robot import load_robot
+
+    t = time.perf_counter()
+    rec = read_recording(recording)
+    robot = load_robot(rec.robot)
+    tr = prepare_trial(rec)
+    rp = Replayer(robot, rec.setup, [tr], rec.base_pos, rec.base_quat, device, chunk=4, seg_len=20)
+    rp.run([(fx.nominal_params(rp.mj_model, robot, rp.dadr), Segment(0, 0, 20))])
+    return time.perf_counter() - t
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
@@ -31,6 +51,7 @@ def main():
     ap.add_argument("--duration", type=float, default=60.0, help="s per fit (and holdout) recording")
     ap.add_argument("--device", default="cuda")
     ap.add_argument("--tag", default="timing")
+    ap.add_argument("--warmup", action="store_true", help="compile the kernels in a tiny replay first (timed apart)")
     args = ap.parse_args()
     import run_benchmark as rb
     import torch
@@ -48,9 +69,11 @@ def main():
     if not (data / "truth.json").exists():
         generate_case(get_case(args.case), data, duration_s=args.duration)
     gen_s = time.perf_counter() - t0
+    warm_s = warmup(data / "fit.mcap", args.device) if args.warmup else None
     tag = f"_{args.tag}" if args.tag else ""
     r = rb.run_case(args.case, args.duration, args.device, 0, tag=tag)
     r["generate_seconds"] = gen_s
+    r["warmup_seconds"] = warm_s
     r["device_name"] = torch.cuda.get_device_name(0) if args.device.startswith("cuda") else "cpu"
     r["torch"] = torch.__version__
     name = f"{args.tag}_{args.case}" if args.tag else args.case
@@ -59,8 +82,8 @@ def main():
     for f in ("diagnosis.json", "report.md"):
         if (run_dir / f).exists():
             shutil.copy(run_dir / f, out / f"{name}_{f}")
-    print(f"{name}: {r['seconds']:.1f} s on {r['device_name']} (generation {gen_s:.1f} s), identified={r['identified']}",
-          flush=True)
+    print(f"{name}: {r['seconds']:.1f} s on {r['device_name']} (generation {gen_s:.1f} s, warm-up "
+          f"{warm_s if warm_s is None else round(warm_s, 1)} s), identified={r['identified']}", flush=True)
 
 
 if __name__ == "__main__":

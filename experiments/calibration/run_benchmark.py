@@ -129,12 +129,29 @@ def aggregate(device_timing: dict | None = None):
                  f"{r['holdout_gap_before']:.3f} | {r['holdout_gap_after']:.3f} | {r['holdout_gap_reduction']:.0%} | {r['seconds']:.0f} |")
     L += ["", "Gap: aligned excess RMS error in sensor-noise units (see tools/calibrate/metrics.py); recordings "
           f"of {rows[0]['duration_s'] if rows else '?'} s fit + the same holdout, device {rows[0]['device'] if rows else '?'}.",
-          "Wall seconds per case (and the 60 s timing run) were measured on the 2-core CPU while two or three "
-          "benchmark processes shared it (one torch thread each), so they are upper bounds for a machine running one."]
+          "Wall seconds per case (and the 60 s timing run) were measured on the 2-core CPU while three "
+          "benchmark processes (one torch thread each) and other users' jobs shared it, so they are upper bounds "
+          "for a machine running one."]
+    if timing.get("cuda") is not None:
+        L.append(f"GPU: the 60 s recording ({timing.get('cuda_case')}) end to end on {timing.get('cuda_device')} in "
+                 f"{timing['cuda']} s (identified: {timing.get('cuda_identified')}), after a "
+                 f"{timing.get('cuda_warmup_seconds') or 0:.1f} s kernel warm-up (gpu_run.sh, gpu_results/).")
     (HERE / "results.md").write_text("\n".join(L) + "\n")
     return out
 
 
+
+
+def fold_gpu(folder: Path) -> dict:
+    """The ``timing`` entries of a ``gpu_run.sh`` output folder (``timing_<case>.json``)."""
+    files = sorted(folder.glob("timing_*.json"))
+    files = [f for f in files if not f.name.endswith("_diagnosis.json")]
+    if not files:
+        raise SystemExit(f"--fold-gpu: no timing_<case>.json in {folder}")
+    r = json.loads(files[0].read_text())
+    return {"cuda": round(r["seconds"], 1), "cuda_case": r["case"], "cuda_identified": r["identified"],
+            "cuda_device": r.get("device_name"), "cuda_warmup_seconds": r.get("warmup_seconds"),
+            "cuda_duration_s": r["duration_s"]}
 
 
 def main():
@@ -146,7 +163,13 @@ def main():
     ap.add_argument("--timing", action="store_true", help="time one 60 s @ 500 Hz recording end to end")
     ap.add_argument("--timing-case", default="coulomb_friction")
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--fold-gpu", metavar="DIR", default=None,
+                    help="fold the GPU timing of gpu_run.sh (DIR/timing_*.json) into results.json/md and exit")
     args = ap.parse_args()
+    if args.fold_gpu:
+        out = aggregate(fold_gpu(Path(args.fold_gpu)))
+        print(f"gpu_seconds_60s_recording = {out['gpu_seconds_60s_recording']}")
+        return
     import torch
 
     torch.set_grad_enabled(False)
