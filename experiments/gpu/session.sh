@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The steps of one GPU session, each one `run` call, back to back (the machine stays warm 30 s):
+#   bash experiments/gpu/session.sh stage K      # K = 1..4: copy wheel bundle .gpu/bK to /tmp/stage
+#   bash experiments/gpu/session.sh install      # + .gpu/b5, .gpu/assets, .gpu_mj/b2: install ours
+#   bash experiments/gpu/session.sh measure      # + .gpu_mj/b1: install mjlab; calibrator timing; bench
+#   bash experiments/gpu/session.sh mjlab        # mjlab's Go1 task and ours, right after the bench
+#   bash experiments/gpu/session.sh trainings    # the imitation tasks side by side (trainings.sh)
+# Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
+set -uo pipefail
+: "${OUT:=/tmp/out}"
+export PYTHONPATH=/tmp/site MUJOCO_GL=glfw PYTHONUNBUFFERED=1
+case $1 in
+  stage) mkdir -p /tmp/stage && cp -r .gpu/b$2 .gpu/install.sh /tmp/stage/ && ls /tmp/stage ;;
+  install)
+    cp -r .gpu/b5 /tmp/stage/ && bash /tmp/stage/install.sh | tail -1 && cp -r .gpu/assets/* /tmp/site/ &&
+    python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/site --upgrade . 2>&1 | tail -2
+    mkdir -p /tmp/mjstage && cp .gpu_mj/b2/* /tmp/mjstage/
+    python3 -c "import warp, mujoco_warp, rsl_rl, legged_lab, tasks.mimoc; print('ours ok', warp.__version__)"
+    nvidia-smi --query-gpu=name,memory.total --format=csv,noheader ;;
+  measure)
+    cp .gpu_mj/b1/* /tmp/mjstage/ && python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/mjsite \
+      /tmp/mjstage/*.whl 2>&1 | tail -1
+    R=/tmp/r_measure; rm -rf $R; mkdir -p $R/calib $R/bench
+    OUT=$R/calib timeout ${CALIB_S:-130} bash experiments/calibration/gpu_run.sh > $R/calib/stdout.txt 2>&1
+    tail -3 $R/calib/stdout.txt
+    OUT=$R/bench timeout ${BENCH_S:-400} bash experiments/bench/gpu_bench.sh ours > $R/bench/stdout.txt 2>&1
+    cat $R/bench/stdout.txt | grep -v "^Module" | tail -25
+    bash experiments/gpu/pack.sh $R measure ;;
+  mjlab)
+    R=/tmp/r_mjlab; rm -rf $R; mkdir -p $R
+    OUT=$R timeout ${MJLAB_S:-250} bash experiments/bench/gpu_bench.sh mjlab 2>&1 | grep -v "^Module" | tail -12
+    bash experiments/gpu/pack.sh $R mjlab ;;
+  trainings) WALL_S=${WALL_S:-400} bash experiments/gpu/trainings.sh ;;
+esac

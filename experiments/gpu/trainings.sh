@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# One GPU call that trains the imitation tasks side by side on the one GPU (they share it, so each
+# gets a fraction of it; every result says so): MIMOC (4 runs), latent-style-go1, jump-mini_cheetah,
+# and a 1-rank torchrun of velocity-go1 with distributed=true. Each script writes flat into its own
+# folder under /tmp/trainings; at the end all of it is packed into $OUT (experiments/gpu/pack.sh).
+#   OUT=/tmp/o WALL_S=400 bash experiments/gpu/trainings.sh
+set -uo pipefail
+: "${OUT:?set OUT}"
+WALL_S=${WALL_S:-400}
+export MUJOCO_GL=${MUJOCO_GL:-glfw}
+W=/tmp/trainings; rm -rf $W; mkdir -p $W/mimoc $W/latent $W/jump $W/dist
+T0=$(date +%s)
+BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 &
+BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 &
+LIMIT=$((WALL_S - 120)) OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 &
+( timeout $((WALL_S - 30)) torchrun --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
+    distributed=true env.num_envs=1024 agent.max_iterations=40 seed=1 log_root=$W/dist/logs run_name=dist1 \
+    > $W/dist/train.txt 2>&1; cp $W/dist/logs/velocity-go1/*/summary.json $W/dist/ 2>/dev/null ) &
+wait
+echo "all done after $(( $(date +%s) - T0 )) s"
+# mimoc's per-10-iteration actor snapshots go in last, as space allows (64 MiB come back in all)
+DROP_LAST='*snapshots*' bash experiments/gpu/pack.sh $W trainings
+tail -n 3 $W/*/stdout.txt $W/dist/train.txt
