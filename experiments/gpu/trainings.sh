@@ -13,7 +13,7 @@ T0=$(date +%s)
 BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 &
 BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 &
 LIMIT=$((WALL_S - 120)) OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 &
-( timeout $((WALL_S - 30)) torchrun --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
+( timeout $((WALL_S - 30)) python3 -m torch.distributed.run --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
     distributed=true env.num_envs=1024 agent.max_iterations=40 seed=1 log_root=$W/dist/logs run_name=dist1 \
     > $W/dist/train.txt 2>&1; cp $W/dist/logs/velocity-go1/*/summary.json $W/dist/ 2>/dev/null ) &
 wait
