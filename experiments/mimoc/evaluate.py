@@ -194,6 +194,29 @@ def main(argv=None) -> int:
                 factories[f"mimoc_{RUNS[tag][2]}"] = sim2sim.policy_factory(str(policies[tag]))[0]
         factories["mpc"] = lambda model, rb, dt: sim2sim.MPCController(model, rb, "trot", dt)
         out["comparison"][robot] = compare(robot, factories, a.duration, a.push, list(range(a.seeds)))
+    # The same numbers under keys that say what they are.
+    out["per_robot"] = {}
+    for r in out["training"].values():
+        out["per_robot"].setdefault(r["robot"], {})[r["variant"]] = {
+            k: r[k] for k in ("iterations", "wall_time_s", "vel_rms_error_mps", "reached_threshold", "iterations_total",
+                              "wall_time_total_s", "gpu", "num_envs")}
+    go1 = out["comparison"].get("go1", {})
+    out["ablation_torque_term"] = {
+        sname: {variant: {"vel_rms_error_mps": c["no_push"]["vel_rms_error_mps"],
+                          "vel_rms_error_under_pushes_mps": c["push"]["vel_rms_error_mps"],
+                          "falls_under_pushes_per_min": c["push"]["falls_per_min"],
+                          "torque_rate_rms_Nm_per_s": c["no_push"]["torque_rate_rms_Nm_per_s"],
+                          "torque_rms_Nm": c["no_push"]["torque_rms_Nm"],
+                          "grf_z_peak_N": c["no_push"]["grf_z_peak_N"]}
+                for variant, c in ctrls.items() if variant in ("mimoc_torque_term", "mimoc_no_torque_term")}
+        for sname, ctrls in go1.items()}
+    out["mpc_comparison"] = {
+        robot: {sname: {name: {"vel_rms_error_mps": c["no_push"]["vel_rms_error_mps"],
+                               "falls_under_pushes_per_min": c["push"]["falls_per_min"],
+                               "torque_rate_rms_Nm_per_s": c["no_push"]["torque_rate_rms_Nm_per_s"]}
+                        for name, c in ctrls.items() if name in ("mimoc_torque_term", "mpc")}
+                for sname, ctrls in comp.items()}
+        for robot, comp in out["comparison"].items()}
     out["eval_wall_s"] = round(time.time() - t0, 1)
     out["plots"] = plots(dest, out, metrics)
     (dest / "results.json").write_text(json.dumps(out, indent=2))
