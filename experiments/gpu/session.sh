@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The steps of one GPU session, each one `run` call, back to back (the machine stays warm 30 s):
-#   bash experiments/gpu/session.sh stage K      # K = 1..4: copy wheel bundle .gpu/bK to /tmp/stage
-#   bash experiments/gpu/session.sh install      # + .gpu/b5, .gpu/assets, .gpu_mj/b2: install ours
+#   bash experiments/gpu/session.sh stage K      # K = 1..7: copy wheel bundle .gpu/bK to /tmp/stage
+#                                                #   (and .gpu_mj/b2, when carried, to /tmp/mjstage)
+#   bash experiments/gpu/session.sh install      # + .gpu/assets: install ours
 #   bash experiments/gpu/session.sh measure      # + .gpu_mj/b1: install mjlab; calibrator timing; bench
 #   bash experiments/gpu/session.sh mjlab        # mjlab's Go1 task and ours, right after the bench
 #   bash experiments/gpu/session.sh trainings    # the imitation tasks side by side (trainings.sh)
@@ -10,11 +11,11 @@ set -uo pipefail
 : "${OUT:=/tmp/out}"
 export PYTHONPATH=/tmp/site MUJOCO_GL=glfw PYTHONUNBUFFERED=1
 case $1 in
-  stage) mkdir -p /tmp/stage && cp -r .gpu/b$2 .gpu/install.sh /tmp/stage/ && ls /tmp/stage ;;
+  stage) mkdir -p /tmp/stage /tmp/mjstage && cp -r .gpu/b$2 .gpu/install.sh /tmp/stage/ && ls /tmp/stage
+    [ -d .gpu_mj/b2 ] && cp .gpu_mj/b2/* /tmp/mjstage/; true ;;
   install)
-    cp -r .gpu/b5 /tmp/stage/ && bash /tmp/stage/install.sh | tail -1 && cp -r .gpu/assets/* /tmp/site/ &&
+    bash /tmp/stage/install.sh | tail -1 && cp -r .gpu/assets/* /tmp/site/ &&
     python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/site --upgrade . 2>&1 | tail -2
-    mkdir -p /tmp/mjstage && cp .gpu_mj/b2/* /tmp/mjstage/
     python3 -c "import warp, mujoco_warp, rsl_rl, legged_lab, tasks.mimoc; print('ours ok', warp.__version__)"
     nvidia-smi --query-gpu=name,memory.total --format=csv,noheader ;;
   measure)
