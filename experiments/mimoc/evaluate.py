@@ -168,7 +168,14 @@ def main(argv=None) -> int:
         rows = read_metrics(results_dir / f"{tag}_metrics.jsonl")
         metrics[tag] = rows
         print(f"{tag}: {summary['iterations']} iterations in {summary['wall_time_s']} s", flush=True)
-        curve = snapshot_curve(results_dir, tag, task, robot, a.curve_duration, a.snapshot_stride)
+        if (results_dir / f"{tag}_snapshots.pt").is_file():
+            curve = snapshot_curve(results_dir, tag, task, robot, a.curve_duration, a.snapshot_stride)
+        else:  # the snapshots did not come back: the final exported policy only
+            print(f"  {tag}: no snapshots; evaluating the final policy only", flush=True)
+            res = sim2sim.evaluate(robot, sim2sim.policy_factory(str(results_dir / f"{tag}_policy.onnx"))[0],
+                                   sim2sim.SETTINGS["train"], a.curve_duration, 0.0, 3.0, seed=0)
+            curve = [{"iteration": summary["iterations"] - 1, "wall_time_s": summary["wall_time_s"],
+                      "vel_rms_error_mps": res["vel_rms_error_mps"], "falls": res["falls"], "final_only": True}]
         hit = first_below(curve, "vel_rms_error_mps")
         train_hit = first_below(rows, "vel_rms_error_mps")
         final = curve[-1]
