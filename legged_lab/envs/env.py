@@ -55,6 +55,27 @@ def _tensor_attributes(env) -> dict[str, torch.Tensor]:
     return {k: v for k, v in found.items() if not k.startswith("terminations.term_dones[")}
 
 
+def _compiled_or_eager(fn):
+    """``torch.compile(fn)`` that falls back to ``fn`` for good if its first call fails to compile
+    (a missing compiler or an unsupported op must cost speed, not the run). Compilation happens
+    before anything runs, so the eager retry does not repeat side effects."""
+    compiled = torch.compile(fn, dynamic=False)
+    chosen = [compiled]
+
+    def call():
+        if chosen[0] is compiled and not getattr(call, "ok", False):
+            try:
+                result = compiled()
+                call.ok = True
+                return result
+            except Exception as e:  # noqa: BLE001 (any compiler failure)
+                log.warning("torch.compile of %s failed (%s: %s); it runs unfused", fn.__name__, type(e).__name__, e)
+                chosen[0] = fn
+        return chosen[0]()
+
+    return call
+
+
 class _StepGraph:
     """The env step as CUDA graphs: ``pre``, ``decimation`` x (``actuator``, physics), ``post``."""
 
@@ -248,7 +269,7 @@ class LeggedEnv:
             log.info("triton is not installed; the step's terms run unfused")
             return
         for name in ("_actuator_substep", "_evaluate_step", "_prepare_next_step"):
-            setattr(self, name, torch.compile(getattr(self, name), dynamic=False, fullgraph=False))
+            setattr(self, name, _compiled_or_eager(getattr(self, name)))
 
     def _pre_physics(self) -> None:
         self.last_actions.copy_(self.actions)
