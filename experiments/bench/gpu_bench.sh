@@ -16,7 +16,7 @@ case "${1:-ours}" in
         python3 -m legged_lab.bench task=$task env.num_envs=$n device=cuda out="$OUT" repeats=5 bench_steps=100 2>&1 | tail -2
       done
       # the step before this work: only the physics captured, torch eager
-      python3 -m legged_lab.bench task=$task env.num_envs=4096 device=cuda env.capture_step=false out="$OUT" \
+      [ $task = velocity-go1 ] && python3 -m legged_lab.bench task=$task env.num_envs=4096 device=cuda env.capture_step=false out="$OUT" \
         repeats=3 bench_steps=50 2>&1 | tail -2
     done ;;
   mjlab)
