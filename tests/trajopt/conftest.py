@@ -6,8 +6,8 @@ from tools.trajopt.command import JumpCommand
 from tools.trajopt.model import load
 from tools.trajopt.solve import JumpSolver
 
-EASY = JumpCommand(distance=0.3, yaw=0.0, height=0.0, jump=0.5, final_yaw=0.0)
-OBSTACLE = JumpCommand(distance=0.3, yaw=0.0, height=0.05, jump=0.7, final_yaw=0.0)
+EASY = JumpCommand(distance=0.35, yaw=0.0, height=0.0, jump=0.5, final_yaw=0.0)
+OBSTACLE = JumpCommand(distance=0.35, yaw=0.0, height=0.05, jump=0.75, final_yaw=0.0)
 
 
 @pytest.fixture(scope="session")

@@ -9,8 +9,8 @@ from tools.trajopt.problem import LANDING_SLACK
 from tools.trajopt.schedule import Schedule
 
 
-@pytest.mark.parametrize("cmd", [JumpCommand(0.3, 0.0, 0.05, 0.7, 0.0), JumpCommand(0.4, 0.3, 0.1, 0.9, -0.4),
-                                 JumpCommand(0.3, -0.2, 0.0, 0.4, 0.2)])
+@pytest.mark.parametrize("cmd", [JumpCommand(0.35, 0.0, 0.05, 0.75, 0.0), JumpCommand(0.4, 0.25, 0.08, 0.88, -0.25),
+                                 JumpCommand(0.33, -0.2, 0.0, 0.4, 0.2)])
 @pytest.mark.parametrize("rear_last", [True, False])
 def test_guess_meets_start_and_landing(cheetah, cmd, rear_last):
     sched = Schedule(rear_last=rear_last)
@@ -50,4 +50,4 @@ def test_command_validation():
     with pytest.raises(ValueError, match="height"):
         JumpCommand(height=0.5).validate()
     with pytest.raises(ValueError, match="hind feet"):
-        JumpCommand(distance=0.3, height=0.1, jump=0.5).validate()
+        JumpCommand(distance=0.35, height=0.05, jump=0.5).validate()

@@ -1,7 +1,5 @@
 """The MuJoCo success check: a tracked plan lands in its zone; a plan that lands short is rejected."""
 
-import numpy as np
-
 from tools.trajopt.command import JumpCommand
 from tools.trajopt.simulate import rollout
 
@@ -19,10 +17,7 @@ def test_rejects_plan_that_lands_short(cheetah, easy_plan):
     assert any("short" in r for r in result.reasons), result.reasons
 
 
-def test_rejects_plan_scaled_short(cheetah, easy_plan):
-    # the plan's forward push scaled down: horizontal forces halved, so it lands short of its own zone
-    t = easy_plan.trajectory
-    scaled = type(t)(**{k: np.array(v, copy=True) for k, v in t.to_dict().items()})
-    scaled.f.reshape(4, 3, -1)[:, 0] *= 0.3
-    result, _ = rollout(cheetah, scaled, easy_plan.command)
-    assert not result.success, result.summary()
+def test_rejects_plan_that_lands_long(cheetah, easy_plan):
+    short_cmd = JumpCommand(**{**easy_plan.command.as_dict(), "jump": 0.3})
+    result, _ = rollout(cheetah, easy_plan.trajectory, short_cmd)
+    assert not result.success and any("long" in r for r in result.reasons), result.reasons

@@ -3,7 +3,8 @@
 import numpy as np
 
 from tools.trajopt.heuristic import rot_rpy
-from tools.trajopt.problem import MU
+from tools.trajopt.model import GRAVITY
+from tools.trajopt.problem import FORCE_MAX_BODYWEIGHTS, MU, TAU_FRACTION
 
 TOL = 1e-5
 
@@ -20,6 +21,27 @@ def test_easy_jump_solves(easy_plan, obstacle_plan):
         # a real flight phase: no force at all while no foot is in contact
         flight = ~t.contact[:-1].any(axis=1)
         assert flight.sum() >= 5 and np.abs(t.f[:, flight]).max() < 1e-6
+        # start at rest in the default pose, commanded heading; landing level at the final heading
+        np.testing.assert_allclose(t.v[:, 0], 0.0, atol=1e-6)
+        np.testing.assert_allclose(t.rpy[:, 0], [0, 0, plan.command.yaw], atol=1e-6)
+        np.testing.assert_allclose(t.rpy[:, -1], [0, 0, plan.command.final_yaw], atol=1e-6)
+
+
+def test_limits_hold(easy_plan, obstacle_plan, cheetah):
+    """Joint box, joint speeds, force bound and the stance legs' static torques at the solution."""
+    m = cheetah
+    for plan in (easy_plan, obstacle_plan):
+        t = plan.trajectory
+        assert np.all(t.q >= m.q_lower[:, None] - TOL) and np.all(t.q <= m.q_upper[:, None] + TOL)
+        assert np.all(np.abs(t.qd) <= m.qd_limit[:, None] + TOL)
+        f = t.f.reshape(4, 3, -1)
+        assert f[:, 2].max() <= FORCE_MAX_BODYWEIGHTS * m.mass * GRAVITY + TOL
+        for k in range(t.f.shape[1]):
+            jac = np.array(m.leg_jac_fn(t.q[:, k]))
+            rot = rot_rpy(t.rpy[:, k])
+            for i in np.flatnonzero(t.contact[k]):
+                tau = -jac[:, 3 * i: 3 * i + 3].T @ (rot.T @ f[i, :, k])
+                assert np.all(np.abs(tau) <= TAU_FRACTION * m.tau_limit[3 * i: 3 * i + 3] + 1e-4), (k, i, tau)
 
 
 def test_collision_and_friction_hold(obstacle_plan, cheetah):

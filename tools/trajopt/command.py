@@ -19,20 +19,20 @@ HIND_FOOT_CLEARANCE = 0.30  # m: the landing CoM must be this far past the obsta
 
 # name: (low, high, unit, meaning)
 RANGES = {
-    "distance": (0.25, 0.6, "m", "start CoM to the obstacle's near face, along x"),
-    "yaw": (-0.5, 0.5, "rad", "start heading relative to the obstacle normal (+x)"),
-    "height": (0.0, 0.15, "m", "obstacle height (0 = no obstacle)"),
-    "jump": (0.3, 1.0, "m", "CoM displacement along x from start to landing"),
-    "final_yaw": (-0.6, 0.6, "rad", "landing heading relative to the obstacle normal"),
+    "distance": (0.32, 0.45, "m", "start CoM to the obstacle's near face, along x (the front feet stand 0.19 m ahead of the CoM)"),
+    "yaw": (-0.3, 0.3, "rad", "start heading relative to the obstacle normal (+x)"),
+    "height": (0.0, 0.08, "m", "obstacle height (0 = no obstacle)"),
+    "jump": (0.3, 0.9, "m", "CoM displacement along x from start to landing"),
+    "final_yaw": (-0.3, 0.3, "rad", "landing heading relative to the obstacle normal"),
 }
 
 
 @dataclass(frozen=True)
 class JumpCommand:
-    distance: float = 0.3
+    distance: float = 0.35
     yaw: float = 0.0
     height: float = 0.05
-    jump: float = 0.7
+    jump: float = 0.75
     final_yaw: float = 0.0
 
     def validate(self) -> JumpCommand:

@@ -29,8 +29,8 @@ from .schedule import Schedule
 TUCK_DEPTH = 0.20  # m, lowest leg point below the CoM with the legs tucked in flight
 CLEARANCE = 0.04  # m, extra apex clearance over the obstacle
 TAKEOFF_RISE = 0.05  # m, CoM rise from standing to take-off (legs extended)
-MIN_FLIGHT = 0.24  # s
-PUSH_TIME = 0.22  # s, all-feet push
+MIN_FLIGHT = 0.30  # s (0.24 s flights need 2 m/s take-offs for the long jumps, which the tracked rollout fell short of)
+PUSH_TIME = 0.36  # s, all-feet push (0.22 s: legs reached their speed limit at take-off and the feet lost contact early in the rollout)
 TAKEOFF_TIME = 0.06  # s, hind feet only (rear-last)
 LANDING_TIME = 0.32  # s
 

@@ -25,6 +25,8 @@ from legged_lab.robots import RobotCfg, get_robot
 from legged_lab.sim.scene import build_model
 
 GRAVITY = 9.81
+KNEE_MIN = 0.5  # rad: planned knees stay this bent; near straight, the static torque of a stance leg vanishes, so plans
+# pushed to a straight knee at take-off that no tracking controller could reach in time
 
 
 def _rotation(axis: np.ndarray, angle):
@@ -176,7 +178,7 @@ def _leg_safe_box(robot: RobotCfg, q_default: np.ndarray, lo: np.ndarray, hi: np
     """Joint box for planning: the model's range intersected with a box around the default pose.
 
     Abduction: default ± 0.6 rad; thigh: default ± 1.6 rad; knee: kept on its default side of
-    straight (|q| in [0.5, 2.7] rad), which matters for models whose knee is unlimited.
+    straight (|q| in [KNEE_MIN, 2.7] rad), which matters for models whose knee is unlimited.
     """
     lo, hi = lo.copy(), hi.copy()
     for i, name in enumerate(robot.joint_names):
@@ -186,7 +188,7 @@ def _leg_safe_box(robot: RobotCfg, q_default: np.ndarray, lo: np.ndarray, hi: np
         elif name.endswith("thigh_joint"):
             box = (d - 1.6, d + 1.6)
         else:
-            box = (0.5, 2.7) if d > 0 else (-2.7, -0.5)
+            box = (KNEE_MIN, 2.7) if d > 0 else (-2.7, -KNEE_MIN)
         lo[i], hi[i] = max(lo[i], box[0]), min(hi[i], box[1])
     return lo, hi
 

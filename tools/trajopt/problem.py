@@ -28,10 +28,11 @@ Constraints:
 * start: at rest in the default pose at c_start with heading yaw; landing: at rest, level, heading
   final_yaw, CoM inside the landing square (shrunk by ``LANDING_SLACK``), joints near default.
 
-Cost: quadratic deviation from the heuristic reference (CoM, velocity, orientation, joints, feet,
-forces), plus small angular-momentum, joint-velocity and force-rate terms. (The single-rigid-body rotation
-ignores the legs' own momentum, so fast leg swings in flight cost the plan nothing; in the
-simulation they lag, which is the main reason tracked jumps land short; see the report.)
+Cost: quadratic deviation from the reference trajectories (CoM, velocity, orientation, joints,
+feet, forces; by default the heuristic's, derived from the command; ``JumpSolver.solve`` takes
+another, e.g. the warm-start network's), plus small angular-momentum, joint-velocity and force-rate
+terms. (The single-rigid-body rotation ignores the legs' own angular momentum; the tracked
+rollouts land within a few cm of the plan anyway, see ``simulate``.)
 """
 
 from __future__ import annotations
@@ -46,7 +47,9 @@ from .model import GRAVITY, TrajoptModel, euler_rates_from_omega, euler_zyx_to_m
 from .schedule import Schedule
 
 MU = 0.6  # planning friction coefficient (the simulated ground has 1.0)
-FORCE_MAX_BODYWEIGHTS = 1.5  # per foot, in units of m g
+FORCE_MAX_BODYWEIGHTS = 1.2  # per foot, in units of m g
+TAU_FRACTION = 0.6  # planned stance torques within this fraction of the motor limits: the tracking feedback and the
+# legs' own inertia (which the plan ignores) need the rest; with the full limit tracked jumps fell short
 BUMP_SHARPNESS = 150.0  # 1/m
 BUMP_PAD = 0.08  # m added to each side of the obstacle's x extent before the tanh indicator
 MARGIN_FOOT = 0.07  # m above the obstacle, beyond the foot radius
@@ -160,7 +163,7 @@ class JumpProblem:
                     opti.subject_to(opti.bounded(-MU * fi[2], fi[0], MU * fi[2]))
                     opti.subject_to(opti.bounded(-MU * fi[2], fi[1], MU * fi[2]))
                     tau = -jac[:, 3 * i: 3 * i + 3].T @ (rot.T @ fi)
-                    lim = model.tau_limit[3 * i: 3 * i + 3]
+                    lim = TAU_FRACTION * model.tau_limit[3 * i: 3 * i + 3]
                     opti.subject_to(opti.bounded(-lim, tau, lim))
                     arm = x.p[3 * i: 3 * i + 3, k] - ca.DM([0, 0, r]) - x.c[:, k]
                     moment = moment + ca.cross(arm, fi)

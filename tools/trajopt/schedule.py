@@ -19,11 +19,11 @@ FRONT = np.array([True, True, False, False])
 
 @dataclass(frozen=True)
 class Schedule:
-    n_push: int = 10
-    n_takeoff: int = 4
-    n_flight: int = 12
-    n_landing: int = 12
-    rear_last: bool = True
+    n_push: int = 5
+    n_takeoff: int = 2
+    n_flight: int = 7
+    n_landing: int = 4
+    rear_last: bool = False  # the rear-last phase's hind-only push lost contact early in the rollouts
 
     @property
     def phases(self) -> list[tuple[str, int]]:

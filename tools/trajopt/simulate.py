@@ -12,8 +12,9 @@ the joint torques are joint PD (``KP``, ``KD``) on the plan's joint positions an
 * the leg rows of MuJoCo's inverse dynamics (mj_rne) at the plan's CoM acceleration (gravity and
   the legs' own inertia), the joints' passive damping, armature and friction loss.
 
-If a foot touches the ground during the planned flight, the plan clock jumps to the touch-down
-node (contact event). After the plan ends the controller holds its last joint pose (feedforward:
+With ``touchdown_event``, a foot touching the ground during the planned flight makes the plan
+clock jump to the touch-down node (off by default). Before take-off the stance legs use the soft
+``PUSH_GAINS``. After the plan ends the controller holds its last joint pose (feedforward:
 the weight shared by the four feet) for ``hold`` seconds.
 
 A jump succeeds when, at the end of the rollout, the CoM lies in the landing square, the heading is
@@ -41,6 +42,15 @@ KP = 60.0  # N·m/rad, tracking PD (None: the robot config's gains)
 KD = 1.5  # N·m·s/rad
 SWING_GAINS = None  # (kp, kd) for legs the plan has in the air (None: KP, KD)
 COM_GAINS = (300.0, 40.0)  # 1/s², 1/s: CoM feedback before take-off (None: pure feedforward)
+# Joint PD of the stance legs before take-off (N·m/rad, N·m·s/rad). Soft on purpose: the push is
+# made by the feedforward ground forces; with KP / KD there the PD (stepping with the per-interval
+# planned joint speeds) fought them, the ground force spiked at each interval start and died
+# before its end, the feet left early and the jumps landed 0.1-0.2 m short.
+PUSH_GAINS = (15.0, 0.4)
+# Jump the plan clock to touch-down when a foot lands early. Off: with the soft push the flights
+# come out as planned, and the jump cut the landing phase short (30 sampled plans: 25 land with it
+# off, fewer with it on).
+TOUCHDOWN_EVENT = False
 
 
 @dataclass
@@ -85,8 +95,9 @@ def build_scene(model: TrajoptModel, cmd: JumpCommand) -> mujoco.MjModel:
 
 def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float | None = KP, kd: float | None = KD,
             hold: float = 1.0, record: bool = False, inverse_dynamics: bool = True, ff_qdd: float = 0.0,
-            com_gains: tuple[float, float] | None = COM_GAINS, touchdown_event: bool = True,
-            swing_gains: tuple[float, float] | None = SWING_GAINS):
+            com_gains: tuple[float, float] | None = COM_GAINS, touchdown_event: bool = TOUCHDOWN_EVENT,
+            swing_gains: tuple[float, float] | None = SWING_GAINS,
+            push_gains: tuple[float, float] | None = PUSH_GAINS):
     """Simulate the tracking controller; returns (SimResult, log dict or None)."""
     robot = model.robot
     m = build_scene(model, cmd)
@@ -125,7 +136,7 @@ def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float |
     rne = np.zeros(m.nv)
     free_dof = m.jnt_dofadr[m.body_jntadr[base_id]]
     result = SimResult(success=False)
-    log = {"t": [], "com": [], "qpos": []} if record else None
+    log = {"t": [], "com": [], "qpos": [], "qvel": [], "grf": [], "tau": [], "tau_cmd": []} if record else None
     max_frac = 0.0
     t_touchdown = times[first_landing] if first_landing is not None else None
     offset = 0.0  # plan time minus simulation time; set when the feet touch down early
@@ -158,6 +169,9 @@ def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float |
         if swing_gains is not None and t < t_end:
             swing = ~np.repeat(traj.contact[k], 3)
             kp_now[swing], kd_now[swing] = swing_gains
+        if push_gains is not None and t < t_end and k < first_flight:
+            stance = np.repeat(traj.contact[k], 3)
+            kp_now[stance], kd_now[stance] = push_gains
         tau = kp_now * (q_ref - d.qpos[qadr]) + kd_now * (qd_ref - d.qvel[vadr])
         if inverse_dynamics:
             # leg rows of M qacc + bias at the planned accelerations (base: the plan's CoM acceleration),
@@ -194,6 +208,17 @@ def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float |
             log["t"].append(t)
             log["com"].append(d.subtree_com[base_id].copy())
             log["qpos"].append(d.qpos.copy())
+            log["qvel"].append(d.qvel.copy())
+            grf = np.zeros(12)
+            for ci, c in enumerate(d.contact[: d.ncon]):
+                for i, g in enumerate(foot_geoms):
+                    if ground in (c.geom1, c.geom2) and g in (c.geom1, c.geom2):
+                        cf = np.zeros(6)
+                        mujoco.mj_contactForce(m, d, ci, cf)
+                        grf[3 * i: 3 * i + 3] += c.frame.reshape(3, 3).T @ cf[:3]
+            log["grf"].append(grf)
+            log["tau"].append(d.ctrl.copy())
+            log["tau_cmd"].append(tau.copy())
 
     com = d.subtree_com[base_id].copy()
     xmat = d.xmat[base_id].reshape(3, 3)

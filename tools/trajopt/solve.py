@@ -19,7 +19,7 @@ from .problem import JumpProblem
 from .schedule import Schedule
 
 IPOPT_OPTIONS = {
-    "ipopt.max_iter": 600,
+    "ipopt.max_iter": 200,  # beyond this the rare late convergences cost more time than they add plans
     "ipopt.tol": 1e-5,
     "ipopt.constr_viol_tol": 1e-5,
     "ipopt.acceptable_tol": 1e-3,
@@ -60,12 +60,21 @@ class JumpSolver:
         self.build_time = time.perf_counter() - t0
         self._built_reported = False
 
-    def solve(self, cmd: JumpCommand) -> JumpPlan:
+    def solve(self, cmd: JumpCommand, guess: Trajectory | None = None, reference: Trajectory | None = None) -> JumpPlan:
+        """Solve for ``cmd``. ``guess`` replaces the heuristic initial guess (a warm start);
+        ``reference`` replaces the heuristic reference trajectories of the cost (tracking mode: the
+        cost is then the deviation from that trajectory, under all the same constraints). Both must
+        be on this solver's schedule with the command's time steps (``heuristic.timing``)."""
         pr, opti, model = self.problem, self.problem.opti, self.model
         heur = initialize(model, cmd, self.schedule)
-        ref, guess = heur.reference, heur.guess
+        ref = heur.reference if reference is None else reference
+        guess = heur.guess if guess is None else guess
+        for name, tr in (("guess", guess), ("reference", ref)):
+            if tr.q.shape != heur.guess.q.shape or not np.allclose(tr.dt, heur.reference.dt):
+                raise ValueError(f"JumpSolver.solve: {name} has q {tr.q.shape} and dt {np.round(tr.dt, 4)}; expected q "
+                                 f"{heur.guess.q.shape} and the command's time steps {np.round(heur.reference.dt, 4)}")
         par, x = pr.par, pr.x
-        opti.set_value(par.dt, ref.dt)
+        opti.set_value(par.dt, heur.reference.dt)
         opti.set_value(par.c_start, heur.c_start)
         opti.set_value(par.yaw, cmd.yaw)
         opti.set_value(par.final_yaw, cmd.final_yaw)
@@ -90,7 +99,7 @@ class JumpSolver:
         stats = opti.stats()
         status = stats.get("return_status", "unknown")
         ok = ok and status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-        traj = Trajectory(ref.dt.copy(), ref.contact.copy(),
+        traj = Trajectory(heur.reference.dt.copy(), heur.reference.contact.copy(),
                           *[np.array(values(getattr(x, k))).reshape(getattr(guess, k).shape)
                             for k in ("c", "v", "L", "rpy", "q", "f", "p", "qd")])
         g = np.array(values(opti.g)).ravel()

@@ -1,0 +1,28 @@
+"""Dataset generation writes whole shards, resumes by skipping finished seeds, and loads what it kept."""
+
+import numpy as np
+
+from tools.warmstart import dataset
+from tools.warmstart.sampling import NAMES, as_array, command_for_seed
+
+
+def test_commands_are_seeded_and_valid():
+    a, b = command_for_seed(5), command_for_seed(5)
+    assert a == b and a != command_for_seed(6)
+    cmds = np.stack([as_array(command_for_seed(s)) for s in range(200)])
+    assert cmds.shape == (200, len(NAMES))
+    assert (cmds[:, 2] > 0).any() and (cmds[:, 2] == 0).any()  # with and without obstacle
+
+
+def test_generate_resumes(tmp_path):
+    out = tmp_path / "data"
+    first = dataset.generate(str(out), range(0, 2), workers=1, chunk=1, progress=False)
+    assert first["attempted"] == 2 and first["skipped"] == 0
+    assert sorted(dataset.done_seeds(str(out))) == [0, 1]
+    again = dataset.generate(str(out), range(0, 3), workers=1, chunk=1, progress=False)
+    assert again["attempted"] == 1 and again["skipped"] == 2
+    every = dataset.load(str(out), kept_only=False)
+    assert list(every["seed"]) == [0, 1, 2]
+    kept = dataset.load(str(out))
+    assert np.all(kept["opt_success"] & kept["sim_success"])
+    assert kept["traj"].shape[1] == every["traj"].shape[1]

@@ -1,0 +1,87 @@
+"""CLI of the warm-start tools.
+
+    python -m tools.warmstart generate out=DIR [robot=mini_cheetah] [first=0] [count=600] [workers=2] [chunk=20]
+    python -m tools.warmstart train data=DIR out=NET.pt [epochs=2000] [lr=1e-3] [seed=0]
+    python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2]
+           [setups=heuristic,network,tracking,direct]
+    python -m tools.warmstart verify data=DIR [robot=mini_cheetah] [workers=2]
+    python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200]
+
+``generate`` appends shards to DIR and skips seeds already there (resumable). ``evaluate`` samples
+fresh commands (seeds ``first`` .. ``first + count - 1``, disjoint from the dataset's), runs the four
+setups and writes ``results.json`` and ``table.md`` to DIR (per-command rows in chunk files; resumable).
+``verify`` re-runs the simulated check on a dataset's converged plans (after a change of the
+tracking controller) and rewrites the verdicts. ``export`` writes the jump library of the RL task (``tasks/jumping``) from a dataset's kept jumps.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+
+def _parse(argv: list[str]) -> dict[str, str]:
+    out = {}
+    for a in argv:
+        if "=" not in a:
+            raise SystemExit(f"error: expected key=value, got {a!r}\n{__doc__}")
+        k, v = a.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
+    unknown = set(args) - known
+    if unknown:
+        raise SystemExit(f"error: {cmd}: unknown keys {sorted(unknown)}; known: {sorted(known)}")
+    missing = required - set(args)
+    if missing:
+        raise SystemExit(f"error: {cmd}: missing {sorted(missing)}\n{__doc__}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] not in ("generate", "train", "evaluate", "export", "verify"):
+        print(__doc__)
+        return 2
+    cmd, args = argv[0], _parse(argv[1:])
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if cmd == "generate":
+        _check(args, {"out", "robot", "first", "count", "workers", "chunk"}, {"out"}, cmd)
+        from .dataset import generate
+
+        first, count = int(args.get("first", 0)), int(args.get("count", 600))
+        counts = generate(args["out"], range(first, first + count), robot=args.get("robot", "mini_cheetah"),
+                          workers=int(args.get("workers", 2)), chunk=int(args.get("chunk", 20)))
+        print(json.dumps(counts))
+    elif cmd == "train":
+        _check(args, {"data", "out", "epochs", "lr", "seed"}, {"data", "out"}, cmd)
+        from .train import train_from_dir
+
+        hist = train_from_dir(args["data"], args["out"], epochs=int(args.get("epochs", 2000)),
+                              lr=float(args.get("lr", 1e-3)), seed=int(args.get("seed", 0)))
+        print(json.dumps({k: v for k, v in hist.items() if not isinstance(v, list)}))
+    elif cmd == "verify":
+        _check(args, {"data", "robot", "workers"}, {"data"}, cmd)
+        from .dataset import reverify
+
+        print(json.dumps(reverify(args["data"], robot=args.get("robot", "mini_cheetah"), workers=int(args.get("workers", 2)))))
+    elif cmd == "export":
+        _check(args, {"data", "out", "robot", "max_jumps"}, {"data", "out"}, cmd)
+        from .export import export
+
+        print(json.dumps(export(args["data"], args["out"], robot=args.get("robot", "mini_cheetah"),
+                                max_jumps=int(args.get("max_jumps", 200)))))
+    else:
+        _check(args, {"net", "out", "count", "first", "workers", "setups"}, {"net", "out"}, cmd)
+        from .evaluate import SETUPS, evaluate
+
+        setups = args.get("setups", ",".join(SETUPS)).split(",")
+        evaluate(args["net"], args["out"], count=int(args.get("count", 500)), first=int(args.get("first", 1_000_000)),
+                 workers=int(args.get("workers", 2)), setups=setups)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

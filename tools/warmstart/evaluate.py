@@ -1,0 +1,214 @@
+"""The four setups of the warm-start comparison, on freshly sampled commands.
+
+* ``heuristic``: the optimizer initialized (and referenced) by ``tools.trajopt.heuristic``;
+* ``network``: the heuristic reference, initial guess from the network;
+* ``tracking``: the network output is both the initial guess and the reference of the cost (stay
+  near it while meeting every constraint);
+* ``direct``: the network output used as the plan, no optimization.
+
+Times are wall-clock per command of everything a setup does to produce a plan (heuristic or
+network evaluation, decoding, setting the problem's parameters, IPOPT), with the transcription
+built once beforehand. A plan counts as a jump success when the optimizer converged (always, for
+``direct``) and the MuJoCo tracking rollout (``tools.trajopt.simulate.rollout``) lands it. Expected
+time per successful jump = mean time / (optimization success rate x jump success rate among the
+converged plans); speedup = the heuristic's expected time over the setup's.
+
+Commands are seeds ``first .. first + count - 1`` of ``sampling.command_for_seed``: sampled from the
+command ranges, disjoint from the dataset's seeds, never drawn from the dataset. Results are saved
+per setup and chunk of commands, so a rerun resumes.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import platform
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+SETUPS = ("heuristic", "network", "tracking", "direct")
+LABELS = {"heuristic": "heuristic-initialized optimization", "network": "network-initialized optimization",
+          "tracking": "network-initialized tracking optimization", "direct": "network output used directly"}
+CHUNK = 25
+
+_W: dict = {}
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _init(net_path: str, threads: int = 1) -> None:
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+    from tools.trajopt.model import load
+    from tools.trajopt.solve import JumpSolver
+
+    from .encoding import Layout
+    from .network import WarmStartNet
+
+    net = WarmStartNet.load(net_path)
+    model = load(net.meta.get("robot", "mini_cheetah"))
+    solver = JumpSolver(model)
+    _W.update(net=net, model=model, solver=solver, layout=Layout(solver.schedule, model.n_joints))
+
+
+def network_plan(cmd):
+    """Network output decoded into a Trajectory on the command's time steps (what ``direct`` times)."""
+    from .encoding import time_steps
+    from .sampling import as_array
+
+    vec = _W["net"].predict(as_array(cmd))
+    return _W["layout"].decode(vec, time_steps(_W["model"], cmd, _W["solver"].schedule))
+
+
+def _one(args) -> dict:
+    setup, seed = args
+    from tools.trajopt.simulate import rollout
+
+    from .sampling import command_for_seed
+
+    cmd = command_for_seed(seed)
+    solver, model = _W["solver"], _W["model"]
+    t0 = time.perf_counter()
+    if setup == "heuristic":
+        plan = solver.solve(cmd)
+    elif setup in ("network", "tracking"):
+        guess = network_plan(cmd)
+        plan = solver.solve(cmd, guess=guess, reference=guess if setup == "tracking" else None)
+    elif setup == "direct":
+        traj = network_plan(cmd)
+    else:
+        raise ValueError(f"evaluate: unknown setup {setup!r}; known {SETUPS}")
+    seconds = time.perf_counter() - t0
+    if setup == "direct":
+        ok, status, iters = True, "direct", 0
+    else:
+        traj, ok, status, iters = plan.trajectory, plan.success, plan.status, plan.iterations
+    jump_ok, reason = False, ""
+    if ok:
+        res, _ = rollout(model, traj, cmd)
+        jump_ok, reason = res.success, "; ".join(res.reasons)
+    return {"seed": seed, "seconds": seconds, "opt_success": ok, "jump_success": jump_ok, "status": status,
+            "iterations": iters, "reason": reason}
+
+
+def time_direct(net_path: str, repeats: int = 2000, seed: int = 123) -> dict:
+    """Median / p90 wall time of network forward + decode for one command, in this process, ms."""
+    _init(net_path)
+    from .sampling import command_for_seed
+
+    cmds = [command_for_seed(seed + i) for i in range(50)]
+    for c in cmds:
+        network_plan(c)  # warm-up
+    times = []
+    for i in range(repeats):
+        c = cmds[i % len(cmds)]
+        t0 = time.perf_counter()
+        network_plan(c)
+        times.append(time.perf_counter() - t0)
+    t = np.array(times) * 1e3
+    return {"median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90)), "repeats": repeats}
+
+
+def _chunk_path(out_dir, setup, start):
+    return os.path.join(out_dir, f"{setup}_{start:07d}.json")
+
+
+def run_setup(net_path: str, out_dir: str, setup: str, seeds: list[int], workers: int = 2, progress: bool = True):
+    from tqdm import tqdm
+
+    todo = [s for s in range(0, len(seeds), CHUNK) if not os.path.exists(_chunk_path(out_dir, setup, seeds[s]))]
+    if not todo:
+        return
+    bar = tqdm(total=sum(len(seeds[s:s + CHUNK]) for s in todo), desc=setup, unit="cmd", disable=not progress)
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init, initargs=(net_path,)) as pool:
+        for s in todo:
+            chunk = seeds[s:s + CHUNK]
+            rows = []
+            for row in pool.map(_one, [(setup, x) for x in chunk]):
+                rows.append(row)
+                bar.update(1)
+            tmp = _chunk_path(out_dir, setup, seeds[s]) + ".tmp"
+            with open(tmp, "w") as f:
+                json.dump(rows, f)
+            os.replace(tmp, _chunk_path(out_dir, setup, seeds[s]))
+    bar.close()
+
+
+def summarize(out_dir: str, seeds: list[int], setups=SETUPS, direct_timing: dict | None = None) -> list[dict]:
+    rows_by = {}
+    for setup in setups:
+        rows = []
+        for f in sorted(glob.glob(os.path.join(out_dir, f"{setup}_*.json"))):
+            with open(f) as fh:
+                rows += json.load(fh)
+        wanted = set(seeds)
+        rows_by[setup] = [r for r in rows if r["seed"] in wanted]
+    cpu = cpu_model()
+    results = []
+    for setup in setups:
+        rows = rows_by[setup]
+        if not rows:
+            continue
+        ms = np.array([r["seconds"] for r in rows]) * 1e3
+        opt = np.array([r["opt_success"] for r in rows])
+        jump = np.array([r["jump_success"] for r in rows])
+        opt_rate = float(opt.mean())
+        jump_rate = float(jump[opt].mean()) if opt.any() else 0.0
+        expected = float(ms.mean() / (opt_rate * jump_rate)) if opt_rate * jump_rate > 0 else float("inf")
+        results.append({"setup": LABELS[setup], "mean_solve_ms": float(ms.mean()), "std_solve_ms": float(ms.std()),
+                        "jump_success_rate": jump_rate, "opt_success_rate": opt_rate,
+                        "expected_ms_per_success": expected, "speedup": None, "median_solve_ms": float(np.median(ms)),
+                        "n_commands": len(rows), "jump_success_rate_all_commands": float(jump.mean()),
+                        "cpu_model": cpu})
+    base = next((r for r in results if r["setup"] == LABELS["heuristic"]), None)
+    for r in results:
+        if base is not None and np.isfinite(r["expected_ms_per_success"]):
+            r["speedup"] = base["expected_ms_per_success"] / r["expected_ms_per_success"]
+        if r["setup"] == LABELS["direct"] and direct_timing:
+            r["forward_decode_median_ms"] = direct_timing["median_ms"]
+            r["forward_decode_p90_ms"] = direct_timing["p90_ms"]
+    return results
+
+
+def table_md(results: list[dict]) -> str:
+    lines = ["| setup | mean solve time (ms) | jump success | optimization success | expected time per successful jump (ms) |",
+             "|---|---|---|---|---|"]
+    for r in results:
+        exp = r["expected_ms_per_success"]
+        sp = f" ({r['speedup']:.1f}x)" if r["speedup"] is not None and r["setup"] != LABELS["heuristic"] else ""
+        mean = f"{r['mean_solve_ms']:.3g}" if r["mean_solve_ms"] < 10 else f"{r['mean_solve_ms']:.0f}"
+        e = f"{exp:.3g}" if exp < 10 else f"{exp:.0f}"
+        lines.append(f"| {r['setup']} | {mean} ± {r['std_solve_ms']:.3g} | {100 * r['jump_success_rate']:.1f}% | "
+                     f"{100 * r['opt_success_rate']:.1f}% | {e}{sp} |")
+    return "\n".join(lines) + "\n"
+
+
+def evaluate(net_path: str, out_dir: str, count: int = 500, first: int = 1_000_000, workers: int = 2,
+             setups=SETUPS) -> list[dict]:
+    os.makedirs(out_dir, exist_ok=True)
+    seeds = list(range(first, first + count))
+    for setup in setups:
+        run_setup(net_path, out_dir, setup, seeds, workers=workers)
+    timing = time_direct(net_path) if "direct" in setups else None
+    results = summarize(out_dir, seeds, setups, timing)
+    with open(os.path.join(out_dir, "results.json"), "w") as f:
+        json.dump(results, f, indent=2)
+    with open(os.path.join(out_dir, "table.md"), "w") as f:
+        f.write(f"CPU: {cpu_model()}; {count} sampled commands per setup (seeds {first}..{first + count - 1})\n\n")
+        f.write(table_md(results))
+    print(table_md(results))
+    return results

@@ -1,0 +1,147 @@
+"""The warm-start network: an MLP from the 5 command parameters to the whole trajectory vector.
+
+Two hidden layers of 256 ReLU units; inputs and outputs are standardized with the training set's
+mean and standard deviation, which are saved in the checkpoint beside the weights (``save`` /
+``load``), so a loaded network maps raw commands to raw trajectories exactly as the trained one.
+Training: MSE on the standardized outputs, Adam. ``WarmStartNet.predict`` evaluates one command
+with numpy (no torch dispatch), which is what the direct-output setup times.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+HIDDEN = 256
+STD_FLOOR = 1e-6  # outputs that never vary (start pose, zero forces in flight) get unit scale
+
+
+@dataclass
+class Normalizer:
+    mean: np.ndarray  # (d,)
+    std: np.ndarray  # (d,), 1 where the training data never varied
+    const: np.ndarray | None = None  # (d,) bool: never varied; denormalize returns the mean there exactly
+
+    @classmethod
+    def fit(cls, x: np.ndarray) -> Normalizer:
+        std = x.std(axis=0)
+        const = std <= STD_FLOOR
+        return cls(x.mean(axis=0), np.where(const, 1.0, std), const)
+
+    def normalize(self, x):
+        return (x - self.mean) / self.std
+
+    def denormalize(self, z):
+        scale = self.std if self.const is None else np.where(self.const, 0.0, self.std)
+        return z * scale + self.mean
+
+
+class MLP(nn.Module):
+    def __init__(self, d_in: int, d_out: int, hidden: int = HIDDEN):
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(d_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
+                                 nn.Linear(hidden, d_out))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, d_in) standardized commands -> (B, d_out) standardized trajectories."""
+        return self.net(x)
+
+
+class WarmStartNet:
+    """MLP plus its normalizers; ``predict`` maps a raw (5,) command to the raw trajectory vector."""
+
+    def __init__(self, mlp: MLP, x_norm: Normalizer, y_norm: Normalizer, meta: dict | None = None):
+        self.mlp, self.x_norm, self.y_norm, self.meta = mlp, x_norm, y_norm, dict(meta or {})
+        self._refresh()
+
+    def _refresh(self) -> None:
+        # numpy copies of the weights for the single-command fast path
+        self._w = [(m.weight.detach().double().numpy().T.copy(), m.bias.detach().double().numpy().copy())
+                   for m in self.mlp.net if isinstance(m, nn.Linear)]
+
+    def predict(self, cmd: np.ndarray) -> np.ndarray:
+        """(5,) or (B, 5) raw commands -> (d_out,) or (B, d_out) raw trajectory vectors."""
+        h = self.x_norm.normalize(np.asarray(cmd, dtype=np.float64))
+        for i, (w, b) in enumerate(self._w):
+            h = h @ w + b
+            if i < len(self._w) - 1:
+                np.maximum(h, 0.0, out=h)
+        return self.y_norm.denormalize(h)
+
+    def predict_torch(self, cmd: np.ndarray) -> np.ndarray:
+        """Same as ``predict`` through the torch module (the reference the fast path is tested against)."""
+        x = torch.as_tensor(self.x_norm.normalize(np.atleast_2d(cmd)), dtype=torch.float32)
+        with torch.no_grad():
+            z = self.mlp(x).double().numpy()
+        out = self.y_norm.denormalize(z)
+        return out[0] if np.ndim(cmd) == 1 else out
+
+    def save(self, path: str) -> None:
+        torch.save({"state_dict": self.mlp.state_dict(), "x_mean": self.x_norm.mean, "x_std": self.x_norm.std,
+                    "x_const": self.x_norm.const, "y_const": self.y_norm.const,
+                    "y_mean": self.y_norm.mean, "y_std": self.y_norm.std, "d_in": len(self.x_norm.mean),
+                    "d_out": len(self.y_norm.mean), "meta": self.meta}, path)
+
+    @classmethod
+    def load(cls, path: str) -> WarmStartNet:
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+        for key in ("state_dict", "x_mean", "x_std", "y_mean", "y_std", "d_in", "d_out"):
+            if key not in ck:
+                raise ValueError(f"{path}: not a warm-start checkpoint (missing {key!r})")
+        mlp = MLP(int(ck["d_in"]), int(ck["d_out"]))
+        mlp.load_state_dict(ck["state_dict"])
+        mlp.eval()
+        return cls(mlp, Normalizer(ck["x_mean"], ck["x_std"], ck.get("x_const")),
+                   Normalizer(ck["y_mean"], ck["y_std"], ck.get("y_const")), ck.get("meta"))
+
+
+def train(x: np.ndarray, y: np.ndarray, epochs: int = 2000, lr: float = 1e-3, batch: int = 128, seed: int = 0,
+          val_fraction: float = 0.1, weight_decay: float = 0.0, log_every: int = 0, meta: dict | None = None):
+    """Fit the MLP on (n, 5) commands and (n, d) trajectories. Returns (net, history dict).
+
+    A seeded ``val_fraction`` of the rows is held out; the returned weights are the ones with the
+    lowest validation MSE (standardized units).
+    """
+    if x.ndim != 2 or y.ndim != 2 or len(x) != len(y) or len(x) < 2:
+        raise ValueError(f"train: need matching (n, d) arrays with n >= 2, got x {x.shape}, y {y.shape}")
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    idx = rng.permutation(len(x))
+    n_val = max(1, int(round(val_fraction * len(x)))) if len(x) >= 10 else 0
+    val, tr = idx[:n_val], idx[n_val:]
+    x_norm, y_norm = Normalizer.fit(x[tr]), Normalizer.fit(y[tr])
+    xt = torch.as_tensor(x_norm.normalize(x), dtype=torch.float32)
+    yt = torch.as_tensor(y_norm.normalize(y), dtype=torch.float32)
+    mlp = MLP(x.shape[1], y.shape[1])
+    opt = torch.optim.Adam(mlp.parameters(), lr=lr, weight_decay=weight_decay)
+    best, best_state, hist = np.inf, None, {"train_mse": [], "val_mse": []}
+    t0 = time.perf_counter()
+    gen = torch.Generator().manual_seed(seed)
+    for ep in range(epochs):
+        mlp.train()
+        perm = torch.as_tensor(tr)[torch.randperm(len(tr), generator=gen)]
+        total = 0.0
+        for i in range(0, len(perm), batch):
+            b = perm[i:i + batch]
+            loss = nn.functional.mse_loss(mlp(xt[b]), yt[b])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(b)
+        hist["train_mse"].append(total / len(tr))
+        mlp.eval()
+        with torch.no_grad():
+            v = float(nn.functional.mse_loss(mlp(xt[val]), yt[val])) if n_val else hist["train_mse"][-1]
+        hist["val_mse"].append(v)
+        if v < best:
+            best, best_state = v, {k: t.clone() for k, t in mlp.state_dict().items()}
+        if log_every and (ep % log_every == 0 or ep == epochs - 1):
+            print(f"epoch {ep:5d}  train {hist['train_mse'][-1]:.4f}  val {v:.4f}  ({time.perf_counter() - t0:.1f} s)")
+    mlp.load_state_dict(best_state)
+    mlp.eval()
+    hist.update(best_val_mse=best, n_train=len(tr), n_val=n_val, seconds=time.perf_counter() - t0)
+    return WarmStartNet(mlp, x_norm, y_norm, meta), hist
