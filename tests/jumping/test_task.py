@@ -67,3 +67,11 @@ def test_episode_ends_at_the_jump_end(env):
     assert counts["episodes"] == env.num_envs
     assert torch.all(ref.k == 0)  # the ended worlds were reset to take-off preparation
     assert not math.isnan(counts["success_rate"])
+
+
+def test_go1_builds_and_steps():
+    cfg = load_run_cfg(["task=jump-go1", "env.num_envs=2", "device=cpu"])
+    go1 = make_env(cfg)
+    assert go1.command.library.meta["robot"] == "go1"
+    obs, rew, done, _ = go1.step(torch.zeros(go1.num_envs, go1.num_actions))
+    assert torch.isfinite(rew).all() and torch.isfinite(obs["policy"]).all()

@@ -8,7 +8,8 @@
 
 Times are wall-clock per command of everything a setup does to produce a plan (heuristic or
 network evaluation, decoding, setting the problem's parameters, IPOPT), with the transcription
-built once beforehand. A plan counts as a jump success when the optimizer converged (always, for
+and IPOPT's NLP built once beforehand (an untimed warm-up solve per worker). The network setups
+run IPOPT with ``WARM_START_OPTIONS``. A plan counts as a jump success when the optimizer converged (always, for
 ``direct``) and the MuJoCo tracking rollout (``tools.trajopt.simulate.rollout``) lands it. Expected
 time per successful jump = mean time / (optimization success rate x jump success rate among the
 converged plans); speedup = the heuristic's expected time over the setup's.
@@ -33,6 +34,13 @@ SETUPS = ("heuristic", "network", "tracking", "direct")
 LABELS = {"heuristic": "heuristic-initialized optimization", "network": "network-initialized optimization",
           "tracking": "network-initialized tracking optimization", "direct": "network output used directly"}
 CHUNK = 25
+# IPOPT settings for a solve that starts from a good guess (the network's): a small initial barrier
+# parameter and bound push, so the first iterate stays at the guess instead of being pushed to the
+# interior (monotone barrier: with a small mu_init the adaptive update gains nothing). The heuristic
+# setup keeps the default settings of ``tools.trajopt.solve``, which suit its far-off guess.
+WARM_START_OPTIONS = {"ipopt.mu_init": 1e-4, "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
+                      "ipopt.mu_strategy": "monotone"}
+WARMUP_SEED = 999_999  # one untimed solve per worker and solver builds IPOPT's NLP before the timed ones
 
 _W: dict = {}
 
@@ -59,10 +67,16 @@ def _init(net_path: str, threads: int = 1) -> None:
     from .encoding import Layout
     from .network import WarmStartNet
 
+    from .sampling import command_for_seed
+
     net = WarmStartNet.load(net_path)
     model = load(net.meta.get("robot", "mini_cheetah"))
     solver = JumpSolver(model)
-    _W.update(net=net, model=model, solver=solver, layout=Layout(solver.schedule, model.n_joints))
+    warm = JumpSolver(model, ipopt_options=WARM_START_OPTIONS)
+    _W.update(net=net, model=model, solver=solver, solver_warm=warm, layout=Layout(solver.schedule, model.n_joints))
+    cmd = command_for_seed(WARMUP_SEED)
+    solver.solve(cmd)
+    warm.solve(cmd, guess=network_plan(cmd))
 
 
 def network_plan(cmd):
@@ -87,7 +101,7 @@ def _one(args) -> dict:
         plan = solver.solve(cmd)
     elif setup in ("network", "tracking"):
         guess = network_plan(cmd)
-        plan = solver.solve(cmd, guess=guess, reference=guess if setup == "tracking" else None)
+        plan = _W["solver_warm"].solve(cmd, guess=guess, reference=guess if setup == "tracking" else None)
     elif setup == "direct":
         traj = network_plan(cmd)
     else:
