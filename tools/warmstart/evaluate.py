@@ -66,7 +66,6 @@ def _init(net_path: str, threads: int = 1) -> None:
 
     from .encoding import Layout
     from .network import WarmStartNet
-
     from .sampling import command_for_seed
 
     net = WarmStartNet.load(net_path)

@@ -33,7 +33,6 @@ FORMAT = "legged_lab jump references v1"
 def _frames_of(model, traj, cmd, control_dt: float, physics_dt: float):
     res, log = rollout(model, traj, cmd, record=True, hold=HOLD_S + control_dt)
     from legged_lab.sim.scene import joint_indices
-
     from tools.trajopt.simulate import build_scene
 
     mm = build_scene(model, cmd)
