@@ -26,7 +26,8 @@ def main(argv=None) -> int:
     ap.add_argument("--dataset-seeds", type=int, default=700)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--epochs", type=int, default=2000)
-    ap.add_argument("--setups", default="heuristic,network,tracking,direct")
+    ap.add_argument("--setups", default="heuristic,network,tracking,direct",
+                    help="comma list; 'nearest' adds the nearest-dataset-solution baseline")
     a = ap.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from tools.warmstart.dataset import generate
@@ -38,7 +39,8 @@ def main(argv=None) -> int:
     net = HERE / "net.pt"
     if not net.exists():
         print(json.dumps(train_from_dir(str(data), str(net), epochs=a.epochs)))
-    results = evaluate(str(net), str(HERE / "bench"), count=a.count, workers=a.workers, setups=a.setups.split(","))
+    results = evaluate(str(net), str(HERE / "bench"), count=a.count, workers=a.workers, setups=a.setups.split(","),
+                       data_dir=str(data))
     (HERE / "results.json").write_text(json.dumps(results, indent=2))
     (HERE / "table.md").write_text((HERE / "bench" / "table.md").read_text())
     return 0

@@ -101,7 +101,9 @@ def standing_pose(model: TrajoptModel, xy, yaw: float):
 
 
 def timing(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule):
-    z0 = standing_pose(model, (0, 0), 0)[0][2]
+    z0 = getattr(model, "_standing_com_z", None)
+    if z0 is None:  # constant per model; cached because the warm-start network decodes with it per command
+        z0 = model._standing_com_z = float(standing_pose(model, (0, 0), 0)[0][2])
     z_to = z0 + TAKEOFF_RISE
     apex = max(z_to + 0.02, cmd.height + TUCK_DEPTH + CLEARANCE if cmd.has_obstacle else 0.0)
     t_flight = max(MIN_FLIGHT, 2 * np.sqrt(2 * (apex - z_to) / GRAVITY))

@@ -3,7 +3,7 @@
     python -m tools.warmstart generate out=DIR [robot=mini_cheetah] [first=0] [count=600] [workers=2] [chunk=20]
     python -m tools.warmstart train data=DIR out=NET.pt [epochs=2000] [lr=1e-3] [seed=0]
     python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2]
-           [setups=heuristic,network,tracking,direct]
+           [setups=heuristic,network,tracking,direct[,nearest]] [data=DIR (for nearest)]
     python -m tools.warmstart verify data=DIR [robot=mini_cheetah] [workers=2]
     python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200]
 
@@ -74,12 +74,12 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(export(args["data"], args["out"], robot=args.get("robot", "mini_cheetah"),
                                 max_jumps=int(args.get("max_jumps", 200)))))
     else:
-        _check(args, {"net", "out", "count", "first", "workers", "setups"}, {"net", "out"}, cmd)
+        _check(args, {"net", "out", "count", "first", "workers", "setups", "data"}, {"net", "out"}, cmd)
         from .evaluate import SETUPS, evaluate
 
         setups = args.get("setups", ",".join(SETUPS)).split(",")
         evaluate(args["net"], args["out"], count=int(args.get("count", 500)), first=int(args.get("first", 1_000_000)),
-                 workers=int(args.get("workers", 2)), setups=setups)
+                 workers=int(args.get("workers", 2)), setups=setups, data_dir=args.get("data"))
     return 0
 
 

@@ -32,7 +32,11 @@ import numpy as np
 
 SETUPS = ("heuristic", "network", "tracking", "direct")
 LABELS = {"heuristic": "heuristic-initialized optimization", "network": "network-initialized optimization",
-          "tracking": "network-initialized tracking optimization", "direct": "network output used directly"}
+          "tracking": "network-initialized tracking optimization", "direct": "network output used directly",
+          "nearest": "nearest-dataset-solution-initialized optimization"}
+# ``nearest`` (optional, not one of the four): the initial guess is the dataset's kept
+# solution whose command is nearest (standardized Euclidean) to the sampled one; a baseline that
+# shows what the network adds over looking solutions up.
 CHUNK = 25
 # IPOPT settings for a solve that starts from a good guess (the network's): a small initial barrier
 # parameter and bound push, so the first iterate stays at the guess instead of being pushed to the
@@ -56,7 +60,7 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def _init(net_path: str, threads: int = 1) -> None:
+def _init(net_path: str, threads: int = 1, data_dir: str | None = None) -> None:
     os.environ["OMP_NUM_THREADS"] = str(threads)
     import torch
 
@@ -73,6 +77,11 @@ def _init(net_path: str, threads: int = 1) -> None:
     solver = JumpSolver(model)
     warm = JumpSolver(model, ipopt_options=WARM_START_OPTIONS)
     _W.update(net=net, model=model, solver=solver, solver_warm=warm, layout=Layout(solver.schedule, model.n_joints))
+    if data_dir:
+        from . import dataset
+
+        data = dataset.load(data_dir)
+        _W.update(nn_x=data["command"].astype(np.float64), nn_y=data["traj"].astype(np.float64))
     cmd = command_for_seed(WARMUP_SEED)
     solver.solve(cmd)
     warm.solve(cmd, guess=network_plan(cmd))
@@ -103,6 +112,15 @@ def _one(args) -> dict:
         plan = _W["solver_warm"].solve(cmd, guess=guess, reference=guess if setup == "tracking" else None)
     elif setup == "direct":
         traj = network_plan(cmd)
+    elif setup == "nearest":
+        from .encoding import time_steps
+        from .sampling import as_array
+
+        x = _W["nn_x"]
+        scale = x.std(axis=0) + 1e-9
+        i = int(np.argmin((((x - as_array(cmd)) / scale) ** 2).sum(-1)))
+        guess = _W["layout"].decode(_W["nn_y"][i].copy(), time_steps(model, cmd, solver.schedule))
+        plan = _W["solver_warm"].solve(cmd, guess=guess)
     else:
         raise ValueError(f"evaluate: unknown setup {setup!r}; known {SETUPS}")
     seconds = time.perf_counter() - t0
@@ -140,14 +158,15 @@ def _chunk_path(out_dir, setup, start):
     return os.path.join(out_dir, f"{setup}_{start:07d}.json")
 
 
-def run_setup(net_path: str, out_dir: str, setup: str, seeds: list[int], workers: int = 2, progress: bool = True):
+def run_setup(net_path: str, out_dir: str, setup: str, seeds: list[int], workers: int = 2, progress: bool = True,
+              data_dir: str | None = None):
     from tqdm import tqdm
 
     todo = [s for s in range(0, len(seeds), CHUNK) if not os.path.exists(_chunk_path(out_dir, setup, seeds[s]))]
     if not todo:
         return
     bar = tqdm(total=sum(len(seeds[s:s + CHUNK]) for s in todo), desc=setup, unit="cmd", disable=not progress)
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init, initargs=(net_path,)) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init, initargs=(net_path, 1, data_dir)) as pool:
         for s in todo:
             chunk = seeds[s:s + CHUNK]
             rows = []
@@ -211,11 +230,13 @@ def table_md(results: list[dict]) -> str:
 
 
 def evaluate(net_path: str, out_dir: str, count: int = 500, first: int = 1_000_000, workers: int = 2,
-             setups=SETUPS) -> list[dict]:
+             setups=SETUPS, data_dir: str | None = None) -> list[dict]:
     os.makedirs(out_dir, exist_ok=True)
     seeds = list(range(first, first + count))
+    if "nearest" in setups and not data_dir:
+        raise ValueError("evaluate: setup 'nearest' needs data_dir (the dataset the network was trained on)")
     for setup in setups:
-        run_setup(net_path, out_dir, setup, seeds, workers=workers)
+        run_setup(net_path, out_dir, setup, seeds, workers=workers, data_dir=data_dir if setup == "nearest" else None)
     timing = time_direct(net_path) if "direct" in setups else None
     results = summarize(out_dir, seeds, setups, timing)
     with open(os.path.join(out_dir, "results.json"), "w") as f:

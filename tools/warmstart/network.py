@@ -59,18 +59,22 @@ class WarmStartNet:
         self._refresh()
 
     def _refresh(self) -> None:
-        # numpy copies of the weights for the single-command fast path
-        self._w = [(m.weight.detach().double().numpy().T.copy(), m.bias.detach().double().numpy().copy())
-                   for m in self.mlp.net if isinstance(m, nn.Linear)]
+        # numpy float32 copies of the (float32) weights for the single-command fast path; the output
+        # scale is folded into the last layer: out = h @ (W * s) + (b * s + mean)
+        lin = [m for m in self.mlp.net if isinstance(m, nn.Linear)]
+        self._w = [(m.weight.detach().numpy().T.copy(), m.bias.detach().numpy().copy()) for m in lin[:-1]]
+        scale = self.y_norm.std if self.y_norm.const is None else np.where(self.y_norm.const, 0.0, self.y_norm.std)
+        w_last, b_last = lin[-1].weight.detach().double().numpy().T, lin[-1].bias.detach().double().numpy()
+        self._w_out = (w_last * scale).astype(np.float32)
+        self._b_out = b_last * scale + self.y_norm.mean  # float64: the raw output offsets (e.g. joint angles)
 
     def predict(self, cmd: np.ndarray) -> np.ndarray:
-        """(5,) or (B, 5) raw commands -> (d_out,) or (B, d_out) raw trajectory vectors."""
-        h = self.x_norm.normalize(np.asarray(cmd, dtype=np.float64))
-        for i, (w, b) in enumerate(self._w):
+        """(5,) or (B, 5) raw commands -> (d_out,) or (B, d_out) raw trajectory vectors (float64)."""
+        h = self.x_norm.normalize(np.asarray(cmd, dtype=np.float64)).astype(np.float32)
+        for w, b in self._w:
             h = h @ w + b
-            if i < len(self._w) - 1:
-                np.maximum(h, 0.0, out=h)
-        return self.y_norm.denormalize(h)
+            np.maximum(h, 0.0, out=h)
+        return (h @ self._w_out) + self._b_out
 
     def predict_torch(self, cmd: np.ndarray) -> np.ndarray:
         """Same as ``predict`` through the torch module (the reference the fast path is tested against)."""
