@@ -200,15 +200,21 @@ def summarize(out_dir: str, seeds: list[int], setups=SETUPS, direct_timing: dict
         jump = np.array([r["jump_success"] for r in rows])
         opt_rate = float(opt.mean())
         jump_rate = float(jump[opt].mean()) if opt.any() else 0.0
-        expected = float(ms.mean() / (opt_rate * jump_rate)) if opt_rate * jump_rate > 0 else float("inf")
+        # no successful jump at all: the expected time is unbounded (None in the JSON)
+        expected = float(ms.mean() / (opt_rate * jump_rate)) if opt_rate * jump_rate > 0 else None
+        from .sampling import command_for_seed
+
+        obstacle = np.array([command_for_seed(r["seed"]).has_obstacle for r in rows])
+        by_kind = {f"jump_success_rate_all_{k}_commands": float(jump[sel].mean()) if sel.any() else None
+                   for k, sel in (("flat", ~obstacle), ("obstacle", obstacle))}
         results.append({"setup": LABELS[setup], "mean_solve_ms": float(ms.mean()), "std_solve_ms": float(ms.std()),
                         "jump_success_rate": jump_rate, "opt_success_rate": opt_rate,
                         "expected_ms_per_success": expected, "speedup": None, "median_solve_ms": float(np.median(ms)),
-                        "n_commands": len(rows), "jump_success_rate_all_commands": float(jump.mean()),
-                        "cpu_model": cpu})
+                        "n_commands": len(rows), "n_obstacle_commands": int(obstacle.sum()),
+                        "jump_success_rate_all_commands": float(jump.mean()), **by_kind, "cpu_model": cpu})
     base = next((r for r in results if r["setup"] == LABELS["heuristic"]), None)
     for r in results:
-        if base is not None and np.isfinite(r["expected_ms_per_success"]):
+        if base is not None and base["expected_ms_per_success"] and r["expected_ms_per_success"]:
             r["speedup"] = base["expected_ms_per_success"] / r["expected_ms_per_success"]
         if r["setup"] == LABELS["direct"] and direct_timing:
             r["forward_decode_median_ms"] = direct_timing["median_ms"]
@@ -223,7 +229,7 @@ def table_md(results: list[dict]) -> str:
         exp = r["expected_ms_per_success"]
         sp = f" ({r['speedup']:.1f}x)" if r["speedup"] is not None and r["setup"] != LABELS["heuristic"] else ""
         mean = f"{r['mean_solve_ms']:.3g}" if r["mean_solve_ms"] < 10 else f"{r['mean_solve_ms']:.0f}"
-        e = f"{exp:.3g}" if exp < 10 else f"{exp:.0f}"
+        e = "unbounded (no success)" if exp is None else (f"{exp:.3g}" if exp < 10 else f"{exp:.0f}")
         lines.append(f"| {r['setup']} | {mean} ± {r['std_solve_ms']:.3g} | {100 * r['jump_success_rate']:.1f}% | "
                      f"{100 * r['opt_success_rate']:.1f}% | {e}{sp} |")
     return "\n".join(lines) + "\n"
