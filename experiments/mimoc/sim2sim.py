@@ -346,7 +346,7 @@ def snapshot_factory(task: str, state: dict):
     actor = runner.alg.get_policy()
 
     def load(sd):
-        actor.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in sd.items()})
+        actor.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in sd.items()}, strict=False)
         module = actor.as_onnx(verbose=False).to("cpu").eval()
 
         def fn(obs):

@@ -70,6 +70,7 @@ def main(argv=None) -> int:
     ap.add_argument("--snapshot-every", type=int, default=10)
     ap.add_argument("--eval-steps", type=int, default=300)
     ap.add_argument("--log-root", default="/tmp/mimoc_runs")
+    ap.add_argument("--init-actor", default=None, help="actor weights to start from (bc_warmstart.py output)")
     ap.add_argument("overrides", nargs="*", help="extra key=value config overrides")
     a = ap.parse_args(argv)
 
@@ -91,6 +92,12 @@ def main(argv=None) -> int:
     cfg.time_limit_s = limit
     runner = Runner(env, cfg.agent, str(log_dir), str(env.device), cfg.task, cfg.time_limit_s)
     build_s = time.time() - t_build
+    if a.init_actor:
+        init = torch.load(a.init_actor, map_location="cpu", weights_only=False)
+        if init["task"].split("-")[:2] != a.task.split("-")[:2]:
+            raise SystemExit(f"--init-actor: {a.init_actor} was fitted for {init['task']!r}, not {a.task!r}")
+        missing = runner.alg.get_policy().load_state_dict(init["state"], strict=False)
+        print(f"[{a.tag}] actor initialized from {a.init_actor} (kept: {missing.missing_keys})", flush=True)
     print(f"[{a.tag}] env and runner built in {build_s:.1f} s; training time limit {limit} s", flush=True)
     metrics_path = out / f"{a.tag}_metrics.jsonl"
     metrics = open(metrics_path, "w")
