@@ -153,6 +153,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--tags", default=",".join(RUNS))
     ap.add_argument("--label", default="GPU", help="what the run was (written into results.json)")
+    ap.add_argument("--mpc-robots", default="", help="robots to run the MPC comparison for even without a policy")
+    ap.add_argument("--note", default="", help="why runs are missing, if any (written for each missing run)")
     a = ap.parse_args(argv)
     results_dir, dest = Path(a.results), Path(a.dest)
     t0 = time.time()
@@ -194,7 +196,7 @@ def main(argv=None) -> int:
             "snapshot_curve": curve,
         }
     policies = {tag: results_dir / f"{tag}_policy.onnx" for tag in tags}
-    for robot in sorted({RUNS[t][0] for t in tags}):
+    for robot in sorted({RUNS[t][0] for t in tags} | {r for r in a.mpc_robots.split(",") if r}):
         factories = {}
         for tag in tags:
             if RUNS[tag][0] == robot:
@@ -207,6 +209,11 @@ def main(argv=None) -> int:
         out["per_robot"].setdefault(r["robot"], {})[r["variant"]] = {
             k: r[k] for k in ("iterations", "wall_time_s", "vel_rms_error_mps", "reached_threshold", "iterations_total",
                               "wall_time_total_s", "gpu", "num_envs")}
+    for tag, (robot, _task, variant) in RUNS.items():
+        if tag not in tags:
+            out["per_robot"].setdefault(robot, {})[variant] = {
+                "iterations": None, "wall_time_s": None, "vel_rms_error_mps": None, "reached_threshold": None,
+                "status": f"not trained here{': ' + a.note if a.note else ''}"}
     go1 = out["comparison"].get("go1", {})
     out["ablation_torque_term"] = {
         sname: {variant: {"vel_rms_error_mps": c["no_push"]["vel_rms_error_mps"],
