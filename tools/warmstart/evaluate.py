@@ -6,9 +6,12 @@
   near it while meeting every constraint);
 * ``direct``: the network output used as the plan, no optimization.
 
-Times are wall-clock per command of everything a setup does to produce a plan (heuristic or
-network evaluation, decoding, setting the problem's parameters, IPOPT), with the transcription
-and IPOPT's NLP built once beforehand (an untimed warm-up solve per worker). The network setups
+Times are per command, of everything a setup does to produce a plan (heuristic or network
+evaluation, decoding, setting the problem's parameters, IPOPT), with the transcription and IPOPT's
+NLP built once beforehand (an untimed warm-up solve per worker). The table's time is the worker's
+process CPU time (single-threaded, so it is the wall time on an idle core); wall-clock times are
+kept beside it (``*_wall_*``), but on a shared, loaded machine they mostly measure the load. The
+setups run back to back on each command in the same worker, so they see the same load. The network setups
 run IPOPT with ``WARM_START_OPTIONS``. A plan counts as a jump success when the optimizer converged (always, for
 ``direct``) and the MuJoCo tracking rollout (``tools.trajopt.simulate.rollout``) lands it. Expected
 time per successful jump = mean time / (optimization success rate x jump success rate among the
@@ -104,6 +107,7 @@ def _one(args) -> dict:
 
     cmd = command_for_seed(seed)
     solver, model = _W["solver"], _W["model"]
+    c0 = time.process_time()
     t0 = time.perf_counter()
     if setup == "heuristic":
         plan = solver.solve(cmd)
@@ -124,6 +128,7 @@ def _one(args) -> dict:
     else:
         raise ValueError(f"evaluate: unknown setup {setup!r}; known {SETUPS}")
     seconds = time.perf_counter() - t0
+    cpu_seconds = time.process_time() - c0
     if setup == "direct":
         ok, status, iters = True, "direct", 0
     else:
@@ -132,7 +137,7 @@ def _one(args) -> dict:
     if ok:
         res, _ = rollout(model, traj, cmd)
         jump_ok, reason = res.success, "; ".join(res.reasons)
-    return {"seed": seed, "seconds": seconds, "opt_success": ok, "jump_success": jump_ok, "status": status,
+    return {"seed": seed, "seconds": seconds, "cpu_seconds": cpu_seconds, "opt_success": ok, "jump_success": jump_ok, "status": status,
             "iterations": iters, "reason": reason}
 
 
@@ -158,25 +163,36 @@ def _chunk_path(out_dir, setup, start):
     return os.path.join(out_dir, f"{setup}_{start:07d}.json")
 
 
-def run_setup(net_path: str, out_dir: str, setup: str, seeds: list[int], workers: int = 2, progress: bool = True,
-              data_dir: str | None = None):
+def _all(args) -> list[dict]:
+    """Every setup on one command, back to back in one worker: they see the same machine load."""
+    setups, seed = args
+    return [_one((setup, seed)) for setup in setups]
+
+
+def run_setups(net_path: str, out_dir: str, setups, seeds: list[int], workers: int = 2, progress: bool = True,
+               data_dir: str | None = None):
+    """Run ``setups`` on ``seeds``, interleaved per command; one result file per setup and chunk."""
     from tqdm import tqdm
 
-    todo = [s for s in range(0, len(seeds), CHUNK) if not os.path.exists(_chunk_path(out_dir, setup, seeds[s]))]
+    todo = [s for s in range(0, len(seeds), CHUNK)
+            if not all(os.path.exists(_chunk_path(out_dir, st, seeds[s])) for st in setups)]
     if not todo:
         return
-    bar = tqdm(total=sum(len(seeds[s:s + CHUNK]) for s in todo), desc=setup, unit="cmd", disable=not progress)
+    bar = tqdm(total=sum(len(seeds[s:s + CHUNK]) for s in todo), desc="+".join(setups), unit="cmd",
+               disable=not progress)
     with ProcessPoolExecutor(max_workers=workers, initializer=_init, initargs=(net_path, 1, data_dir)) as pool:
         for s in todo:
             chunk = seeds[s:s + CHUNK]
-            rows = []
-            for row in pool.map(_one, [(setup, x) for x in chunk]):
-                rows.append(row)
+            rows: dict[str, list] = {st: [] for st in setups}
+            for per_setup in pool.map(_all, [(tuple(setups), x) for x in chunk]):
+                for st, row in zip(setups, per_setup):
+                    rows[st].append(row)
                 bar.update(1)
-            tmp = _chunk_path(out_dir, setup, seeds[s]) + ".tmp"
-            with open(tmp, "w") as f:
-                json.dump(rows, f)
-            os.replace(tmp, _chunk_path(out_dir, setup, seeds[s]))
+            for st in setups:
+                tmp = _chunk_path(out_dir, st, seeds[s]) + ".tmp"
+                with open(tmp, "w") as f:
+                    json.dump(rows[st], f)
+                os.replace(tmp, _chunk_path(out_dir, st, seeds[s]))
     bar.close()
 
 
@@ -195,7 +211,8 @@ def summarize(out_dir: str, seeds: list[int], setups=SETUPS, direct_timing: dict
         rows = rows_by[setup]
         if not rows:
             continue
-        ms = np.array([r["seconds"] for r in rows]) * 1e3
+        wall = np.array([r["seconds"] for r in rows]) * 1e3
+        ms = np.array([r["cpu_seconds"] for r in rows]) * 1e3
         opt = np.array([r["opt_success"] for r in rows])
         jump = np.array([r["jump_success"] for r in rows])
         opt_rate = float(opt.mean())
@@ -210,12 +227,20 @@ def summarize(out_dir: str, seeds: list[int], setups=SETUPS, direct_timing: dict
         results.append({"setup": LABELS[setup], "mean_solve_ms": float(ms.mean()), "std_solve_ms": float(ms.std()),
                         "jump_success_rate": jump_rate, "opt_success_rate": opt_rate,
                         "expected_ms_per_success": expected, "speedup": None, "median_solve_ms": float(np.median(ms)),
+                        "time_measure": "process CPU time per command (one thread; the wall time of an idle core)",
+                        "mean_wall_ms": float(wall.mean()), "std_wall_ms": float(wall.std()),
+                        "median_wall_ms": float(np.median(wall)),
+                        "expected_wall_ms_per_success": (float(wall.mean() / (opt_rate * jump_rate))
+                                                         if opt_rate * jump_rate > 0 else None),
+                        "mean_iterations": float(np.mean([r["iterations"] for r in rows])),
+                        "median_iterations": float(np.median([r["iterations"] for r in rows])),
                         "n_commands": len(rows), "n_obstacle_commands": int(obstacle.sum()),
                         "jump_success_rate_all_commands": float(jump.mean()), **by_kind, "cpu_model": cpu})
     base = next((r for r in results if r["setup"] == LABELS["heuristic"]), None)
     for r in results:
         if base is not None and base["expected_ms_per_success"] and r["expected_ms_per_success"]:
             r["speedup"] = base["expected_ms_per_success"] / r["expected_ms_per_success"]
+            r["speedup_wall"] = base["expected_wall_ms_per_success"] / r["expected_wall_ms_per_success"]
         if r["setup"] == LABELS["direct"] and direct_timing:
             r["forward_decode_median_ms"] = direct_timing["median_ms"]
             r["forward_decode_p90_ms"] = direct_timing["p90_ms"]
@@ -241,8 +266,7 @@ def evaluate(net_path: str, out_dir: str, count: int = 500, first: int = 1_000_0
     seeds = list(range(first, first + count))
     if "nearest" in setups and not data_dir:
         raise ValueError("evaluate: setup 'nearest' needs data_dir (the dataset the network was trained on)")
-    for setup in setups:
-        run_setup(net_path, out_dir, setup, seeds, workers=workers, data_dir=data_dir if setup == "nearest" else None)
+    run_setups(net_path, out_dir, setups, seeds, workers=workers, data_dir=data_dir if "nearest" in setups else None)
     timing = time_direct(net_path) if "direct" in setups else None
     results = summarize(out_dir, seeds, setups, timing)
     with open(os.path.join(out_dir, "results.json"), "w") as f:
