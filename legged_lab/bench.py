@@ -33,12 +33,20 @@ def _sync(device: torch.device) -> None:
 
 
 def raw_physics(env, steps: int, repeats: int) -> list[float]:
-    """Physics steps/s of the env's own Simulation, stepping the captured graph alone."""
+    """Physics steps/s of the env's own Simulation, stepping the captured graph alone.
+
+    Each repeat starts from the state the env bench left (robots as the env steps them), with the
+    last actuator torques held: solver work depends on the contacts, so raw physics is timed on
+    the same kind of state as the env, not on worlds that fell over during earlier repeats."""
     sim = env.sim
     if sim._step_graph is None:
         sim.capture_physics()
+    start = [t.clone() for t in (sim.qpos, sim.qvel, sim.ctrl, sim.qacc)]
     rates = []
     for _ in range(repeats):
+        for view, value in zip((sim.qpos, sim.qvel, sim.ctrl, sim.qacc), start):
+            view.copy_(value)
+        sim.forward()
         _sync(env.device)
         t0 = time.perf_counter()
         for _ in range(steps):

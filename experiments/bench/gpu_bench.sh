@@ -9,11 +9,12 @@ mkdir -p "$OUT"
 export MUJOCO_GL=${MUJOCO_GL:-glfw}
 case "${1:-ours}" in
   ours)
-    python3 -m pytest -q -m cuda -p no:cacheprovider tests/core/test_capture.py 2>&1 | tail -15 | tee "$OUT/cuda_tests.txt"
+    python3 -m pytest -q -m cuda -p no:cacheprovider tests/core/test_capture.py 2>&1 | tail -60 | tee "$OUT/cuda_tests.txt"
     for task in velocity-go1 mimoc-go1; do
       python3 -m legged_lab.list 2>/dev/null | grep -q "^  $task " || { echo "skip $task (not registered)"; continue; }
       for n in 4096 8192; do
-        python3 -m legged_lab.bench task=$task env.num_envs=$n device=cuda out="$OUT" repeats=5 bench_steps=100 2>&1 | tail -2
+        python3 -m legged_lab.bench task=$task env.num_envs=$n device=cuda env.capture_step=true env.compile_step=true \
+          out="$OUT" repeats=5 bench_steps=100 2>&1 | tail -2
       done
       # the step before this work: only the physics captured, torch eager
       [ $task = velocity-go1 ] && python3 -m legged_lab.bench task=$task env.num_envs=4096 device=cuda env.capture_step=false out="$OUT" \
@@ -22,7 +23,8 @@ case "${1:-ours}" in
   mjlab)
     PYTHONPATH=/tmp/mjsite:$PYTHONPATH python3 experiments/bench/mjlab_bench.py 4096 cuda "$OUT/mjlab_4096_cuda.json" 100 5 \
       2>&1 | grep -v "^Module" | tail -5
-    python3 -m legged_lab.bench task=velocity-go1 env.num_envs=4096 device=cuda out="$OUT" repeats=5 bench_steps=100 2>&1 | tail -1
+    python3 -m legged_lab.bench task=velocity-go1 env.num_envs=4096 device=cuda env.capture_step=true env.compile_step=true \
+      out="$OUT" repeats=5 bench_steps=100 2>&1 | tail -1
     ;;
 esac
 ls "$OUT"

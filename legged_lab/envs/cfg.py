@@ -108,9 +108,10 @@ class EnvCfg:
     """A geom counts as touching the ground below this signed distance, m."""
     capture_graph: bool = True
     """Replay the physics step as a captured Warp graph (CUDA and CPU)."""
-    capture_step: bool = True
+    capture_step: bool = False
     """On CUDA, also capture the rest of the step (actions, actuator law, terms, masked resets) as
-    CUDA graphs around the physics graph, after a few eager steps. Needs ``capture_graph``."""
-    compile_step: bool = True
+    CUDA graphs around the physics graph, after a few eager steps. Needs ``capture_graph``.
+    Opt-in until its CUDA test passes on a GPU (experiments/bench/README.md says why)."""
+    compile_step: bool = False
     """On CUDA, fuse the step's pure-torch parts (actuator law, terms) with ``torch.compile``
-    (Inductor + Triton), compiled during the first eager steps, before capture."""
+    (Inductor + Triton), compiled during the first eager steps, before capture. Opt-in, as above."""

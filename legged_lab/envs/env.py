@@ -77,14 +77,22 @@ def _compiled_or_eager(fn):
 
 
 class _StepGraph:
-    """The env step as CUDA graphs: ``pre``, ``decimation`` x (``actuator``, physics), ``post``."""
+    """The env step as CUDA graphs: ``pre``, ``decimation`` x (``actuator``, physics), ``post``.
 
-    def __init__(self, env: LeggedEnv):
+    With ``record=False`` (CPU, where torch cannot be captured) the three parts are kept as the
+    functions themselves, so that the replayed step's control flow runs and is tested without a GPU.
+    """
+
+    def __init__(self, env: LeggedEnv, record: bool = True):
         self.env = env
+        parts = (env._pre_physics, env._actuator_substep, env._post_physics)
+        if not record:
+            self.graphs = [_Replayable(fn) for fn in parts]
+            return
         stream = torch.cuda.current_stream(env.device)  # Warp's stream (see Simulation)
         pool = torch.cuda.graph_pool_handle()
         self.graphs = []
-        for fn in (env._pre_physics, env._actuator_substep, env._post_physics):
+        for fn in parts:
             graph = torch.cuda.CUDAGraph()
             # Warp launches inside (the masked reset_data, set_const) join the capture on this stream.
             with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
@@ -98,6 +106,11 @@ class _StepGraph:
             actuator.replay()
             self.env.sim.physics_step()
         post.replay()
+
+
+class _Replayable:
+    def __init__(self, fn):
+        self.replay = fn
 
 
 class LeggedEnv:
@@ -217,6 +230,8 @@ class LeggedEnv:
         self._graph_attrs: dict[str, torch.Tensor] = {}
         self._eager_steps = 0
         self._capture_wanted = cfg.capture_graph and cfg.capture_step and self.device.type == "cuda"
+        self._capture_record = self.device.type == "cuda"
+        """False only in tests: the 'captured' step then replays the parts as plain functions."""
         if cfg.compile_step and self.device.type == "cuda":
             self._compile_pure_torch_parts()
 
@@ -243,13 +258,13 @@ class LeggedEnv:
         """
         with torch.inference_mode():
             self._actions_in.copy_(actions)
+            if self._step_graph is None and self._capture_wanted and self._eager_steps == _CAPTURE_AFTER_STEPS:
+                self._step_graph = self._capture_step()
             if self._step_graph is not None:
                 self._step_graph.replay()
             else:
                 self._step_body()
                 self._eager_steps += 1
-                if self._capture_wanted and self._eager_steps == _CAPTURE_AFTER_STEPS:
-                    self._step_graph = self._capture_step()
         return self._outputs()
 
     def _step_body(self) -> None:
@@ -336,10 +351,11 @@ class LeggedEnv:
         """
         before = _tensor_attributes(self)
         try:
-            step = _StepGraph(self)
+            step = _StepGraph(self, record=self._capture_record)
         except Exception as e:  # keep training (slower) rather than die on a driver/runtime quirk
             log.warning("CUDA graph capture of the env step failed (%s: %s); stepping eagerly", type(e).__name__, e)
-            torch.cuda.synchronize(self.device)
+            if self.device.type == "cuda":
+                torch.cuda.synchronize(self.device)
             return None
         reassigned = sorted(k for k, v in _tensor_attributes(self).items()
                             if k in before and before[k] is not v and k.split(".")[-1] not in self._derived_names())
@@ -348,7 +364,6 @@ class LeggedEnv:
                         "step would not carry them over; stepping eagerly (write them with copy_ or [:] =)",
                         reassigned)
             return None
-        step.replay()  # capture records without running: this call's step runs now
         self._graph_attrs = {k: getattr(self, k) for k in _DERIVED_STATE}
         return step
 

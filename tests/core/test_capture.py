@@ -15,7 +15,7 @@ from legged_lab.envs.env import _DERIVED_STATE, LeggedEnv, _tensor_attributes
 def _env(task: str, num_envs: int, device: str, capture: bool = True) -> LeggedEnv:
     cfg = registry.get(task).env_cfg()
     cfg.num_envs = num_envs
-    cfg.capture_step = capture
+    cfg.capture_step = cfg.compile_step = capture
     return LeggedEnv(cfg, device=device, seed=3)
 
 
@@ -43,6 +43,33 @@ def test_feet_timers_accumulate_across_steps():
     first = env.feet_air_time.clone()
     env.step(actions)
     assert torch.all(env.feet_air_time >= first) and torch.all(env.feet_air_time[first > 0] > first[first > 0])
+
+
+def test_replayed_step_is_the_eager_step_on_cpu():
+    """The captured step's control flow (when capture happens, one step per call, the parts in
+    order, derived state pointed back after an eager reset), with the parts replayed as functions."""
+    replayed, eager = _env("velocity-go1", 6, "cpu"), _env("velocity-go1", 6, "cpu")
+    replayed._capture_wanted, replayed._capture_record = True, False
+    torch.manual_seed(0)
+    actions = [0.3 * torch.randn(6, replayed.num_actions) for _ in range(12)]
+    for i, a in enumerate(actions):
+        if i == 6:
+            replayed.episode_length_buf = torch.tensor([replayed.max_episode_length] * 3 + [0] * 3)
+            eager.episode_length_buf = torch.tensor([eager.max_episode_length] * 3 + [0] * 3)
+        if i == 9:
+            for env in (replayed, eager):
+                torch.manual_seed(50)
+                env.reset()
+        torch.manual_seed(100 + i)  # resets draw random start states: same draws in both
+        out_r = replayed.step(a)
+        torch.manual_seed(100 + i)
+        out_e = eager.step(a)
+        assert torch.equal(out_r[0]["policy"], out_e[0]["policy"]), f"step {i}"
+        assert torch.equal(out_r[1], out_e[1]) and torch.equal(out_r[2], out_e[2])
+    assert replayed._step_graph is not None
+    assert torch.equal(replayed.episode_length_buf, eager.episode_length_buf)
+    assert torch.equal(replayed.sim.qpos, eager.sim.qpos)
+    assert torch.equal(replayed.base_lin_vel_b, eager.base_lin_vel_b)
 
 
 @pytest.mark.cuda
