@@ -70,13 +70,16 @@ def main():
         generate_case(get_case(args.case), data, duration_s=args.duration)
     gen_s = time.perf_counter() - t0
     warm_s = warmup(data / "fit.mcap", args.device) if args.warmup else None
+    name = f"{args.tag}_{args.case}" if args.tag else args.case
+    # written before the timed run, so that a run cut short still tells where its time went
+    (out / f"{name}_progress.json").write_text(json.dumps(
+        {"case": args.case, "device": args.device, "generate_seconds": gen_s, "warmup_seconds": warm_s}))
     tag = f"_{args.tag}" if args.tag else ""
     r = rb.run_case(args.case, args.duration, args.device, 0, tag=tag)
     r["generate_seconds"] = gen_s
     r["warmup_seconds"] = warm_s
     r["device_name"] = torch.cuda.get_device_name(0) if args.device.startswith("cuda") else "cpu"
     r["torch"] = torch.__version__
-    name = f"{args.tag}_{args.case}" if args.tag else args.case
     (out / f"{name}.json").write_text(json.dumps(r, indent=2))
     run_dir = HERE / "runs" / f"{args.case}{tag}"
     for f in ("diagnosis.json", "report.md"):

@@ -145,7 +145,7 @@ def aggregate(device_timing: dict | None = None):
 def fold_gpu(folder: Path) -> dict:
     """The ``timing`` entries of a ``gpu_run.sh`` output folder (``timing_<case>.json``)."""
     files = sorted(folder.glob("timing_*.json"))
-    files = [f for f in files if not f.name.endswith("_diagnosis.json")]
+    files = [f for f in files if not f.name.endswith(("_diagnosis.json", "_progress.json"))]
     if not files:
         raise SystemExit(f"--fold-gpu: no timing_<case>.json in {folder}")
     r = json.loads(files[0].read_text())
