@@ -50,7 +50,7 @@ def test_backlash_identified(synth_case):
 @pytest.mark.parametrize("name", ["payload", "foot_friction", "encoder_offset"])
 def test_floating_base_effect_identified(synth_case, name):
     case = synth_case(name, 8.0)
-    opts = Options(**{**SMALL, "n_fit_segments": 4, "n_screen_segments": 3, "n_cma_segments": 3,
+    opts = Options(**{**SMALL, "n_fit_segments": 6, "n_screen_segments": 3, "n_cma_segments": 4,
                       "n_holdout_segments": 6, "types": ("payload", "foot_friction", "encoder_offset")})
     res = calibrate(case["fit"], case["holdout"], None, opts, log=lambda m: None)
     _check(res, case["truth"])
