@@ -19,7 +19,12 @@ case "${1:-ours}" in
       # the step before this work: only the physics captured, torch eager
       [ $task = velocity-go1 ] && python3 -m legged_lab.bench task=$task env.num_envs=4096 device=cuda env.capture_step=false out="$OUT" \
         repeats=3 bench_steps=50 2>&1 | tail -2
-    done ;;
+    done
+    # where the step's GPU time goes, captured and eager (kernels grouped by origin)
+    python3 experiments/bench/profile_step.py velocity-go1 4096 "$OUT/profile_velocity-go1_4096_captured.json" \
+      device=cuda env.capture_step=true env.compile_step=true 2>&1 | tail -1
+    python3 experiments/bench/profile_step.py velocity-go1 4096 "$OUT/profile_velocity-go1_4096_eager.json" \
+      device=cuda 2>&1 | tail -1 ;;
   mjlab)
     PYTHONPATH=/tmp/mjsite:$PYTHONPATH python3 experiments/bench/mjlab_bench.py 4096 cuda "$OUT/mjlab_4096_cuda.json" 100 5 \
       2>&1 | grep -v "^Module" | tail -5
