@@ -1,6 +1,7 @@
-"""Fold the GPU run's policy evaluation into results.json (``policy``).
+"""Fold a policy run's evaluation into results.json (``policy``).
 
     python experiments/latent/process_gpu.py [--results experiments/latent/gpu_results]
+    python experiments/latent/process_gpu.py --results experiments/latent/cpu_results --label "CPU run ..."
 
 Reads ``policy_eval.json``, ``summary.json`` and ``timing.json`` written by ``gpu_run.sh`` and stores,
 under ``results.json["policy"]``: ``gait_recognition_rate`` {gait: rate}, ``vel_error_mps``, the per-gait
@@ -21,6 +22,8 @@ HERE = Path(__file__).resolve().parent
 def main(argv=None) -> int:
     a = argparse.ArgumentParser(description=__doc__)
     a.add_argument("--results", default=str(HERE / "gpu_results"))
+    a.add_argument("--label", default="GPU run: OUT=... bash experiments/latent/gpu_run.sh",
+                   help="what run this is (stored as policy.run)")
     args = a.parse_args(argv)
     d = Path(args.results)
     ev = json.loads((d / "policy_eval.json").read_text())
@@ -41,7 +44,8 @@ def main(argv=None) -> int:
                   "num_envs": summary["num_envs"], "env_steps_per_s": summary["env_steps_per_s"],
                   "gpu": summary.get("gpu", "")},
         "timing": timing,
-        "command": "OUT=... bash experiments/latent/gpu_run.sh",
+        "run": args.label,
+        "results_dir": str(d.resolve().relative_to(HERE.parents[1]) if d.resolve().is_relative_to(HERE.parents[1]) else d),
     }
     policy["meets_issue_bar"] = bool(min(policy["gait_recognition_rate"].values()) >= 0.8
                                      and policy["vel_error_mps"] <= 0.15)
