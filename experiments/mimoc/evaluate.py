@@ -110,7 +110,7 @@ def plots(dest: Path, results: dict, metrics: dict) -> list[str]:
                        label=f"{tag} (deterministic, MuJoCo C)")
         ax[1].plot([r["iteration"] for r in rows], [r["mean_episode_length"] or 0 for r in rows], label=tag)
     ax[0].axhline(THRESHOLD, color="k", lw=0.8, ls=":")
-    ax[0].set_xlabel("GPU training wall time, s")
+    ax[0].set_xlabel("training wall time, s (device: see results.json)")
     ax[0].set_ylabel("planar velocity RMS error, m/s")
     ax[0].set_ylim(0, 0.8)
     ax[0].legend(fontsize=7)
