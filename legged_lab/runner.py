@@ -23,6 +23,9 @@ from legged_lab.envs.cfg import EnvCfg
 from legged_lab.envs.env import LeggedEnv
 from legged_lab.envs.vecenv import RslRlVecEnv
 
+# Per-policy-step command change (m/s, rad/s) above which evaluate_tracking counts a new command.
+_COMMAND_JUMP = 0.05
+
 ALIASES = {"robot": "env.robot"}
 
 
@@ -194,7 +197,8 @@ def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = 1.0)
     """Deterministic rollout over resampled commands; tracking errors after each command settles.
 
     Observation noise, pushes and randomized resets stay as configured; the error counts only
-    steps at least ``settle_s`` after a command change and excludes worlds that fell.
+    steps at least ``settle_s`` after a command jump (a change of more than 0.05 m/s or rad/s
+    in one policy step) and excludes worlds that fell.
     """
     obs = env.reset()
     lin_sum = torch.zeros((), device=env.device)
@@ -205,7 +209,9 @@ def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = 1.0)
     for _ in range(steps):
         previous = env.command.command.clone()
         obs, _, done, _ = env.step(policy(obs))
-        changed = (env.command.command != previous).any(-1) | done
+        # A jump of the command restarts the settling time; a ramp (a reference's command moving
+        # a little each step) does not, or a smoothly varying command would never count.
+        changed = ((env.command.command - previous).abs() > _COMMAND_JUMP).any(-1) | done
         since_resample = torch.where(changed, torch.zeros_like(since_resample), since_resample + env.dt)
         valid = (since_resample >= settle_s) & ~done
         lin = (env.command.command[:, :2] - env.base_lin_vel_b[:, :2]).norm(dim=-1)
