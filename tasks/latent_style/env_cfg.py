@@ -15,18 +15,16 @@ from __future__ import annotations
 from legged_lab.agent import AgentCfg
 from legged_lab.envs.cfg import (
     EnvCfg,
-    EventTermCfg,
     ObsTermCfg,
     RewardTermCfg,
-    TerminationTermCfg,
 )
-from legged_lab.mdp import events, rewards, terminations
 from legged_lab.mdp import observations as obs
+from legged_lab.mdp import rewards
 from legged_lab.robots import RobotCfg
 from legged_lab.sim.scene import SceneCfg
 from tasks.latent_style import mdp
 from tasks.latent_style.command import LatentStyleCommand, LatentStyleCommandCfg
-from tasks.velocity.env_cfg import policy_observations
+from tasks.velocity.env_cfg import locomotion_events, locomotion_terminations, policy_observations
 
 
 def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> EnvCfg:
@@ -57,22 +55,8 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
             "joint_pos_limits": RewardTermCfg(rewards.joint_pos_limits, weight=-10.0),
             "undesired_contacts": RewardTermCfg(rewards.undesired_contacts, weight=-1.0),
         },
-        terminations={
-            "time_out": TerminationTermCfg(terminations.time_out, time_out=True),
-            "illegal_contact": TerminationTermCfg(terminations.illegal_contact),
-            "bad_orientation": TerminationTermCfg(terminations.bad_orientation, params={"limit_angle": 1.0}),
-        },
-        events={
-            "ground_friction": EventTermCfg(events.randomize_ground_friction, mode="startup",
-                                            params={"friction_range": (0.5, 1.25)}),
-            "base_mass": EventTermCfg(events.randomize_base_mass, mode="startup",
-                                      params={"added_mass_range": (-0.5, 1.5), "com_range": 0.02}),
-            "reset_base": EventTermCfg(events.reset_base, mode="reset",
-                                       params={"yaw_range": 3.14159, "lin_vel_range": 0.5, "ang_vel_range": 0.5}),
-            "reset_joints": EventTermCfg(events.reset_joints, mode="reset", params={"position_scale": (0.8, 1.2)}),
-            "push": EventTermCfg(events.push_base, mode="interval", interval_s=(10.0, 15.0),
-                                 params={"velocity_range": (-0.5, 0.5)}),
-        },
+        terminations=locomotion_terminations(),
+        events=locomotion_events(),
     )
 
 

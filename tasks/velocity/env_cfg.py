@@ -34,6 +34,30 @@ def policy_observations(noise: bool) -> ObsGroupCfg:
     })
 
 
+def locomotion_terminations() -> dict[str, TerminationTermCfg]:
+    """Time-out, a non-foot body on the ground, or the trunk tilted past 1 rad."""
+    return {
+        "time_out": TerminationTermCfg(terminations.time_out, time_out=True),
+        "illegal_contact": TerminationTermCfg(terminations.illegal_contact),
+        "bad_orientation": TerminationTermCfg(terminations.bad_orientation, params={"limit_angle": 1.0}),
+    }
+
+
+def locomotion_events() -> dict[str, EventTermCfg]:
+    """Ground friction and base mass randomized at startup, random start pose and pushes."""
+    return {
+        "ground_friction": EventTermCfg(events.randomize_ground_friction, mode="startup",
+                                        params={"friction_range": (0.5, 1.25)}),
+        "base_mass": EventTermCfg(events.randomize_base_mass, mode="startup",
+                                  params={"added_mass_range": (-0.5, 1.5), "com_range": 0.02}),
+        "reset_base": EventTermCfg(events.reset_base, mode="reset",
+                                   params={"yaw_range": 3.14159, "lin_vel_range": 0.5, "ang_vel_range": 0.5}),
+        "reset_joints": EventTermCfg(events.reset_joints, mode="reset", params={"position_scale": (0.8, 1.2)}),
+        "push": EventTermCfg(events.push_base, mode="interval", interval_s=(10.0, 15.0),
+                             params={"velocity_range": (-0.5, 0.5)}),
+    }
+
+
 def velocity_env_cfg(robot: RobotCfg) -> EnvCfg:
     critic = policy_observations(noise=False)
     critic.terms["base_height"] = ObsTermCfg(obs.base_height)
@@ -61,22 +85,8 @@ def velocity_env_cfg(robot: RobotCfg) -> EnvCfg:
             "undesired_contacts": RewardTermCfg(rewards.undesired_contacts, weight=-1.0),
             "stand_still": RewardTermCfg(rewards.stand_still, weight=-0.1),
         },
-        terminations={
-            "time_out": TerminationTermCfg(terminations.time_out, time_out=True),
-            "illegal_contact": TerminationTermCfg(terminations.illegal_contact),
-            "bad_orientation": TerminationTermCfg(terminations.bad_orientation, params={"limit_angle": 1.0}),
-        },
-        events={
-            "ground_friction": EventTermCfg(events.randomize_ground_friction, mode="startup",
-                                            params={"friction_range": (0.5, 1.25)}),
-            "base_mass": EventTermCfg(events.randomize_base_mass, mode="startup",
-                                      params={"added_mass_range": (-0.5, 1.5), "com_range": 0.02}),
-            "reset_base": EventTermCfg(events.reset_base, mode="reset",
-                                       params={"yaw_range": 3.14159, "lin_vel_range": 0.5, "ang_vel_range": 0.5}),
-            "reset_joints": EventTermCfg(events.reset_joints, mode="reset", params={"position_scale": (0.8, 1.2)}),
-            "push": EventTermCfg(events.push_base, mode="interval", interval_s=(10.0, 15.0),
-                                 params={"velocity_range": (-0.5, 0.5)}),
-        },
+        terminations=locomotion_terminations(),
+        events=locomotion_events(),
     )
 
 
