@@ -1,10 +1,10 @@
 """env-steps/s of mjlab's flat Go1 velocity task with a zero policy, timed like legged_lab.bench.
 
 mjlab (1.6, with its own mujoco / mujoco-warp 3.11 and rsl-rl-lib 5.4.2) is installed on its own,
-in a folder that comes first on PYTHONPATH for this process only; none of its code is in this
-repository. Usage (see gpu_bench.sh):
+in a folder MJLAB_SITE that comes first on PYTHONPATH for this process only (gpu_bench.sh installs
+it on the GPU machine); none of its code is in this repository. Usage:
 
-    PYTHONPATH=/tmp/mjsite:$PYTHONPATH python3 experiments/bench/mjlab_bench.py 4096 cuda OUT.json
+    PYTHONPATH=$MJLAB_SITE:$PYTHONPATH python3 experiments/bench/mjlab_bench.py 4096 cuda OUT.json
 
 Two modules mjlab imports at package load are replaced by empty ones, because the benchmark never
 reaches them and the GPU machine has no network to bring them: ``wandb`` (run logging) and

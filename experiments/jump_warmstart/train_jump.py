@@ -19,6 +19,7 @@ import json
 import os
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -72,7 +73,7 @@ def main(argv=None) -> int:
     ap.add_argument("--num-envs", type=int, default=4096)
     ap.add_argument("--device", default="cuda")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--log-root", default="/tmp/jump_runs")
+    ap.add_argument("--log-root", default=os.path.join(tempfile.gettempdir(), "jump_runs"))
     ap.add_argument("overrides", nargs="*", help="extra key=value config overrides")
     a = ap.parse_args(argv)
     tag = a.tag or a.task

@@ -22,6 +22,7 @@ import json
 import os
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -69,7 +70,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--snapshot-every", type=int, default=10)
     ap.add_argument("--eval-steps", type=int, default=300)
-    ap.add_argument("--log-root", default="/tmp/mimoc_runs")
+    ap.add_argument("--log-root", default=os.path.join(tempfile.gettempdir(), "mimoc_runs"))
     ap.add_argument("--init-actor", default=None, help="actor weights to start from (bc_warmstart.py output)")
     ap.add_argument("overrides", nargs="*", help="extra key=value config overrides")
     a = ap.parse_args(argv)
