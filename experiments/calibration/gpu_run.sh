@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# GPU timing of the calibrator (see gpu_request.md). Run from the repo root:
+# GPU timing of the calibrator (results in experiments/calibration/README.md). Run from the repo root:
 #   OUT=/some/dir bash experiments/calibration/gpu_run.sh
 # Writes flat into $OUT: timing_coulomb_friction.json (the 60 s @ 500 Hz recording end to end on cuda,
 # the number for results.json's gpu_seconds_60s_recording), its diagnosis/report, then, while the

@@ -135,7 +135,9 @@ def aggregate(device_timing: dict | None = None):
     if timing.get("cuda") is not None:
         L.append(f"GPU: the 60 s recording ({timing.get('cuda_case')}) end to end on {timing.get('cuda_device')} in "
                  f"{timing['cuda']} s (identified: {timing.get('cuda_identified')}), after a "
-                 f"{timing.get('cuda_warmup_seconds') or 0:.1f} s kernel warm-up (gpu_run.sh, gpu_results/).")
+                 f"{timing.get('cuda_warmup_seconds') or 0:.1f} s one-off compile of the MuJoCo Warp kernels on the fresh "
+                 f"machine (Warp caches them on disk, so later runs skip it; gpu_run.sh, "
+                 f"{timing.get('cuda_results_dir', 'gpu_results')}/).")
     (HERE / "results.md").write_text("\n".join(L) + "\n")
     return out
 
@@ -151,7 +153,7 @@ def fold_gpu(folder: Path) -> dict:
     r = json.loads(files[0].read_text())
     return {"cuda": round(r["seconds"], 1), "cuda_case": r["case"], "cuda_identified": r["identified"],
             "cuda_device": r.get("device_name"), "cuda_warmup_seconds": r.get("warmup_seconds"),
-            "cuda_duration_s": r["duration_s"]}
+            "cuda_duration_s": r["duration_s"], "cuda_results_dir": folder.name}
 
 
 def main():

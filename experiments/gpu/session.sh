@@ -3,7 +3,8 @@
 #   bash experiments/gpu/session.sh stage K      # K = 1..7: copy wheel bundle .gpu/bK to /tmp/stage
 #                                                #   (and .gpu_mj/b2, when carried, to /tmp/mjstage)
 #   bash experiments/gpu/session.sh install      # + .gpu/assets: install ours
-#   bash experiments/gpu/session.sh measure      # + .gpu_mj/b1: install mjlab; calibrator timing; bench
+#   bash experiments/gpu/session.sh calib        # + experiments/calibration/data/coulomb_friction_60s
+#   bash experiments/gpu/session.sh measure      # + .gpu_mj/b1 (CALIB_S=0 after calib): install mjlab; calibrator timing; bench
 #   bash experiments/gpu/session.sh mjlab        # mjlab's Go1 task and ours, right after the bench
 #   bash experiments/gpu/session.sh trainings    # the imitation tasks side by side (trainings.sh)
 # Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
@@ -18,12 +19,17 @@ case $1 in
     python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/site --upgrade . 2>&1 | tail -2
     python3 -c "import warp, mujoco_warp, rsl_rl, legged_lab, tasks.mimoc; print('ours ok', warp.__version__)"
     nvidia-smi --query-gpu=name,memory.total --format=csv,noheader ;;
+  calib)    # + experiments/calibration/data/coulomb_friction_60s (the recordings; generating them costs GPU time)
+    R=/tmp/r_calib; rm -rf $R; mkdir -p $R
+    OUT=$R BUDGET=${CALIB_S:-200} bash experiments/calibration/gpu_run.sh 2>&1 | tail -8
+    bash experiments/gpu/pack.sh $R calib ;;
   measure)
     cp .gpu_mj/b1/* /tmp/mjstage/ && python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/mjsite \
       /tmp/mjstage/*.whl 2>&1 | tail -1
     R=/tmp/r_measure; rm -rf $R; mkdir -p $R/calib $R/bench
-    OUT=$R/calib timeout ${CALIB_S:-130} bash experiments/calibration/gpu_run.sh > $R/calib/stdout.txt 2>&1
-    tail -3 $R/calib/stdout.txt
+    if [ "${CALIB_S:-130}" -gt 0 ]; then
+      OUT=$R/calib timeout ${CALIB_S:-130} bash experiments/calibration/gpu_run.sh > $R/calib/stdout.txt 2>&1
+      tail -3 $R/calib/stdout.txt; fi
     OUT=$R/bench timeout ${BENCH_S:-400} bash experiments/bench/gpu_bench.sh ours > $R/bench/stdout.txt 2>&1
     cat $R/bench/stdout.txt | grep -v "^Module" | tail -25
     bash experiments/gpu/pack.sh $R measure ;;
