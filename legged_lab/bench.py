@@ -1,8 +1,9 @@
 """python -m legged_lab.bench task=NAME [env.num_envs=N] [repeats=5] [steps=100] [out=experiments/bench]
 
 Measures, in one run on one device:
-1. raw MuJoCo Warp physics steps/s of the task's scene (graph-captured ``step`` only, same model,
-   contacts and solver settings, same number of worlds);
+1. raw MuJoCo Warp physics steps/s of the task's scene: the graph-captured ``step`` launches alone,
+   timed inside the env's zero-policy rollout (same model, worlds, states, contacts and solver
+   settings), plus a stand-alone loop of the same graph for reference;
 2. the task's env-steps/s with a zero policy, and the physics steps/s that implies
    (env-steps x decimation), with their ratio to (1);
 3. env-steps/s of full PPO iterations (collection plus update) and the split between the two.
@@ -32,12 +33,54 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def raw_physics(env, steps: int, repeats: int) -> list[float]:
-    """Physics steps/s of the env's own Simulation, stepping the captured graph alone.
+def physics_in_env(env, steps: int, repeats: int) -> list[float]:
+    """Physics steps/s of the graph-captured ``mjw.step`` alone, timed inside the env's own rollout.
 
-    Each repeat starts from the state the env bench left (robots as the env steps them), with the
-    last actuator torques held: solver work depends on the contacts, so raw physics is timed on
-    the same kind of state as the env, not on worlds that fell over during earlier repeats."""
+    The solver's work depends on the contacts, and a loop that holds the last torques lets the
+    robots fall, which changes them (on an H100 such a loop ran 2.6 M or 4.2 M steps/s depending on
+    where the rollout had left the worlds). So each physics launch of the env step is timed by
+    itself (CUDA events on the step's stream; the host clock on CPU, where a launch is synchronous):
+    the same graph, the same states and contacts the env simulates, resets included."""
+    sim = env.sim
+    original = sim.physics_step
+    cuda = env.device.type == "cuda"
+    n_launch = steps * env.decimation
+    marks = [(torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)) if cuda else [0.0, 0.0]
+             for _ in range(n_launch)]
+    count = [0]
+
+    def timed_step():
+        mark = marks[count[0]]
+        if cuda:
+            mark[0].record()
+            original()
+            mark[1].record()
+        else:
+            mark[0] = time.perf_counter()
+            original()
+            mark[1] = time.perf_counter()
+        count[0] += 1
+
+    actions = torch.zeros(env.num_envs, env.num_actions, device=env.device)
+    rates = []
+    sim.physics_step = timed_step
+    try:
+        for _ in range(repeats):
+            count[0] = 0
+            for _ in range(steps):
+                env.step(actions)
+            _sync(env.device)
+            seconds = sum(a.elapsed_time(b) / 1e3 if cuda else b - a for a, b in marks)
+            rates.append(n_launch * env.num_envs / seconds)
+    finally:
+        del sim.physics_step  # back to the class's method
+    return rates
+
+
+def raw_physics(env, steps: int, repeats: int) -> list[float]:
+    """Physics steps/s of the env's Simulation stepping the captured graph in a loop of its own,
+    from the state the env bench left, with the last torques held (the robots drift and may fall:
+    a reference figure; ``physics_in_env`` is the one the overhead ratio uses)."""
     sim = env.sim
     if sim._step_graph is None:
         sim.capture_physics()
@@ -125,7 +168,8 @@ def main(argv: list[str] | None = None) -> int:
     env = make_env(cfg)
     dev = env.device
     env_rates = env_steps(env, steps, repeats)
-    raw_rates = raw_physics(env, steps * env.decimation, repeats)
+    raw_rates = physics_in_env(env, steps, repeats)
+    standalone_rates = raw_physics(env, steps * env.decimation, repeats)
     graph_ms = step_graph_ms(env, steps, repeats)
     ppo = ppo_iterations(env, cfg, repeats)
 
@@ -142,6 +186,8 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_1min": os.getloadavg()[0],
         "decimation": env.decimation,
         "raw_physics_steps_per_s": raw,
+        "raw_physics_method": "graph-captured mjw.step launches timed alone inside the zero-policy rollout",
+        "raw_physics_standalone_steps_per_s": statistics.median(standalone_rates),
         "env_steps_per_s": env_rate,
         "env_physics_steps_per_s": implied,
         "overhead_ratio": implied / raw,
@@ -152,8 +198,8 @@ def main(argv: list[str] | None = None) -> int:
         "ppo_env_steps_per_s": statistics.median(p["env_steps_per_s"] for p in ppo),
         "ppo_collect_s": statistics.median(p["collect_s"] for p in ppo),
         "ppo_learn_s": statistics.median(p["learn_s"] for p in ppo),
-        "repeats": {"raw_physics_steps_per_s": raw_rates, "env_steps_per_s": env_rates, "ppo": ppo,
-                    "torch_graphs_ms_per_env_step": graph_ms},
+        "repeats": {"raw_physics_steps_per_s": raw_rates, "raw_physics_standalone_steps_per_s": standalone_rates,
+                    "env_steps_per_s": env_rates, "ppo": ppo, "torch_graphs_ms_per_env_step": graph_ms},
         "versions": {p: version(p) for p in ("torch", "mujoco", "mujoco-warp", "warp-lang", "rsl-rl-lib")},
         "command": "python -m legged_lab.bench " + " ".join(argv),
     }

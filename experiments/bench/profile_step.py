@@ -53,7 +53,7 @@ def main(task: str, num_envs: int, out: str, overrides: list[str]) -> dict:
     groups: dict[str, float] = defaultdict(float)
     for e in kernels:
         groups[_group(e.key)] += e.self_device_time_total / STEPS / 1e3
-    top = sorted(kernels, key=lambda e: -e.self_device_time_total)[:25]
+    top = sorted(kernels, key=lambda e: -e.self_device_time_total)[:40]
     result = {
         "task": task, "num_envs": num_envs, "captured": env._step_graph is not None,
         "gpu": torch.cuda.get_device_name(env.device) if cuda else "",

@@ -2,7 +2,7 @@
 # The steps of one GPU session, each one `run` call, back to back (the machine stays warm 30 s):
 #   bash experiments/gpu/session.sh stage K      # K = 1..7: copy wheel bundle .gpu/bK to /tmp/stage
 #                                                #   (and .gpu_mj/b2, when carried, to /tmp/mjstage)
-#   bash experiments/gpu/session.sh install      # + .gpu/assets: install ours
+#   bash experiments/gpu/session.sh install      # + .gpu/assets (+ .gpu/warpcache.tgz): install ours
 #   bash experiments/gpu/session.sh calib        # + experiments/calibration/data/coulomb_friction_60s
 #   bash experiments/gpu/session.sh measure      # + .gpu_mj/b1 (CALIB_S=0 after calib): install mjlab; calibrator timing; bench
 #   bash experiments/gpu/session.sh mjlab        # mjlab's Go1 task and ours, right after the bench
@@ -10,11 +10,14 @@
 # Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
 set -uo pipefail
 : "${OUT:=/tmp/out}"
-export PYTHONPATH=/tmp/site MUJOCO_GL=glfw PYTHONUNBUFFERED=1
+export PYTHONPATH=/tmp/site MUJOCO_GL=glfw PYTHONUNBUFFERED=1 WARP_CACHE_PATH=/tmp/warpcache
+# Kernels compiled on the GPU machine leave a .cu beside their binary; the carried ones (aot_kernels.py) do not.
+compiled_here() { echo "warp kernel cache: $(ls /tmp/warpcache 2>/dev/null | wc -l) modules, $(ls /tmp/warpcache/*/*.cu 2>/dev/null | wc -l) compiled here"; }
 case $1 in
   stage) mkdir -p /tmp/stage /tmp/mjstage && cp -r .gpu/b$2 .gpu/install.sh /tmp/stage/ && ls /tmp/stage
     [ -d .gpu_mj/b2 ] && cp .gpu_mj/b2/* /tmp/mjstage/; true ;;
   install)
+    mkdir -p /tmp/warpcache && { [ -f .gpu/warpcache.tgz ] && tar xzf .gpu/warpcache.tgz -C /tmp/warpcache; compiled_here; }
     bash /tmp/stage/install.sh | tail -1 && cp -r .gpu/assets/* /tmp/site/ &&
     python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/site --upgrade . 2>&1 | tail -2
     python3 -c "import warp, mujoco_warp, rsl_rl, legged_lab, tasks.mimoc; print('ours ok', warp.__version__)"
@@ -31,7 +34,7 @@ case $1 in
       OUT=$R/calib timeout ${CALIB_S:-130} bash experiments/calibration/gpu_run.sh > $R/calib/stdout.txt 2>&1
       tail -3 $R/calib/stdout.txt; fi
     OUT=$R/bench timeout ${BENCH_S:-400} bash experiments/bench/gpu_bench.sh ours > $R/bench/stdout.txt 2>&1
-    cat $R/bench/stdout.txt | grep -v "^Module" | tail -25
+    cat $R/bench/stdout.txt | grep -v "^Module" | tail -25; compiled_here
     bash experiments/gpu/pack.sh $R measure ;;
   mjlab)
     R=/tmp/r_mjlab; rm -rf $R; mkdir -p $R

@@ -80,6 +80,7 @@ class Simulation:
         self.model_fields: dict[str, torch.Tensor] = {f: t(getattr(self.model, f)) for f in batched_fields}
         self._needs_set_const = False
         self.geom_bodyid = torch.as_tensor(model.geom_bodyid, device=self.device, dtype=torch.long)
+        self._contact_slot = torch.arange(self.contact_dist.shape[0], device=self.device)
 
     # -- stepping ---------------------------------------------------------------------------
     @contextlib.contextmanager
@@ -133,19 +134,22 @@ class Simulation:
         """(num_worlds, nbody) bool: body touches the ground geom (penetration below ``threshold``, m).
 
         Contacts live in one array shared by all worlds; entries past ``nacon`` are stale, so they
-        are masked on the device instead of slicing by a host-side count.
+        are masked on the device instead of slicing by a host-side count. The flags are scattered
+        without atomics: every contact that does not count writes to a slot of its own past the
+        (world, body) table, where an atomic add of zeros would have queued most of the array on
+        the same few addresses.
         """
         n = self.contact_dist.shape[0]
-        valid = torch.arange(n, device=self.device) < self.nacon
+        cells = self.num_worlds * self.mj_model.nbody
         geom = self.contact_geom
         on_ground = (geom[:, 0] == ground_geom) | (geom[:, 1] == ground_geom)
         other = torch.where(geom[:, 0] == ground_geom, geom[:, 1], geom[:, 0]).clamp_min(0)
-        active = valid & on_ground & (self.contact_dist < threshold)
-        body = self.geom_bodyid[other]
-        flat = self.contact_worldid.clamp(0, self.num_worlds - 1) * self.mj_model.nbody + body
-        touch = torch.zeros(self.num_worlds * self.mj_model.nbody, device=self.device)
-        touch.index_add_(0, flat, active.float())
-        return touch.view(self.num_worlds, self.mj_model.nbody) > 0
+        active = (self._contact_slot < self.nacon) & on_ground & (self.contact_dist < threshold)
+        flat = self.contact_worldid.clamp(0, self.num_worlds - 1) * self.mj_model.nbody + self.geom_bodyid[other]
+        flat = torch.where(active, flat, cells + self._contact_slot)
+        touch = torch.zeros(cells + n, dtype=torch.bool, device=self.device)
+        touch[flat] = True  # duplicates of one (world, body) all write True: no race on the result
+        return touch[:cells].view(self.num_worlds, self.mj_model.nbody)
 
     def overflowed(self) -> torch.Tensor:
         """(num_worlds,) bool: contact or constraint buffers overflowed in the last step."""

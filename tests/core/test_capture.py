@@ -72,30 +72,92 @@ def test_replayed_step_is_the_eager_step_on_cpu():
     assert torch.equal(replayed.base_lin_vel_b, eager.base_lin_vel_b)
 
 
+def _sim_arrays(data, prefix=""):
+    """{"name": wp.array} over every array of a MuJoCo Warp Data, nested structs included."""
+    import dataclasses
+
+    import warp as wp
+
+    found = {}
+    for field in dataclasses.fields(data):
+        value = getattr(data, field.name)
+        if isinstance(value, wp.array):
+            found[prefix + field.name] = value
+        elif dataclasses.is_dataclass(value):
+            found.update(_sim_arrays(value, f"{prefix}{field.name}."))
+    return found
+
+
+def _copy_state(dst: LeggedEnv, src: LeggedEnv) -> None:
+    """Make ``dst`` hold exactly ``src``'s state (env tensors and all of MuJoCo Warp's Data), in place,
+    so that one step of each can be compared without the chaos of contacts amplifying rounding."""
+    import warp as wp
+
+    src_arrays = _sim_arrays(src.sim.data)
+    for name, array in _sim_arrays(dst.sim.data).items():
+        wp.copy(array, src_arrays[name])
+    src_tensors = _tensor_attributes(src)
+    with torch.inference_mode():
+        for name, tensor in _tensor_attributes(dst).items():
+            if 0 not in tensor.stride():  # broadcast views are constants (one element seen many times)
+                tensor.copy_(src_tensors[name])
+
+
+def test_copied_state_steps_the_same_on_cpu():
+    """The CUDA test's premise, on the CPU: two envs holding the same state step to the same result."""
+    a, b = _env("velocity-go1", 4, "cpu", capture=False), _env("velocity-go1", 4, "cpu", capture=False)
+    b.cfg.observations["policy"].noise = a.cfg.observations["policy"].noise = False
+    torch.manual_seed(1)
+    for _ in range(3):
+        a.step(0.3 * torch.randn(4, a.num_actions))  # a drifts away from b's start
+    _copy_state(b, a)
+    actions = 0.3 * torch.randn(4, a.num_actions)
+    out_a, out_b = a.step(actions), b.step(actions)
+    assert torch.equal(a.sim.qpos, b.sim.qpos)
+    assert torch.equal(out_a[0]["critic"], out_b[0]["critic"]) and torch.equal(out_a[1], out_b[1])
+
+
 @pytest.mark.cuda
-def test_captured_step_matches_eager_step():
+@pytest.mark.parametrize("compile_step", [False, True], ids=["captured", "captured+compiled"])
+def test_captured_step_matches_eager_step(compile_step):
+    """Each step of the captured env, started from the eager env's exact state, gives the eager
+    step's result: before the capture (steps 0-2), at it (3) and replayed (4-), with resets in
+    some worlds on one step. Reset worlds draw new random start states (the graph's random stream
+    is not eager's), so there only the reset itself is compared."""
+    n = 64
     envs = []
     for capture in (True, False):
-        env = _env("velocity-go1", 64, "cuda", capture)
-        for group in env.cfg.observations.values():
+        cfg = registry.get("velocity-go1").env_cfg()
+        cfg.num_envs = n
+        cfg.capture_step, cfg.compile_step = capture, capture and compile_step
+        for group in cfg.observations.values():
             group.noise = False
-        envs.append(env)
+        envs.append(LeggedEnv(cfg, device="cuda", seed=3))
     captured, eager = envs
-    actions = torch.zeros(64, captured.num_actions, device="cuda")
-    # Same start state in both, then steps with no randomness (no resets in 0.4 s, no pushes).
-    eager.sim.qpos.copy_(captured.sim.qpos)
-    eager.sim.qvel.copy_(captured.sim.qvel)
-    eager.command.command.copy_(captured.command.command)
-    for i in range(20):
-        actions.copy_(0.2 * torch.sin(torch.arange(captured.num_actions, device="cuda") + 0.3 * i))
-        obs_c, rew_c, done_c, _ = captured.step(actions)
-        obs_e, rew_e, done_e, _ = eager.step(actions)
-    assert captured._step_graph is not None and eager._step_graph is None
-    assert torch.allclose(captured.sim.qpos, eager.sim.qpos, atol=1e-4)
-    assert torch.allclose(obs_c["policy"], obs_e["policy"], atol=1e-3)
-    assert torch.allclose(rew_c, rew_e, atol=1e-4) and torch.equal(done_c, done_e)
-    assert torch.allclose(captured.feet_air_time, eager.feet_air_time)
-    assert torch.equal(captured.episode_length_buf, eager.episode_length_buf)
+    torch.manual_seed(0)
+    reset_step, resetting = 6, torch.arange(n, device="cuda") < n // 4
+    # Fused kernels round differently, and contacts come in a different order run to run on the GPU:
+    # a wrong or stale buffer shows up as errors of order 0.1, far above these.
+    tol = {"atol": 1e-3, "rtol": 1e-3} if compile_step else {"atol": 1e-4, "rtol": 1e-4}
+    for i in range(10):
+        _copy_state(captured, eager)
+        if i == reset_step:
+            for env in envs:
+                env.episode_length_buf = torch.where(resetting, env.max_episode_length, 0)
+        actions = 0.3 * torch.randn(n, captured.num_actions, device="cuda")
+        obs_c, rew_c, done_c, extras_c = captured.step(actions)
+        obs_e, rew_e, done_e, extras_e = eager.step(actions)
+        keep = ~resetting if i == reset_step else torch.ones(n, dtype=torch.bool, device="cuda")
+        for name, c, e in (("policy obs", obs_c["policy"], obs_e["policy"]), ("critic obs", obs_c["critic"], obs_e["critic"]),
+                           ("reward", rew_c, rew_e), ("qpos", captured.sim.qpos, eager.sim.qpos),
+                           ("feet_air_time", captured.feet_air_time, eager.feet_air_time)):
+            err = (c[keep] - e[keep]).abs().max().item()
+            assert torch.allclose(c[keep], e[keep], **tol), f"step {i}: {name} differs by up to {err:.3g}"
+        assert torch.equal(done_c, done_e), f"step {i}: dones differ"
+        assert torch.equal(captured.episode_length_buf, eager.episode_length_buf), f"step {i}: episode lengths"
+        assert (captured._step_graph is not None) == (i >= 3), f"step {i}: capture should happen on the 4th step"
+        assert all(torch.isfinite(v).all() for v in obs_c.values())
+    assert eager._step_graph is None
     # Outputs are copies: the next step does not change what was handed out.
     kept = obs_c["policy"].clone()
     captured.step(actions)
