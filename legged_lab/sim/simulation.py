@@ -148,7 +148,9 @@ class Simulation:
         flat = self.contact_worldid.clamp(0, self.num_worlds - 1) * self.mj_model.nbody + self.geom_bodyid[other]
         flat = torch.where(active, flat, cells + self._contact_slot)
         touch = torch.zeros(cells + n, dtype=torch.bool, device=self.device)
-        touch[flat] = True  # duplicates of one (world, body) all write True: no race on the result
+        # Duplicates of one (world, body) all write True: no race on the result. A scalar fill, not
+        # ``touch[flat] = True``, which would copy a host tensor (and break CUDA graph capture).
+        touch.index_fill_(0, flat, True)
         return touch[:cells].view(self.num_worlds, self.mj_model.nbody)
 
     def overflowed(self) -> torch.Tensor:

@@ -35,6 +35,34 @@ def test_step_keeps_state_tensors_in_place(task):
     assert rebound == [], f"{task}: the step rebinds state tensors {rebound}; update them in place"
 
 
+class _HostTensorCreations(torch.utils._python_dispatch.TorchDispatchMode):
+    """Records the ops that turn Python data into a tensor: on CUDA each one is a host-to-device
+    copy, which a CUDA graph capture refuses (the env would then step eagerly)."""
+
+    def __init__(self):
+        super().__init__()
+        self.found = []
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        if func.overloadpacket in (torch.ops.aten.lift_fresh, torch.ops.aten.lift_fresh_copy):
+            import traceback
+
+            self.found.append("".join(traceback.format_stack(limit=4)[:-1]))
+        return func(*args, **(kwargs or {}))
+
+
+@pytest.mark.parametrize("task", [t for t in registry.names() if t.endswith("go1")])
+def test_step_creates_no_tensors_from_host_data(task):
+    env = _env(task, 4, "cpu")
+    actions = torch.zeros(env.num_envs, env.num_actions)
+    env.step(actions)
+    env.episode_length_buf = torch.tensor([env.max_episode_length] * 2 + [0] * 2)  # the reset path too
+    mode = _HostTensorCreations()
+    with torch.inference_mode(), mode:
+        env._step_body()
+    assert mode.found == [], f"{task}: the step makes tensors from host data:\n" + "\n".join(mode.found)
+
+
 def test_feet_timers_accumulate_across_steps():
     env = _env("velocity-go1", 2, "cpu")
     env.sim.qpos[:, env.base_qpos_adr + 2] += 0.3  # start in the air: every foot's air time grows
@@ -99,7 +127,8 @@ def _copy_state(dst: LeggedEnv, src: LeggedEnv) -> None:
     src_tensors = _tensor_attributes(src)
     with torch.inference_mode():
         for name, tensor in _tensor_attributes(dst).items():
-            if 0 not in tensor.stride():  # broadcast views are constants (one element seen many times)
+            # _graph_attrs[...] exist only once captured; they alias the attributes copied here.
+            if name in src_tensors and 0 not in tensor.stride():  # broadcast views are constants (one element seen many times)
                 tensor.copy_(src_tensors[name])
 
 
