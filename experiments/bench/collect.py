@@ -25,18 +25,24 @@ def _load(dirs: list[Path], pattern: str) -> list[dict]:
 
 
 def main(dirs: list[Path]) -> dict:
-    runs = _load(dirs, "bench_*_cuda*.json")
+    found = _load(dirs, "bench_*_cuda*.json")
+    # Before 2026-12-12 23:00 raw physics was a stand-alone loop whose worlds had fallen: no ratio from those.
+    runs = [r for r in found if "raw_physics_method" in r]
     if not runs:
-        sys.exit(f"no bench_*_cuda*.json in {', '.join(map(str, dirs))}")
+        sys.exit(f"no bench_*_cuda*.json with in-rollout raw physics in {', '.join(map(str, dirs))}")
     gpu = runs[0]["gpu"]
+    dirs = [Path(d) for d in dirs]
     rows = []
     for r in runs:
         rows.append({k: r.get(k) for k in (
-            "task", "num_envs", "step_captured", "decimation", "raw_physics_steps_per_s", "env_steps_per_s",
+            "task", "num_envs", "step_captured", "decimation", "raw_physics_steps_per_s", "raw_physics_method",
+            "raw_physics_standalone_steps_per_s", "env_steps_per_s",
             "env_physics_steps_per_s", "overhead_ratio", "physics_ms_per_env_step", "env_ms_per_env_step",
             "torch_graphs_ms_per_env_step", "ppo_env_steps_per_s", "ppo_collect_s", "ppo_learn_s", "gpu", "command")})
     mjlab = _load(dirs, "mjlab_*_cuda.json")
-    ours_4096 = [r for r in rows if r["task"] == "velocity-go1" and r["num_envs"] == 4096 and r["step_captured"]]
+    # ours from the run right after mjlab's, on the same machine (gpu_bench.sh mjlab writes both in one folder)
+    mjlab_dirs = [d for d in dirs if list(d.glob("mjlab_*_cuda.json"))]
+    ours_4096 = [r for r in _load(mjlab_dirs, "bench_velocity-go1_4096_cuda.json") if r["step_captured"]]
     result = {"gpu": gpu, "versions": runs[0]["versions"], "runs": rows}
     if mjlab:
         m = mjlab[-1]

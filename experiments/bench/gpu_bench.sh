@@ -10,7 +10,7 @@ export MUJOCO_GL=${MUJOCO_GL:-glfw}
 case "${1:-ours}" in
   ours)
     # -p no:logging: the failure report of a captured torch.compile step would otherwise be all DEBUG lines
-    timeout 150 python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short tests/core/test_capture.py \
+    timeout 120 python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short tests/core/test_capture.py \
       > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
     for task in velocity-go1 mimoc-go1; do
       python3 -m legged_lab.list 2>/dev/null | grep -q "^  $task " || { echo "skip $task (not registered)"; continue; }
