@@ -12,6 +12,9 @@ case "${1:-ours}" in
     # -p no:logging: the failure report of a captured torch.compile step would otherwise be all DEBUG lines
     timeout 120 python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short tests/core/test_capture.py \
       > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
+    # first, since it says what to fix: where the captured step's GPU time goes (kernels by origin)
+    timeout 100 python3 experiments/bench/profile_step.py velocity-go1 4096 "$OUT/profile_velocity-go1_4096_captured.json" \
+      device=cuda env.capture_step=true env.compile_step=true 2>&1 | tail -1
     for task in velocity-go1 mimoc-go1; do
       python3 -m legged_lab.list 2>/dev/null | grep -q "^  $task " || { echo "skip $task (not registered)"; continue; }
       for n in 4096 8192; do
@@ -19,9 +22,6 @@ case "${1:-ours}" in
           env.compile_step=true out="$OUT" repeats=${REPEATS:-5} bench_steps=${BENCH_STEPS:-100} 2>&1 | tail -1
       done
     done
-    # where the step's GPU time goes (kernels grouped by origin)
-    timeout 100 python3 experiments/bench/profile_step.py velocity-go1 4096 "$OUT/profile_velocity-go1_4096_captured.json" \
-      device=cuda env.capture_step=true env.compile_step=true 2>&1 | tail -1
     if [ "${EAGER:-0}" = 1 ]; then  # the step before this work: only the physics captured, torch eager
       timeout 100 python3 -m legged_lab.bench task=velocity-go1 env.num_envs=4096 device=cuda env.capture_step=false \
         out="$OUT" repeats=3 bench_steps=50 2>&1 | tail -1

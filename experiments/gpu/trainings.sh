@@ -10,14 +10,18 @@ WALL_S=${WALL_S:-400}
 export MUJOCO_GL=${MUJOCO_GL:-glfw}
 W=/tmp/trainings; rm -rf $W; mkdir -p $W/mimoc $W/latent $W/jump $W/dist
 T0=$(date +%s)
-BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 &
-BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 &
-LIMIT=$((WALL_S - 120)) OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 &
-( timeout $((WALL_S - 30)) python3 -m torch.distributed.run --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
+# ONLY picks which run (mimoc, jump, latent, dist); sharing the GPU seven ways starved them all
+# (experiments/gpu/h100_2026-12-12_concurrent), so give each a call of its own: ONLY=mimoc RUNS=go1 ...
+ONLY=${ONLY:-mimoc jump latent dist}
+on() { [[ " $ONLY " == *" $1 "* ]]; }
+on mimoc && { BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 & }
+on jump && { BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 & }
+on latent && { LIMIT=$((WALL_S - 120)) OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 & }
+on dist && ( timeout $((WALL_S - 30)) python3 -m torch.distributed.run --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
     distributed=true env.num_envs=1024 agent.max_iterations=40 seed=1 log_root=$W/dist/logs run_name=dist1 \
     > $W/dist/train.txt 2>&1; cp $W/dist/logs/velocity-go1/*/summary.json $W/dist/ 2>/dev/null ) &
 wait
 echo "all done after $(( $(date +%s) - T0 )) s"
 # mimoc's per-10-iteration actor snapshots go in last, as space allows (64 MiB come back in all)
 DROP_LAST='*snapshots*' bash experiments/gpu/pack.sh $W trainings
-tail -n 3 $W/*/stdout.txt $W/dist/train.txt
+tail -n 3 $W/*/stdout.txt $W/dist/train.txt 2>/dev/null

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# MIMOC on one GPU, in one call of at most 540 s wall: four trainings side by side, 4096 envs each:
+# MIMOC on one GPU, in one call of at most 540 s wall: the trainings in RUNS side by side, 4096 envs each:
 #   go1            mimoc-go1            (all tracking terms)
 #   go1_no_torque  mimoc-go1-no_torque  (ablation: no torque term)
 #   mini_cheetah   mimoc-mini_cheetah
@@ -31,16 +31,24 @@ run() {  # tag task [key=value overrides]
     --iterations $ITERATIONS --deadline $DEADLINE --reserve $RESERVE --snapshot-every $SNAP --eval-steps $EVAL_STEPS \
     --seed 1 "$@" > "$OUT/${tag}_log.txt" 2>&1
 }
+# RUNS picks the variants; running one alone gives it the whole GPU (seven runs sharing an H100 each
+# got 34 k env-steps/s and none learned: experiments/gpu/h100_2026-12-12_concurrent).
+RUNS=${RUNS:-go1 go1_no_torque mini_cheetah go1_term}
 pids=()
-run go1 mimoc-go1 & pids+=($!)
-run go1_no_torque mimoc-go1-no_torque & pids+=($!)
-run mini_cheetah mimoc-mini_cheetah & pids+=($!)
-run go1_term mimoc-go1 env.commands.width=term & pids+=($!)
+for t in $RUNS; do
+  case $t in
+    go1) run go1 mimoc-go1 & pids+=($!) ;;
+    go1_no_torque) run go1_no_torque mimoc-go1-no_torque & pids+=($!) ;;
+    mini_cheetah) run mini_cheetah mimoc-mini_cheetah & pids+=($!) ;;
+    go1_term) run go1_term mimoc-go1 env.commands.width=term & pids+=($!) ;;
+    *) echo "unknown run $t (known: go1 go1_no_torque mini_cheetah go1_term)"; exit 2 ;;
+  esac
+done
 status=0
 for i in "${!pids[@]}"; do
   wait "${pids[$i]}" || { echo "run $i failed (exit $?)"; status=1; }
 done
-for t in go1 go1_no_torque mini_cheetah go1_term; do
+for t in $RUNS; do
   echo "== $t"; grep -E "built in|^\{|Error|error" "$OUT/${t}_log.txt" | tail -5 || true
 done
 echo "total wall $(( $(date +%s) - START )) s"

@@ -209,8 +209,12 @@ class LeggedEnv:
         self.events = EventManager(self, cfg.events)
         self.rewards = RewardManager(self, cfg.rewards)
         self.terminations = TerminationManager(self, cfg.terminations)
-        self._episode_stats = {k: torch.zeros(2, device=dev) for k in list(self.rewards.terms) + ["length_s"]}
-        self._episode_stats.update({f"done_{k}": torch.zeros(2, device=dev) for k in self.terminations.terms})
+        # One row per logged episode quantity: (decayed total, decayed count of ended episodes).
+        self._episode_stat_keys = (list(self.rewards.episode_sums) + ["length_s"]
+                                   + [f"done_{k}" for k in self.terminations.term_dones])
+        self._episode_stats = torch.zeros(len(self._episode_stat_keys), 2, device=dev)
+        self._episode_stat_scale = torch.tensor([1.0 / cfg.episode_length_s] * len(self.rewards.episode_sums)
+                                                + [self.dt] + [1.0] * len(self.terminations.term_dones), device=dev)
 
         self.events.apply("startup", self.all_worlds)
         self.sim.commit_fields()
@@ -462,18 +466,17 @@ class LeggedEnv:
 
     # --- logging ---------------------------------------------------------------------------------
     def _log_episodes(self, done: torch.Tensor) -> None:
-        """Running per-episode means over the episodes that end now (decayed, so no host sync)."""
+        """Running per-episode means over the episodes that end now (decayed, so no host sync).
+
+        All quantities are reduced over the worlds in one kernel: on the GPU each separate
+        reduction of a (num_envs,) vector is one small kernel whose time grows with the worlds."""
         weight = done.float()
-        count = weight.sum()
-        values = {k: (v * weight).sum() / self.cfg.episode_length_s for k, v in self.rewards.episode_sums.items()}
-        values["length_s"] = (self._episode_length_buf.float() * weight).sum() * self.dt
-        for k, d in self.terminations.term_dones.items():
-            values[f"done_{k}"] = (d.float() * weight).sum()
-        for k, total in values.items():
-            stat = self._episode_stats[k]
-            stat.mul_(_EPISODE_STAT_DECAY)
-            stat[0] += total
-            stat[1] += count
+        per_env = torch.stack([*self.rewards.episode_sums.values(), self._episode_length_buf.float(),
+                               *(d.float() for d in self.terminations.term_dones.values())])
+        totals = (per_env * weight).sum(dim=1) * self._episode_stat_scale
+        self._episode_stats.mul_(_EPISODE_STAT_DECAY)
+        self._episode_stats[:, 0] += totals
+        self._episode_stats[:, 1] += weight.sum()
 
     def _write_logs(self) -> None:
         """All logged scalars in one buffer, so handing them out costs one copy."""
@@ -481,10 +484,11 @@ class LeggedEnv:
 
     def _logs(self) -> dict[str, torch.Tensor]:
         logs = {}
-        for k, (total, count) in self._episode_stats.items():
+        means = self._episode_stats[:, 0] / self._episode_stats[:, 1].clamp_min(1e-6)
+        for i, k in enumerate(self._episode_stat_keys):
             group = "Episode_Termination" if k.startswith("done_") else "Episode_Reward"
             name = k[5:] if k.startswith("done_") else k
-            logs[f"{group}/{name}"] = total / count.clamp_min(1e-6)
+            logs[f"{group}/{name}"] = means[i]
         cmd = self.command.command
         lin_err = (cmd[:, :2] - self.base_lin_vel_b[:, :2]).norm(dim=-1).mean()
         self._lin_err_window[0] += lin_err

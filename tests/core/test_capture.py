@@ -193,3 +193,31 @@ def test_captured_step_matches_eager_step(compile_step):
     assert torch.equal(kept, obs_c["policy"])
     for name in _DERIVED_STATE:
         assert getattr(captured, name).device.type == "cuda"
+
+
+def test_episode_logs_are_the_means_over_ended_episodes():
+    """The batched episode reduction: the logged episode length and reward means are those of the
+    episodes that ended, computed here one world at a time."""
+    env = _env("velocity-go1", 6, "cpu", capture=False)
+    actions = torch.zeros(env.num_envs, env.num_actions)
+    for _ in range(4):
+        env.step(actions)
+    env.episode_length_buf = torch.tensor([env.max_episode_length] * 2 + [3] * 4)  # worlds 0, 1 end next step
+    env._episode_stats.zero_()
+    sums_before = {k: v.clone() for k, v in env.rewards.episode_sums.items()}
+    with torch.inference_mode():
+        env._pre_physics()
+        for _ in range(env.decimation):
+            env._actuator_substep()
+            env.sim.physics_step()
+        env._evaluate_step()
+        ended = env.done_buf.clone()
+        sums = {k: v.clone() for k, v in env.rewards.episode_sums.items()}
+        lengths = env.episode_length_buf.clone()
+        logs = env._logs()
+    assert ended.tolist() == [True, True, False, False, False, False]
+    assert torch.isclose(logs["Episode_Reward/length_s"], lengths[ended].float().mean() * env.dt)
+    for k in sums_before:
+        expected = sums[k][ended].mean() / env.cfg.episode_length_s
+        assert torch.isclose(logs[f"Episode_Reward/{k}"], expected, atol=1e-7), k
+    assert torch.isclose(logs["Episode_Termination/time_out"], torch.tensor(1.0))
