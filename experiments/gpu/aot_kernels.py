@@ -7,7 +7,7 @@ spending ~2 minutes compiling (its device time is scarce).
 Steps each task's env on the CPU (which defines and hashes the model-specific kernels), compiles
 every loaded Warp module for ``sm_ARCH`` into a scratch kernel cache and packs the CUDA binaries
 (``*.sm{ARCH}.cubin`` and their ``.meta``) into OUT.tgz, laid out as Warp's kernel cache: extract
-it into ``warp.config.kernel_cache_dir`` on the GPU machine (experiments/gpu/session.sh install).
+it into ``$WARP_CACHE_PATH/<warp version>`` on the GPU machine (experiments/gpu/session.sh install).
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ def main() -> int:
             if "No compilable kernels" not in str(e):
                 raise
     suffix = f".sm{args.arch}.cubin"
+    cache = wp.config.kernel_cache_dir  # WARP_CACHE_PATH plus Warp's version
     with tarfile.open(args.out, "w:gz") as tar:
         for folder in sorted(os.listdir(cache)):
             path = os.path.join(cache, folder)

@@ -12,12 +12,13 @@ set -uo pipefail
 : "${OUT:=/tmp/out}"
 export PYTHONPATH=/tmp/site MUJOCO_GL=glfw PYTHONUNBUFFERED=1 WARP_CACHE_PATH=/tmp/warpcache
 # Kernels compiled on the GPU machine leave a .cu beside their binary; the carried ones (aot_kernels.py) do not.
-compiled_here() { echo "warp kernel cache: $(ls /tmp/warpcache 2>/dev/null | wc -l) modules, $(ls /tmp/warpcache/*/*.cu 2>/dev/null | wc -l) compiled here"; }
+WC=/tmp/warpcache/1.19.0
+compiled_here() { echo "warp kernel cache: $(ls $WC 2>/dev/null | wc -l) modules, $(ls $WC/*/*.cu 2>/dev/null | wc -l) compiled here"; }
 case $1 in
   stage) mkdir -p /tmp/stage /tmp/mjstage && cp -r .gpu/b$2 .gpu/install.sh /tmp/stage/ && ls /tmp/stage
     [ -d .gpu_mj/b2 ] && cp .gpu_mj/b2/* /tmp/mjstage/; true ;;
   install)
-    mkdir -p /tmp/warpcache && { [ -f .gpu/warpcache.tgz ] && tar xzf .gpu/warpcache.tgz -C /tmp/warpcache; compiled_here; }
+    mkdir -p $WC && { [ -f .gpu/warpcache.tgz ] && tar xzf .gpu/warpcache.tgz -C $WC; compiled_here; }
     bash /tmp/stage/install.sh | tail -1 && cp -r .gpu/assets/* /tmp/site/ &&
     python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/site --upgrade . 2>&1 | tail -2
     python3 -c "import warp, mujoco_warp, rsl_rl, legged_lab, tasks.mimoc; print('ours ok', warp.__version__)"
