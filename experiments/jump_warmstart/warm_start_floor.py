@@ -1,0 +1,96 @@
+"""How fast can a warm-started IPOPT solve be at best? The floor under the network-init speedup.
+
+    python experiments/jump_warmstart/warm_start_floor.py [--commands 30] [--dataset-duals 150]
+
+For fresh commands (the benchmark's seeds, 1,000,000 + i) it solves once from the network's guess,
+then re-solves the same command starting from that solution: (a) the primal solution only, with the
+benchmark's warm-start options; (b) the primal solution and its constraint multipliers, with IPOPT's
+``warm_start_init_point``; (c) the network's primal guess with the multipliers of the dataset jump
+whose command is nearest. Process CPU time, one thread. Writes ``warm_start_floor.json`` here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+DUAL_WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                   "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.warm_start_slack_bound_push": 1e-9,
+                   "ipopt.warm_start_bound_frac": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
+
+
+def _timed(solver, cmd, guess, lam_g=None):
+    opti = solver.problem.opti
+    opti.set_initial(opti.lam_g, 0.0 if lam_g is None else lam_g)
+    c0 = time.process_time()
+    plan = solver.solve(cmd, guess=guess)
+    return {"ms": 1e3 * (time.process_time() - c0), "iterations": plan.iterations, "success": bool(plan.success)}, plan
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--commands", type=int, default=30)
+    ap.add_argument("--dataset-duals", type=int, default=150, help="dataset jumps whose multipliers are computed")
+    a = ap.parse_args(argv)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+
+    torch.set_num_threads(1)
+    from tools.trajopt.solve import JumpSolver
+    from tools.warmstart import evaluate as ev
+    from tools.warmstart.encoding import time_steps
+    from tools.warmstart.sampling import as_array, command_for_seed, from_array
+
+    ev._init(str(HERE / "net.pt"), data_dir=str(HERE / "data"))
+    W = ev._W
+    primal = W["solver_warm"]
+    dual = JumpSolver(W["model"], ipopt_options={**ev.WARM_START_OPTIONS, **DUAL_WARM_START})
+    # multipliers of some dataset jumps (re-solved from their stored solution, so they match it)
+    X, Y = W["nn_x"], W["nn_y"]
+    pick = np.random.default_rng(0).choice(len(X), size=min(a.dataset_duals, len(X)), replace=False)
+    bank_x, bank_lam = [], []
+    for i in pick:
+        cmd = from_array(X[i])
+        plan = dual.solve(cmd, guess=W["layout"].decode(Y[i].copy(), time_steps(W["model"], cmd, dual.schedule)))
+        if plan.success:
+            bank_x.append(X[i])
+            bank_lam.append(np.array(dual.problem.opti.debug.value(dual.problem.opti.lam_g)).ravel())
+    bank_x = np.array(bank_x)
+    scale = X.std(axis=0) + 1e-9
+    rows = []
+    for seed in range(1_000_000, 1_000_000 + a.commands):
+        cmd = command_for_seed(seed)
+        guess = ev.network_plan(cmd)
+        net, plan = _timed(primal, cmd, guess)
+        row = {"seed": seed, "network_init": net}
+        if plan.success:
+            lam = np.array(primal.problem.opti.debug.value(primal.problem.opti.lam_g)).ravel()
+            row["from_solution_primal"], _ = _timed(primal, cmd, plan.trajectory)
+            row["from_solution_primal_and_duals"], _ = _timed(dual, cmd, plan.trajectory, lam)
+        j = int(np.argmin((((bank_x - as_array(cmd)) / scale) ** 2).sum(-1)))
+        row["network_primal_nearest_duals"], _ = _timed(dual, cmd, guess, bank_lam[j])
+        rows.append(row)
+        print(json.dumps({k: (v["iterations"], round(v["ms"])) if isinstance(v, dict) else v for k, v in row.items()}),
+              flush=True)
+    summary = {}
+    for key in ("network_init", "from_solution_primal", "from_solution_primal_and_duals", "network_primal_nearest_duals"):
+        vals = [r[key] for r in rows if key in r]
+        summary[key] = {"n": len(vals), "mean_ms": float(np.mean([v["ms"] for v in vals])),
+                        "median_ms": float(np.median([v["ms"] for v in vals])),
+                        "mean_iterations": float(np.mean([v["iterations"] for v in vals])),
+                        "success_rate": float(np.mean([v["success"] for v in vals]))}
+    out = {"summary": summary, "rows": rows, "cpu_model": ev.cpu_model(), "dataset_duals": len(bank_lam),
+           "command": "python experiments/jump_warmstart/warm_start_floor.py " + " ".join(argv or [])}
+    (HERE / "warm_start_floor.json").write_text(json.dumps(out, indent=1) + "\n")
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
