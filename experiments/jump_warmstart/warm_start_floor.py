@@ -8,7 +8,8 @@ benchmark's warm-start options; (b) the primal solution and its constraint multi
 ``warm_start_init_point``; (c) the network's primal guess with the multipliers of the dataset jump
 whose command is nearest; (d) the network's primal guess with multipliers from a second network,
 trained on the dataset jumps' multipliers (command -> multipliers, the same MLP and training as the
-warm-start network). Process CPU time, one thread. Writes ``warm_start_floor.json`` here.
+warm-start network); (e) the network's primal guess with other IPOPT warm-start options
+(``TUNED``: a lower initial barrier, ``warm_start_init_point``, the adaptive barrier). Process CPU time, one thread. Writes ``warm_start_floor.json`` here.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ HERE = Path(__file__).resolve().parent
 DUAL_WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                    "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.warm_start_slack_bound_push": 1e-9,
                    "ipopt.warm_start_bound_frac": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
+
+TUNED = {**DUAL_WARM_START, "ipopt.mu_init": 1e-5, "ipopt.mu_strategy": "adaptive"}
 
 
 def _timed(solver, cmd, guess, lam_g=None):
@@ -56,6 +59,7 @@ def main(argv=None) -> int:
     W = ev._W
     primal = W["solver_warm"]
     dual = JumpSolver(W["model"], ipopt_options={**ev.WARM_START_OPTIONS, **DUAL_WARM_START})
+    tuned = JumpSolver(W["model"], ipopt_options={**ev.WARM_START_OPTIONS, **TUNED})
     # multipliers of some dataset jumps (re-solved from their stored solution, so they match it)
     X, Y = W["nn_x"], W["nn_y"]
     size = len(X) if a.dataset_duals <= 0 else min(a.dataset_duals, len(X))
@@ -76,6 +80,7 @@ def main(argv=None) -> int:
         guess = ev.network_plan(cmd)
         net, plan = _timed(primal, cmd, guess)
         row = {"seed": seed, "network_init": net}
+        row["network_init_tuned_options"], _ = _timed(tuned, cmd, guess)
         if plan.success:
             lam = np.array(primal.problem.opti.debug.value(primal.problem.opti.lam_g)).ravel()
             row["from_solution_primal"], _ = _timed(primal, cmd, plan.trajectory)
@@ -87,7 +92,7 @@ def main(argv=None) -> int:
         print(json.dumps({k: (v["iterations"], round(v["ms"])) if isinstance(v, dict) else v for k, v in row.items()}),
               flush=True)
     summary = {}
-    for key in ("network_init", "from_solution_primal", "from_solution_primal_and_duals", "network_primal_nearest_duals",
+    for key in ("network_init", "network_init_tuned_options", "from_solution_primal", "from_solution_primal_and_duals", "network_primal_nearest_duals",
                 "network_primal_predicted_duals"):
         vals = [r[key] for r in rows if key in r]
         summary[key] = {"n": len(vals), "mean_ms": float(np.mean([v["ms"] for v in vals])),
