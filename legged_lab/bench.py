@@ -43,6 +43,7 @@ def physics_in_env(env, steps: int, repeats: int) -> list[float]:
     the same graph, the same states and contacts the env simulates, resets included."""
     sim = env.sim
     original = sim.physics_step
+    shadowed = vars(sim).get("physics_step")  # someone else's wrapper, put back afterwards
     cuda = env.device.type == "cuda"
     n_launch = steps * env.decimation
     marks = [(torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)) if cuda else [0.0, 0.0]
@@ -73,7 +74,10 @@ def physics_in_env(env, steps: int, repeats: int) -> list[float]:
             seconds = sum(a.elapsed_time(b) / 1e3 if cuda else b - a for a, b in marks)
             rates.append(n_launch * env.num_envs / seconds)
     finally:
-        del sim.physics_step  # back to the class's method
+        if shadowed is None:
+            del sim.physics_step  # back to the class's method
+        else:
+            sim.physics_step = shadowed
     return rates
 
 

@@ -1,0 +1,38 @@
+"""``python -m legged_lab.bench`` on the CPU: the figures it writes and how they relate."""
+
+import json
+
+import torch
+
+from legged_lab import bench
+from legged_lab.runner import load_run_cfg, make_env
+
+
+def test_bench_writes_consistent_figures(tmp_path):
+    rc = bench.main(["task=velocity-go1", "env.num_envs=4", "device=cpu", "repeats=1", "bench_steps=3",
+                     "agent.num_steps_per_env=4", f"out={tmp_path}"])
+    assert rc == 0
+    result = json.loads((tmp_path / "bench_velocity-go1_4_cpu_eager.json").read_text())
+    assert (tmp_path / "bench_velocity-go1_4_cpu_eager.md").exists()
+    for key in ("raw_physics_steps_per_s", "raw_physics_standalone_steps_per_s", "env_steps_per_s",
+                "env_physics_steps_per_s", "overhead_ratio", "ppo_env_steps_per_s", "ppo_collect_s", "ppo_learn_s"):
+        assert result[key] > 0, key
+    assert result["env_physics_steps_per_s"] == result["env_steps_per_s"] * result["decimation"]
+    assert abs(result["overhead_ratio"] - result["env_physics_steps_per_s"] / result["raw_physics_steps_per_s"]) < 1e-9
+    # the env step contains its physics launches, so it cannot be faster than them
+    assert result["overhead_ratio"] < 1.0
+    assert "velocity-go1" in result["command"] and result["versions"]["torch"]
+
+
+def test_physics_in_env_times_every_physics_launch_and_restores_the_step():
+    cfg = load_run_cfg(["task=velocity-go1", "env.num_envs=2", "device=cpu"])
+    env = make_env(cfg)
+    launches = []
+    original = env.sim.physics_step
+    env.sim.physics_step = lambda: (launches.append(1), original())[1]
+    rates = bench.physics_in_env(env, steps=3, repeats=2)
+    assert len(launches) == 2 * 3 * env.decimation
+    assert len(rates) == 2 and all(r > 0 and torch.isfinite(torch.tensor(r)) for r in rates)
+    del env.sim.physics_step
+    bench.physics_in_env(env, steps=1, repeats=1)
+    assert "physics_step" not in vars(env.sim)  # the timing wrapper is gone afterwards
