@@ -112,6 +112,51 @@ def policy_metadata(env: LeggedEnv, task: str) -> dict[str, Any]:
     }
 
 
+def _sync_free_episode_stats(logger) -> None:
+    """Make rsl-rl's logger keep its episode returns and lengths without a host sync per step.
+
+    rsl-rl gathers the returns of the episodes that end at each step with ``nonzero`` and ``.cpu()``,
+    which stalls the GPU pipeline once per env step. Here the ended episodes' returns and lengths
+    are summed on the device, and once per iteration (at ``log``) their means replace the contents
+    of ``rewbuffer``/``lenbuffer``: the logged "mean reward" is then the mean over the episodes that
+    ended during the iteration (about as many as rsl-rl's last 100 at thousands of envs), and the
+    previous value stays when none ended. Runs with intrinsic rewards keep rsl-rl's own path."""
+    original_step, original_log = logger.process_env_step, logger.log
+    ended = torch.zeros(3, device=logger.device)  # sum of returns, sum of lengths, count
+
+    def process_env_step(rewards, dones, extras, intrinsic_rewards=None):
+        if logger.writer is None:
+            return
+        if intrinsic_rewards is not None:
+            original_step(rewards, dones, extras, intrinsic_rewards)
+            return
+        if "episode" in extras:
+            logger.ep_extras.append(extras["episode"])
+        elif "log" in extras:
+            logger.ep_extras.append(extras["log"])
+        logger.cur_reward_sum += rewards
+        logger.cur_episode_length += 1
+        done = dones.view(-1) > 0
+        weight = done.float()
+        ended[0] += (logger.cur_reward_sum * weight).sum()
+        ended[1] += (logger.cur_episode_length * weight).sum()
+        ended[2] += weight.sum()
+        logger.cur_reward_sum.masked_fill_(done, 0.0)
+        logger.cur_episode_length.masked_fill_(done, 0.0)
+
+    def log(*args, **kwargs):
+        returns, lengths, count = ended.tolist()  # one sync per iteration
+        if count > 0:
+            logger.rewbuffer.clear()
+            logger.lenbuffer.clear()
+            logger.rewbuffer.append(returns / count)
+            logger.lenbuffer.append(lengths / count)
+        ended.zero_()
+        original_log(*args, **kwargs)
+
+    logger.process_env_step, logger.log = process_env_step, log
+
+
 class TimeLimitReached(Exception):
     """Raised from inside the training loop when ``time_limit_s`` has passed."""
 
@@ -128,6 +173,7 @@ class Runner(OnPolicyRunner):
         self.history: list[dict[str, float]] = []
         self._t0 = time.time()
         super().__init__(RslRlVecEnv(env), agent.to_runner_dict(), log_dir=log_dir, device=device)
+        _sync_free_episode_stats(self.logger)
         log = self.logger.log
 
         def log_and_record(*args, **kwargs):
