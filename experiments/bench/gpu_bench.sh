@@ -14,7 +14,7 @@ case "${1:-ours}" in
       > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
     # first, since it says what to fix: where the captured step's GPU time goes (kernels by origin)
     timeout 100 python3 experiments/bench/profile_step.py velocity-go1 4096 "$OUT/profile_velocity-go1_4096_captured.json" \
-      device=cuda env.capture_step=true env.compile_step=true 2>&1 | tail -1
+      device=cuda env.capture_step=true env.compile_step=true 2>&1 | tail -4
     for task in velocity-go1 mimoc-go1; do
       python3 -m legged_lab.list 2>/dev/null | grep -q "^  $task " || { echo "skip $task (not registered)"; continue; }
       for n in 4096 8192; do

@@ -64,9 +64,28 @@ def main(task: str, num_envs: int, out: str, overrides: list[str]) -> dict:
         "host_ms_per_step": sum(e.self_cpu_time_total for e in prof.key_averages()) / STEPS / 1e3,
         "command": "python3 experiments/bench/profile_step.py " + " ".join(sys.argv[1:]),
     }
+    if cuda and env._step_graph is not None:
+        # each captured torch graph alone (no physics between), to tell which part of the step costs
+        result["torch_graph_parts"] = {}
+        for part, graph in zip(("pre", "actuator_substep", "post"), env._step_graph.graphs):
+            torch.cuda.synchronize(env.device)
+            with profile(activities=activities) as part_prof:
+                for _ in range(STEPS):
+                    graph.replay()
+                torch.cuda.synchronize(env.device)
+            part_kernels = [e for e in part_prof.key_averages() if str(getattr(e, "device_type", "")).endswith("CUDA")
+                            and e.self_device_time_total > 0]
+            result["torch_graph_parts"][part] = {
+                "gpu_ms_per_replay": sum(e.self_device_time_total for e in part_kernels) / STEPS / 1e3,
+                "kernels_per_replay": sum(e.count for e in part_kernels) / STEPS,
+                "top_kernels": [{"name": e.key[:120], "ms_per_replay": e.self_device_time_total / STEPS / 1e3,
+                                 "calls_per_replay": e.count / STEPS}
+                                for e in sorted(part_kernels, key=lambda e: -e.self_device_time_total)[:12]]}
     with open(out, "w") as f:
         json.dump(result, f, indent=2)
     print(json.dumps({k: result[k] for k in ("captured", "gpu_ms_per_step_by_group", "gpu_ms_per_step_total")}))
+    for part, info in result.get("torch_graph_parts", {}).items():
+        print(f"{part}: {info['gpu_ms_per_replay']:.3f} ms per replay in {info['kernels_per_replay']:.0f} kernels")
     return result
 
 
