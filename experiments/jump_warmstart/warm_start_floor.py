@@ -31,10 +31,8 @@ TUNED = {**DUAL_WARM_START, "ipopt.mu_init": 1e-5, "ipopt.mu_strategy": "adaptiv
 
 
 def _timed(solver, cmd, guess, lam_g=None):
-    opti = solver.problem.opti
-    opti.set_initial(opti.lam_g, 0.0 if lam_g is None else lam_g)
     c0 = time.process_time()
-    plan = solver.solve(cmd, guess=guess)
+    plan = solver.solve(cmd, guess=guess, lam_g0=lam_g)
     return {"ms": 1e3 * (time.process_time() - c0), "iterations": plan.iterations, "success": bool(plan.success)}, plan
 
 
@@ -70,7 +68,7 @@ def main(argv=None) -> int:
         plan = dual.solve(cmd, guess=W["layout"].decode(Y[i].copy(), time_steps(W["model"], cmd, dual.schedule)))
         if plan.success:
             bank_x.append(X[i])
-            bank_lam.append(np.array(dual.problem.opti.debug.value(dual.problem.opti.lam_g)).ravel())
+            bank_lam.append(plan.lam_g)
     bank_x = np.array(bank_x)
     scale = X.std(axis=0) + 1e-9
     multiplier_net, hist = train(bank_x, np.array(bank_lam), epochs=a.epochs, seed=0)
@@ -82,7 +80,7 @@ def main(argv=None) -> int:
         row = {"seed": seed, "network_init": net}
         row["network_init_tuned_options"], _ = _timed(tuned, cmd, guess)
         if plan.success:
-            lam = np.array(primal.problem.opti.debug.value(primal.problem.opti.lam_g)).ravel()
+            lam = plan.lam_g
             row["from_solution_primal"], _ = _timed(primal, cmd, plan.trajectory)
             row["from_solution_primal_and_duals"], _ = _timed(dual, cmd, plan.trajectory, lam)
         j = int(np.argmin((((bank_x - as_array(cmd)) / scale) ** 2).sum(-1)))

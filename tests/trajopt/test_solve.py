@@ -89,3 +89,32 @@ def test_collision_and_friction_hold(obstacle_plan, cheetah):
 def test_rebuild_not_needed(solver, easy_plan, obstacle_plan):
     # both commands were solved on the one transcription built by the fixture
     assert solver.problem is not None and easy_plan.build_time >= 0.0 and obstacle_plan.build_time == 0.0
+
+
+def test_solution_unpacks_onto_the_variables(solver, easy_plan):
+    """The vector IPOPT sees maps back onto the named variables (column-major, declaration order)."""
+    from tools.trajopt.solve import VARIABLES
+
+    t = easy_plan.trajectory
+    packed = np.array(solver._pack_x(*[getattr(t, k) for k in VARIABLES])).ravel()
+    for name, back in zip(VARIABLES, solver._unpack(packed)):
+        np.testing.assert_array_equal(back, getattr(t, name))
+    assert easy_plan.lam_g.shape == (solver.problem.opti.ng,) and np.all(np.isfinite(easy_plan.lam_g))
+
+
+def test_warm_start_from_the_solution_stops_at_once(cheetah, easy_plan):
+    """Started at its own solution, the warm-start solve needs almost no iterations: at most 2 from
+    the primal alone (IPOPT's default multiplier start of 1 took 5-8 here), at most 1 with the
+    multipliers too (IPOPT's ``warm_start_init_point``); and it returns the same plan."""
+    from tools.trajopt.solve import JumpSolver
+    from tools.warmstart.evaluate import WARM_START_OPTIONS
+
+    warm = JumpSolver(cheetah, ipopt_options=WARM_START_OPTIONS)
+    keep = {f"ipopt.warm_start_{k}": 1e-9 for k in ("bound_push", "mult_bound_push", "slack_bound_push", "bound_frac",
+                                                     "slack_bound_frac")}
+    dual = JumpSolver(cheetah, ipopt_options={**WARM_START_OPTIONS, "ipopt.warm_start_init_point": "yes", **keep})
+    primal = warm.solve(easy_plan.command, guess=easy_plan.trajectory)
+    both = dual.solve(easy_plan.command, guess=easy_plan.trajectory, lam_g0=easy_plan.lam_g)
+    assert primal.success and both.success
+    assert primal.iterations <= 2 and both.iterations <= 1
+    np.testing.assert_allclose(primal.trajectory.c, easy_plan.trajectory.c, atol=1e-3)

@@ -2,7 +2,15 @@
 
 ``JumpSolver(model).solve(command)`` sets the command-dependent parameters (time steps,
 references, start / landing / obstacle data) and the heuristic initial guess, and runs IPOPT on
-the already-built problem (the NLP and its derivatives are built on the first solve only).
+the already-built problem.
+
+The transcription is written with ``casadi.Opti``, but solves call the NLP solver directly with
+numeric vectors: Opti's per-solve bookkeeping (re-evaluating the parameter-dependent bounds and
+every accessor symbolically) cost ~15 ms a solve, as much as two IPOPT iterations, which is most
+of a warm-started solve. Constraints on single variables with constant bounds (joint and speed
+limits, zero swing forces, feet on the ground) go to IPOPT as variable bounds
+(``detect_simple_bounds``): a smaller KKT system, and on the hard commands fewer iterations
+(200 -> 93-140 on obstacle jumps; same optimum).
 """
 
 from __future__ import annotations
@@ -10,6 +18,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from .command import JumpCommand
@@ -29,7 +38,10 @@ IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
+    "detect_simple_bounds": True,
 }
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+VARIABLES = ("c", "v", "L", "rpy", "q", "f", "p", "qd")
 
 
 @dataclass
@@ -44,6 +56,7 @@ class JumpPlan:
     solve_time: float  # s, IPOPT wall time (problem already built)
     build_time: float  # s, building the transcription (0 when reused)
     max_violation: float  # largest constraint violation at the returned point
+    lam_g: np.ndarray | None = None  # (n_constraints,) constraint multipliers at the returned point
 
     def save(self, path: str) -> None:
         np.savez(path, robot=self.robot, command=np.array(list(self.command.as_dict().values())),
@@ -55,17 +68,34 @@ class JumpSolver:
         self.model = model
         self.schedule = schedule or Schedule()
         t0 = time.perf_counter()
-        self.problem = JumpProblem(model, self.schedule)
-        self.problem.opti.solver("ipopt", {"expand": True, **IPOPT_OPTIONS, **(ipopt_options or {})})
+        pr = self.problem = JumpProblem(model, self.schedule)
+        opti, x, par = pr.opti, pr.x, pr.par
+        options = {"expand": True, **IPOPT_OPTIONS, **(ipopt_options or {})}
+        self.nlp = ca.nlpsol("jump", "ipopt", {"x": opti.x, "p": opti.p, "f": opti.f, "g": opti.g}, options)
+        variables = [getattr(x, k) for k in VARIABLES]
+        self._pack_x = ca.Function("pack_x", variables, [opti.x])
+        self._shapes = [v.shape for v in variables]
+        self._offsets = np.cumsum([0] + [v.numel() for v in variables])
+        self._par_names = ("dt", "c_start", "yaw", "final_yaw", "target", "z_end", "obstacle")
+        parameters = [getattr(par, k) for k in self._par_names] + list(par.ref.values())
+        # every parameter must be an input, else the Function has free variables and fails here
+        self._pack_p = ca.Function("pack_p", parameters, [opti.p])
+        self._bounds = ca.Function("bounds", [opti.p], [opti.lbg, opti.ubg])
         self.build_time = time.perf_counter() - t0
         self._built_reported = False
 
-    def solve(self, cmd: JumpCommand, guess: Trajectory | None = None, reference: Trajectory | None = None) -> JumpPlan:
+    def _unpack(self, xs: np.ndarray) -> list[np.ndarray]:
+        """Opti's x is the variables' column-major vecs, concatenated in declaration order."""
+        return [xs[a:b].reshape(shape, order="F") for a, b, shape in zip(self._offsets[:-1], self._offsets[1:], self._shapes)]
+
+    def solve(self, cmd: JumpCommand, guess: Trajectory | None = None, reference: Trajectory | None = None,
+              lam_g0: np.ndarray | None = None) -> JumpPlan:
         """Solve for ``cmd``. ``guess`` replaces the heuristic initial guess (a warm start);
         ``reference`` replaces the heuristic reference trajectories of the cost (tracking mode: the
         cost is then the deviation from that trajectory, under all the same constraints). Both must
-        be on this solver's schedule with the command's time steps (``heuristic.timing``)."""
-        pr, opti, model = self.problem, self.problem.opti, self.model
+        be on this solver's schedule with the command's time steps (``heuristic.timing``).
+        ``lam_g0`` (n_constraints,) starts the constraint multipliers (0 when not given)."""
+        model, par = self.model, self.problem.par
         heur = initialize(model, cmd, self.schedule)
         ref = heur.reference if reference is None else reference
         guess = heur.guess if guess is None else guess
@@ -73,39 +103,27 @@ class JumpSolver:
             if tr.q.shape != heur.guess.q.shape or not np.allclose(tr.dt, heur.reference.dt):
                 raise ValueError(f"JumpSolver.solve: {name} has q {tr.q.shape} and dt {np.round(tr.dt, 4)}; expected q "
                                  f"{heur.guess.q.shape} and the command's time steps {np.round(heur.reference.dt, 4)}")
-        par, x = pr.par, pr.x
-        opti.set_value(par.dt, heur.reference.dt)
-        opti.set_value(par.c_start, heur.c_start)
-        opti.set_value(par.yaw, cmd.yaw)
-        opti.set_value(par.final_yaw, cmd.final_yaw)
-        opti.set_value(par.target, np.array(cmd.landing_target()))
-        opti.set_value(par.z_end, heur.c_end[2])
         (x0, x1), _, (_, h) = cmd.obstacle_box()
-        opti.set_value(par.obstacle, np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0]))
-        for name, p in par.ref.items():
-            opti.set_value(p, getattr(ref, name))
-        for name in ("c", "v", "L", "rpy", "q", "f", "p", "qd"):
-            opti.set_initial(getattr(x, name), getattr(guess, name))
+        values = {"dt": heur.reference.dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
+                  "target": np.array(cmd.landing_target()), "z_end": heur.c_end[2],
+                  "obstacle": np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0])}
+        p = self._pack_p(*[values[k] for k in self._par_names], *[getattr(ref, k) for k in par.ref])
+        lbg, ubg = self._bounds(p)
+        args = {"x0": self._pack_x(*[getattr(guess, k) for k in VARIABLES]), "p": p, "lbg": lbg, "ubg": ubg}
+        if lam_g0 is not None:
+            args["lam_g0"] = lam_g0
 
         t0 = time.perf_counter()
-        try:
-            sol = opti.solve()
-            values = sol.value
-            ok = True
-        except RuntimeError:
-            values = opti.debug.value
-            ok = False
+        out = self.nlp(**args)
         solve_time = time.perf_counter() - t0
-        stats = opti.stats()
+        stats = self.nlp.stats()
         status = stats.get("return_status", "unknown")
-        ok = ok and status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-        traj = Trajectory(heur.reference.dt.copy(), heur.reference.contact.copy(),
-                          *[np.array(values(getattr(x, k))).reshape(getattr(guess, k).shape)
-                            for k in ("c", "v", "L", "rpy", "q", "f", "p", "qd")])
-        g = np.array(values(opti.g)).ravel()
-        lbg, ubg = np.array(values(opti.lbg)).ravel(), np.array(values(opti.ubg)).ravel()
+        xs = np.array(out["x"]).ravel()
+        traj = Trajectory(heur.reference.dt.copy(), heur.reference.contact.copy(), *self._unpack(xs))
+        g, lbg, ubg = (np.array(v).ravel() for v in (out["g"], lbg, ubg))
         viol = float(max(np.max(np.maximum(lbg - g, 0), initial=0), np.max(np.maximum(g - ubg, 0), initial=0)))
+        ok = status in CONVERGED and bool(np.all(np.isfinite(xs)))
         build_time = 0.0 if self._built_reported else self.build_time
         self._built_reported = True
         return JumpPlan(cmd, model.robot.name, traj, heur, ok, status, int(stats.get("iter_count", -1)),
-                        solve_time, build_time, viol)
+                        solve_time, build_time, viol, np.array(out["lam_g"]).ravel())

@@ -43,10 +43,15 @@ LABELS = {"heuristic": "heuristic-initialized optimization", "network": "network
 CHUNK = 25
 # IPOPT settings for a solve that starts from a good guess (the network's): a small initial barrier
 # parameter and bound push, so the first iterate stays at the guess instead of being pushed to the
-# interior (monotone barrier: with a small mu_init the adaptive update gains nothing). The heuristic
-# setup keeps the default settings of ``tools.trajopt.solve``, which suit its far-off guess.
-WARM_START_OPTIONS = {"ipopt.mu_init": 1e-4, "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
-                      "ipopt.mu_strategy": "monotone"}
+# interior (monotone barrier: with a small mu_init the adaptive update gains nothing), and bound
+# multipliers started at mu / slack instead of 1: a guess near the optimum has most inequalities
+# inactive, where multipliers of 1 are a large dual infeasibility that IPOPT would first have to
+# remove (with them even the exact solution as the start took 5.6 iterations; with mu-based ones a
+# network guess takes a median of 2-3). The heuristic setup keeps the default settings of
+# ``tools.trajopt.solve``, which suit its far-off guess.
+WARM_START_OPTIONS = {"ipopt.mu_init": 1e-6, "ipopt.mu_strategy": "monotone", "ipopt.bound_mult_init_method": "mu-based",
+                      "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
+                      "ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6}
 WARMUP_SEED = 999_999  # one untimed solve per worker and solver builds IPOPT's NLP before the timed ones
 
 _W: dict = {}
