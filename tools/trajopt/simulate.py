@@ -6,9 +6,9 @@ the joint torques are joint PD (``KP``, ``KD``) on the plan's joint positions an
 (linearly interpolated / held per interval) plus feedforward torques:
 
 * the ground reaction forces of the feet the plan has in contact, tau_ff = -J_i(q)^T f_i, with
-  J_i MuJoCo's translational Jacobian of foot sphere i at the current state; before take-off the
-  forces get a CoM feedback term m (Kp (c_plan - c) + Kd (v_plan - v)) shared by the stance feet
-  (``COM_GAINS``; None turns it off);
+  J_i MuJoCo's translational Jacobian of foot sphere i at the current state; the forces can get a
+  CoM feedback term m (Kp (c_plan - c) + Kd (v_plan - v)) shared by the stance feet, before
+  take-off (``COM_GAINS``, off by default) and after touch-down (``LANDING_COM_GAINS``);
 * the leg rows of MuJoCo's inverse dynamics (mj_rne) at the plan's CoM acceleration (gravity and
   the legs' own inertia), the joints' passive damping, armature and friction loss.
 
@@ -41,7 +41,14 @@ MIN_HEIGHT_FRACTION = 0.6  # final base height over the standing base height
 KP = 60.0  # N·m/rad, tracking PD (None: the robot config's gains)
 KD = 1.5  # N·m·s/rad
 SWING_GAINS = None  # (kp, kd) for legs the plan has in the air (None: KP, KD)
-COM_GAINS = (300.0, 40.0)  # 1/s², 1/s: CoM feedback before take-off (None: pure feedforward)
+# CoM feedback (1/s², 1/s; None: pure feedforward). Before take-off it cost the jumps 0.24 m/s of
+# take-off vertical speed (it throttled the force in the last 0.03 s of the push, where the robot runs
+# ahead of the plan); off, the speed is within 0.04 m/s. After touch-down it holds the plan's
+# deceleration, which the higher obstacle flights need. Chosen on the dataset's 677 converged plans
+# (seeds 0-699, not the benchmark's): landed 503 (0 of 106 obstacle jumps) with (300, 40) before
+# take-off only, 517 (15 of 106) with these; other pairs tried landed 461-516.
+COM_GAINS = None
+LANDING_COM_GAINS = (150.0, 20.0)
 # Joint PD of the stance legs before take-off (N·m/rad, N·m·s/rad). Soft on purpose: the push is
 # made by the feedforward ground forces; with KP / KD there the PD (stepping with the per-interval
 # planned joint speeds) fought them, the ground force spiked at each interval start and died
@@ -97,7 +104,8 @@ def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float |
             hold: float = 1.0, record: bool = False, inverse_dynamics: bool = True, ff_qdd: float = 0.0,
             com_gains: tuple[float, float] | None = COM_GAINS, touchdown_event: bool = TOUCHDOWN_EVENT,
             swing_gains: tuple[float, float] | None = SWING_GAINS,
-            push_gains: tuple[float, float] | None = PUSH_GAINS):
+            push_gains: tuple[float, float] | None = PUSH_GAINS,
+            landing_com_gains: tuple[float, float] | None = LANDING_COM_GAINS):
     """Simulate the tracking controller; returns (SimResult, log dict or None)."""
     robot = model.robot
     m = build_scene(model, cmd)
@@ -152,7 +160,9 @@ def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float |
             q_ref = (1 - s) * traj.q[:, k] + s * traj.q[:, k + 1]
             qd_ref = traj.qd[:, k]
             forces = traj.f[:, k] * np.repeat(traj.contact[k], 3)
-            if com_gains is not None and traj.contact[k].any() and k < first_flight:
+            gains = (com_gains if k < first_flight else
+                     landing_com_gains if first_landing is not None and k >= first_landing else None)
+            if gains is not None and traj.contact[k].any():
                 # CoM feedback: the plan's CoM at t (exact for the interval's held forces), the error
                 # turned into an extra force shared by the stance feet
                 a = traj.f[:, k].reshape(4, 3).sum(0) / model.mass - np.array([0, 0, 9.81])
@@ -160,7 +170,7 @@ def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float |
                 c_ref = traj.c[:, k] + traj.v[:, k] * tau_k + 0.5 * a * tau_k**2
                 v_ref = traj.v[:, k] + a * tau_k
                 com_v = _com_velocity(m, d, base_id)
-                extra = model.mass * (com_gains[0] * (c_ref - d.subtree_com[base_id]) + com_gains[1] * (v_ref - com_v))
+                extra = model.mass * (gains[0] * (c_ref - d.subtree_com[base_id]) + gains[1] * (v_ref - com_v))
                 forces = forces + np.tile(extra / traj.contact[k].sum(), 4) * np.repeat(traj.contact[k], 3)
             qdd_ref = (traj.qd[:, k + 1] - traj.qd[:, k]) / traj.dt[k] if k + 1 < len(traj.dt) else np.zeros(12)
         else:
