@@ -2,8 +2,8 @@
 
     nice -n 10 .venv/bin/python experiments/jump_warmstart/run_benchmark.py [--count 500] [--workers 2]
 
-1. dataset: ``python -m tools.warmstart generate`` over seeds 0..699 into ``data/`` (skipped when
-   done); 2. network: ``train`` on the kept jumps -> ``net.pt`` (+ ``net.json``, the training curve);
+1. dataset: ``python -m tools.warmstart generate`` over seeds 0..699 into ``data/``, then over
+   seeds 2000..2599 with obstacle commands only (where the data is thin; skipped when done); 2. network: ``train`` on the kept jumps -> ``net.pt`` (+ ``net.json``, the training curve);
 3. the four setups on ``--count`` freshly sampled commands (seeds 1,000,000 + i, never the
    dataset) -> ``bench/`` (per-command rows), ``results.json`` and ``table.md`` here. The CPU model
    comes from /proc/cpuinfo; each worker is one process with one thread.
@@ -24,6 +24,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--count", type=int, default=500)
     ap.add_argument("--dataset-seeds", type=int, default=700)
+    ap.add_argument("--obstacle-seeds", type=int, default=600, help="extra obstacle-only commands, seeds 2000+")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--epochs", type=int, default=2000)
     ap.add_argument("--setups", default="heuristic,network,tracking,direct",
@@ -36,6 +37,9 @@ def main(argv=None) -> int:
 
     data = HERE / "data"
     print(json.dumps(generate(str(data), range(a.dataset_seeds), workers=a.workers)))
+    if a.obstacle_seeds:
+        print(json.dumps(generate(str(data), range(2000, 2000 + a.obstacle_seeds), workers=a.workers,
+                                  obstacle_fraction=1.0)))
     net = HERE / "net.pt"
     if not net.exists():
         print(json.dumps(train_from_dir(str(data), str(net), epochs=a.epochs)))

@@ -26,3 +26,23 @@ def test_generate_resumes(tmp_path):
     kept = dataset.load(str(out))
     assert np.all(kept["opt_success"] & kept["sim_success"])
     assert kept["traj"].shape[1] == every["traj"].shape[1]
+
+
+def test_obstacle_runs_take_seeds_of_their_own(tmp_path):
+    """An obstacle-only run draws obstacle commands, is recorded in meta.json, and refuses seeds that
+    an earlier run with another obstacle share produced (the same seed would mean another command)."""
+    import json
+
+    import pytest
+
+    out = tmp_path / "data"
+    dataset.generate(str(out), range(0, 1), workers=1, chunk=1, progress=False)
+    dataset.generate(str(out), range(100, 101), workers=1, chunk=1, progress=False, obstacle_fraction=1.0)
+    rows = dataset.load(str(out), kept_only=False)
+    assert rows["command"][list(rows["seed"]).index(100), 2] > 0
+    runs = json.loads((out / "meta.json").read_text())["runs"]
+    assert {(r["first_seed"], r["obstacle_fraction"]) for r in runs} == {(0, 0.5), (100, 1.0)}
+    with pytest.raises(ValueError, match="obstacle_fraction=0.5"):
+        dataset.generate(str(out), range(0, 2), workers=1, chunk=1, progress=False, obstacle_fraction=1.0)
+    with pytest.raises(ValueError, match="expected a share"):
+        dataset.generate(str(out), range(200, 201), workers=1, progress=False, obstacle_fraction=1.5)

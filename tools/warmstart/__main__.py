@@ -1,6 +1,6 @@
 """CLI of the warm-start tools.
 
-    python -m tools.warmstart generate out=DIR [robot=mini_cheetah] [first=0] [count=600] [workers=2] [chunk=20]
+    python -m tools.warmstart generate out=DIR [robot=mini_cheetah] [first=0] [count=600] [workers=2] [chunk=20] [obstacle_fraction=0.5]
     python -m tools.warmstart train data=DIR out=NET.pt [epochs=2000] [lr=1e-3] [seed=0]
     python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2]
            [setups=heuristic,network,tracking,direct[,nearest]] [data=DIR (for nearest)]
@@ -48,12 +48,13 @@ def main(argv: list[str] | None = None) -> int:
     cmd, args = argv[0], _parse(argv[1:])
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     if cmd == "generate":
-        _check(args, {"out", "robot", "first", "count", "workers", "chunk"}, {"out"}, cmd)
+        _check(args, {"out", "robot", "first", "count", "workers", "chunk", "obstacle_fraction"}, {"out"}, cmd)
         from .dataset import generate
 
         first, count = int(args.get("first", 0)), int(args.get("count", 600))
         counts = generate(args["out"], range(first, first + count), robot=args.get("robot", "mini_cheetah"),
-                          workers=int(args.get("workers", 2)), chunk=int(args.get("chunk", 20)))
+                          workers=int(args.get("workers", 2)), chunk=int(args.get("chunk", 20)),
+                          obstacle_fraction=float(args.get("obstacle_fraction", 0.5)))
         print(json.dumps(counts))
     elif cmd == "train":
         _check(args, {"data", "out", "epochs", "lr", "seed"}, {"data", "out"}, cmd)

@@ -24,7 +24,7 @@ from .sampling import as_array, command_for_seed
 _WORKER: dict = {}
 
 
-def _init_worker(robot: str, threads: int) -> None:
+def _init_worker(robot: str, threads: int, obstacle_fraction: float = 0.5) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", str(threads))
     import torch
 
@@ -34,14 +34,15 @@ def _init_worker(robot: str, threads: int) -> None:
 
     model = load(robot)
     solver = JumpSolver(model)
-    _WORKER.update(model=model, solver=solver, layout=Layout(solver.schedule, model.n_joints))
+    _WORKER.update(model=model, solver=solver, layout=Layout(solver.schedule, model.n_joints),
+                   obstacle_fraction=obstacle_fraction)
 
 
 def _run_seed(seed: int) -> dict:
     from tools.trajopt.simulate import rollout
 
     model, solver, layout = _WORKER["model"], _WORKER["solver"], _WORKER["layout"]
-    cmd = command_for_seed(seed)
+    cmd = command_for_seed(seed, _WORKER["obstacle_fraction"])
     plan = solver.solve(cmd)
     row = {"seed": seed, "command": as_array(cmd), "opt_success": plan.success, "status": plan.status,
            "iterations": plan.iterations, "solve_time": plan.solve_time, "sim_success": False, "reason": "",
@@ -120,18 +121,33 @@ def _write_shard(out_dir: str, rows: list[dict]) -> str:
 
 
 def generate(out_dir: str, seeds: range, robot: str = "mini_cheetah", workers: int = 2, chunk: int = 20,
-             threads: int = 1, progress: bool = True) -> dict:
-    """Optimize and verify every seed of ``seeds`` not already in ``out_dir``; returns counts."""
+             threads: int = 1, progress: bool = True, obstacle_fraction: float = 0.5) -> dict:
+    """Optimize and verify every seed of ``seeds`` not already in ``out_dir``; returns counts.
+
+    ``obstacle_fraction`` is the share of commands with an obstacle (``sampling.command_for_seed``);
+    a seed's command depends on it, so extra runs with another fraction take seeds of their own.
+    Each run's seed range and fraction are appended to ``meta.json`` (``runs``)."""
+    if not 0.0 <= obstacle_fraction <= 1.0:
+        raise ValueError(f"generate: obstacle_fraction={obstacle_fraction}; expected a share in [0, 1]")
     from tqdm import tqdm
 
     os.makedirs(out_dir, exist_ok=True)
     meta_path = os.path.join(out_dir, "meta.json")
-    meta = {"robot": robot}
+    meta = {"robot": robot, "runs": []}
     if os.path.exists(meta_path):
         with open(meta_path) as f:
             old = json.load(f)
         if old.get("robot") != robot:
             raise ValueError(f"{meta_path}: dataset of robot {old.get('robot')!r}, asked to extend it with {robot!r}")
+        meta["runs"] = old.get("runs", [])
+    run = {"first_seed": seeds.start, "last_seed": seeds.stop - 1, "obstacle_fraction": obstacle_fraction}
+    clash = [r for r in meta["runs"] if r["obstacle_fraction"] != obstacle_fraction
+             and r["first_seed"] <= run["last_seed"] and run["first_seed"] <= r["last_seed"]]
+    if clash:
+        raise ValueError(f"{meta_path}: seeds {run['first_seed']}..{run['last_seed']} were generated before with "
+                         f"obstacle_fraction={clash[0]['obstacle_fraction']}; take other seeds for {obstacle_fraction}")
+    if run not in meta["runs"]:
+        meta["runs"].append(run)
     with open(meta_path, "w") as f:
         json.dump(meta, f)
     todo = [s for s in seeds if s not in done_seeds(out_dir)]
@@ -139,7 +155,8 @@ def generate(out_dir: str, seeds: range, robot: str = "mini_cheetah", workers: i
     t0 = time.perf_counter()
     buffer: list[dict] = []
     bar = tqdm(total=len(todo), disable=not progress, desc=f"jumps ({robot})", unit="cmd", smoothing=0.05)
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(robot, threads)) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
+                             initargs=(robot, threads, obstacle_fraction)) as pool:
         for row in pool.map(_run_seed, todo, chunksize=1):
             buffer.append(row)
             counts["attempted"] += 1
