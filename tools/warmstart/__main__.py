@@ -5,7 +5,7 @@
     python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2]
            [setups=heuristic,network,tracking,direct[,nearest]] [data=DIR (for nearest)]
     python -m tools.warmstart verify data=DIR [robot=mini_cheetah] [workers=2]
-    python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200]
+    python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200] [obstacle_share=S]
 
 ``generate`` appends shards to DIR and skips seeds already there (resumable). ``evaluate`` samples
 fresh commands (seeds ``first`` .. ``first + count - 1``, disjoint from the dataset's), runs the four
@@ -69,11 +69,12 @@ def main(argv: list[str] | None = None) -> int:
 
         print(json.dumps(reverify(args["data"], robot=args.get("robot", "mini_cheetah"), workers=int(args.get("workers", 2)))))
     elif cmd == "export":
-        _check(args, {"data", "out", "robot", "max_jumps"}, {"data", "out"}, cmd)
+        _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share"}, {"data", "out"}, cmd)
         from .export import export
 
         print(json.dumps(export(args["data"], args["out"], robot=args.get("robot", "mini_cheetah"),
-                                max_jumps=int(args.get("max_jumps", 200)))))
+                                max_jumps=int(args.get("max_jumps", 200)),
+                                obstacle_share=float(args["obstacle_share"]) if "obstacle_share" in args else None)))
     else:
         _check(args, {"net", "out", "count", "first", "workers", "setups", "data"}, {"net", "out"}, cmd)
         from .evaluate import SETUPS, evaluate

@@ -67,9 +67,31 @@ def _frames_of(model, traj, cmd, control_dt: float, physics_dt: float):
                  "feet_pos": feet, "contact": contact.astype(np.float64)}, traj.times[-1]
 
 
+def select_rows(seeds: np.ndarray, heights: np.ndarray, max_jumps: int | None,
+                obstacle_share: float | None = None) -> list[int]:
+    """Indices of the jumps to export, in seed order: the first ``max_jumps`` by seed, or with
+    ``obstacle_share`` that share of the slots for the first obstacle jumps (height > 0, as many as
+    there are) and the rest for the first flat ones. ``seeds``, ``heights``: (n,)."""
+    order = np.argsort(seeds, kind="stable")
+    slots = len(order) if max_jumps is None else min(max_jumps, len(order))
+    if obstacle_share is None:
+        return [int(i) for i in order[:slots]]
+    obstacle = heights[order] > 0
+    n_obstacle = min(int(obstacle.sum()), int(round(obstacle_share * slots)))
+    picked = list(order[obstacle][:n_obstacle]) + list(order[~obstacle][: slots - n_obstacle])
+    return sorted((int(i) for i in picked), key=lambda i: seeds[i])
+
+
 def export(data_dir: str, out_path: str, robot: str = "mini_cheetah", control_dt: float = 0.01,
-           physics_dt: float = 0.002, max_jumps: int | None = 200) -> dict:
-    """Write the first ``max_jumps`` kept jumps of ``data_dir`` (by seed) to ``out_path`` (.npz); ~35 kB a jump."""
+           physics_dt: float = 0.002, max_jumps: int | None = 200, obstacle_share: float | None = None) -> dict:
+    """Write the first ``max_jumps`` kept jumps of ``data_dir`` (by seed) to ``out_path`` (.npz); ~35 kB a jump.
+
+    ``obstacle_share`` (0-1): at most this share of the slots goes to the first obstacle jumps, at
+    least as many as there are (or the slots), the rest to the first flat ones; None takes jumps in
+    seed order whatever they are. Obstacle jumps are rare among the kept ones, and a library in seed
+    order leaves the task few to learn from."""
+    if obstacle_share is not None and not 0.0 <= obstacle_share <= 1.0:
+        raise ValueError(f"export: obstacle_share={obstacle_share}; expected a share in [0, 1]")
     data = dataset.load(data_dir)
     if len(data["seed"]) == 0:
         raise ValueError(f"{data_dir}: no kept jumps to export")
@@ -78,7 +100,7 @@ def export(data_dir: str, out_path: str, robot: str = "mini_cheetah", control_dt
     layout = Layout(schedule, model.n_joints)
     if data["traj"].shape[1] != layout.size:
         raise ValueError(f"{data_dir}: trajectories of size {data['traj'].shape[1]}, this schedule needs {layout.size}")
-    rows = range(len(data["seed"])) if max_jumps is None else range(min(max_jumps, len(data["seed"])))
+    rows = select_rows(data["seed"], data["command"][:, 2], max_jumps, obstacle_share)
     per, kept = [], []
     for i in rows:
         cmd = from_array(data["command"][i])
@@ -100,7 +122,7 @@ def export(data_dir: str, out_path: str, robot: str = "mini_cheetah", control_dt
         arrays[key] = np.stack(stack).astype(np.float32)
     commands = np.stack([np.array([c.distance, c.yaw, c.height, c.jump, c.final_yaw]) for c, _, _ in per])
     meta = {"format": FORMAT, "robot": robot, "control_dt": control_dt, "physics_dt": physics_dt, "hold_s": HOLD_S,
-            "landing_tol_m": LANDING_TOL, "yaw_tol_rad": YAW_TOL, "source": data_dir, "seeds": kept,
+            "landing_tol_m": LANDING_TOL, "yaw_tol_rad": YAW_TOL, "source": data_dir, "seeds": kept, "obstacle_share": obstacle_share,
             "command_names": ["distance", "yaw", "height", "jump", "final_yaw"],
             "command_ranges": {k: [lo, hi] for k, (lo, hi, _, _) in RANGES.items()},
             "joint_names": list(model.robot.joint_names), "foot_bodies": list(model.robot.foot_bodies)}
