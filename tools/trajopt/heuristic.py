@@ -125,15 +125,17 @@ def _hermite(p0, v0, p1, v1, T, t):
 def _leg_ik(model: TrajoptModel, q0: np.ndarray, feet_b: np.ndarray, iters: int = 20) -> np.ndarray:
     """Joints placing the feet at ``feet_b`` (3, 4) in the base frame, damped Newton, clipped to the box."""
     q = q0.copy()
+    damping = 1e-4 * np.eye(3)
     for _ in range(iters):
-        err = feet_b - np.array(model.feet_fn(q))
+        # feet and Jacobian in one casadi call, the four legs' 3x3 solves in one batched call: each
+        # call costs ~30 us of overhead, and this loop is most of the heuristic's time
+        feet, jac = model.feet_jac_fn(q)
+        err = feet_b - np.array(feet)
         if np.abs(err).max() < 1e-5:
             break
-        jac = np.array(model.leg_jac_fn(q))
-        for leg in range(4):
-            j = jac[:, 3 * leg: 3 * leg + 3]
-            dq = np.linalg.solve(j.T @ j + 1e-4 * np.eye(3), j.T @ err[:, leg])
-            q[3 * leg: 3 * leg + 3] += dq
+        j = np.array(jac).reshape(3, 4, 3).transpose(1, 0, 2)  # (leg, 3, 3)
+        jt = j.transpose(0, 2, 1)
+        q += np.linalg.solve(jt @ j + damping, jt @ err.T[:, :, None])[..., 0].ravel()
         q = np.clip(q, model.q_lower, model.q_upper)
     return q
 
@@ -192,9 +194,10 @@ def initialize(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule) -> Heu
     q_guess = np.zeros((12, n + 1))
     p_guess = np.zeros((12, n + 1))
     q_prev = model.q_default.copy()
+    com_prev = np.array(model.com_fn(q_prev)).ravel()
     for k in range(n + 1):
         rot = rot_rpy(rpy[:, k])
-        base = c[:, k] - rot @ np.array(model.com_fn(q_prev)).ravel()
+        base = c[:, k] - rot @ com_prev
         airborne_before = k >= schedule.first_node("flight")
         for i in range(4):
             if contact[k, i] and airborne_before:
@@ -209,7 +212,8 @@ def initialize(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule) -> Heu
         else:
             desired_b = rot.T @ (p_ref.reshape(4, 3, -1)[:, :, k].T - base[:, None])
             q = _leg_ik(model, q_prev, desired_b)
-        base = c[:, k] - rot @ np.array(model.com_fn(q)).ravel()
+        com_prev = np.array(model.com_fn(q)).ravel()  # also the next node's starting CoM offset
+        base = c[:, k] - rot @ com_prev
         q_guess[:, k] = q
         p_guess[:, k] = (base[:, None] + rot @ np.array(model.feet_fn(q))).T.ravel()
         q_prev = q

@@ -84,6 +84,7 @@ class TrajoptModel:
     hips_fn: ca.Function = None  # q -> (3, 4) hip (abduction joint) positions
     com_fn: ca.Function = None  # q -> (3,) centre of mass
     leg_jac_fn: ca.Function = None  # q -> (3, 12) d foot_i / d q_leg_i, stacked legs [J_FR | J_FL | J_RR | J_RL]
+    feet_jac_fn: ca.Function = None  # q -> (feet_fn(q), leg_jac_fn(q)) in one call (the heuristic's IK loop)
 
     @property
     def n_joints(self) -> int:
@@ -272,3 +273,4 @@ def _build_casadi(model: TrajoptModel) -> None:
     model.hips_fn = ca.Function("hips", [q], [hips])
     model.com_fn = ca.Function("com", [q], [com])
     model.leg_jac_fn = ca.Function("leg_jac", [q], [ca.horzcat(*jac_blocks)])
+    model.feet_jac_fn = ca.Function("feet_jac", [q], [feet, ca.horzcat(*jac_blocks)])
