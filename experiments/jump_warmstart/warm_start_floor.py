@@ -23,11 +23,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-DUAL_WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
-                   "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.warm_start_slack_bound_push": 1e-9,
-                   "ipopt.warm_start_bound_frac": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
-
-TUNED = {**DUAL_WARM_START, "ipopt.mu_init": 1e-5, "ipopt.mu_strategy": "adaptive"}
+TUNED = {"ipopt.mu_init": 1e-5, "ipopt.mu_strategy": "adaptive"}  # on top of DUAL_WARM_START_OPTIONS
 
 
 def _timed(solver, cmd, guess, lam_g=None):
@@ -56,8 +52,8 @@ def main(argv=None) -> int:
     ev._init(str(HERE / "net.pt"), data_dir=str(HERE / "data"))
     W = ev._W
     primal = W["solver_warm"]
-    dual = JumpSolver(W["model"], ipopt_options={**ev.WARM_START_OPTIONS, **DUAL_WARM_START})
-    tuned = JumpSolver(W["model"], ipopt_options={**ev.WARM_START_OPTIONS, **TUNED})
+    dual = JumpSolver(W["model"], ipopt_options=ev.DUAL_WARM_START_OPTIONS)
+    tuned = JumpSolver(W["model"], ipopt_options={**ev.DUAL_WARM_START_OPTIONS, **TUNED})
     # multipliers of some dataset jumps (re-solved from their stored solution, so they match it)
     X, Y = W["nn_x"], W["nn_y"]
     size = len(X) if a.dataset_duals <= 0 else min(a.dataset_duals, len(X))

@@ -107,12 +107,10 @@ def test_warm_start_from_the_solution_stops_at_once(cheetah, easy_plan):
     the primal alone (IPOPT's default multiplier start of 1 took 5-8 here), at most 1 with the
     multipliers too (IPOPT's ``warm_start_init_point``); and it returns the same plan."""
     from tools.trajopt.solve import JumpSolver
-    from tools.warmstart.evaluate import WARM_START_OPTIONS
+    from tools.warmstart.evaluate import DUAL_WARM_START_OPTIONS, WARM_START_OPTIONS
 
     warm = JumpSolver(cheetah, ipopt_options=WARM_START_OPTIONS)
-    keep = {f"ipopt.warm_start_{k}": 1e-9 for k in ("bound_push", "mult_bound_push", "slack_bound_push", "bound_frac",
-                                                     "slack_bound_frac")}
-    dual = JumpSolver(cheetah, ipopt_options={**WARM_START_OPTIONS, "ipopt.warm_start_init_point": "yes", **keep})
+    dual = JumpSolver(cheetah, ipopt_options=DUAL_WARM_START_OPTIONS)
     primal = warm.solve(easy_plan.command, guess=easy_plan.trajectory)
     both = dual.solve(easy_plan.command, guess=easy_plan.trajectory, lam_g0=easy_plan.lam_g)
     assert primal.success and both.success

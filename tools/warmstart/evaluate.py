@@ -52,6 +52,11 @@ CHUNK = 25
 WARM_START_OPTIONS = {"ipopt.mu_init": 1e-6, "ipopt.mu_strategy": "monotone", "ipopt.bound_mult_init_method": "mu-based",
                       "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
                       "ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6}
+# With the guess's own constraint multipliers too (``JumpSolver.solve(lam_g0=...)``): IPOPT starts
+# from the given primal-dual point and pushes it (almost) nowhere.
+DUAL_WARM_START_OPTIONS = {**WARM_START_OPTIONS, "ipopt.warm_start_init_point": "yes",
+                           **{f"ipopt.warm_start_{k}": 1e-9 for k in ("bound_push", "mult_bound_push", "slack_bound_push",
+                                                                       "bound_frac", "slack_bound_frac")}}
 WARMUP_SEED = 999_999  # one untimed solve per worker and solver builds IPOPT's NLP before the timed ones
 
 _W: dict = {}
