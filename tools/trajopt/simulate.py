@@ -45,8 +45,9 @@ SWING_GAINS = None  # (kp, kd) for legs the plan has in the air (None: KP, KD)
 # take-off vertical speed (it throttled the force in the last 0.03 s of the push, where the robot runs
 # ahead of the plan); off, the speed is within 0.04 m/s. After touch-down it holds the plan's
 # deceleration, which the higher obstacle flights need. Chosen on the dataset's 677 converged plans
-# (seeds 0-699, not the benchmark's): landed 503 (0 of 106 obstacle jumps) with (300, 40) before
-# take-off only, 517 (15 of 106) with these; other pairs tried landed 461-516.
+# (seeds 0-699, not the benchmark's; experiments/jump_warmstart/controller_sweep.json): landed 503
+# (0 of 106 obstacle jumps) with (300, 40) before take-off only, 517 (15 of 106) with these, the
+# most obstacle landings of the pairs tried with the flat ones kept (502 of 571).
 COM_GAINS = None
 LANDING_COM_GAINS = (150.0, 20.0)
 # Joint PD of the stance legs before take-off (N·m/rad, N·m·s/rad). Soft on purpose: the push is
