@@ -13,8 +13,13 @@ case "${1:-ours}" in
     timeout 120 python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short tests/core/test_capture.py \
       > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
     # first, since it says what to fix: where the captured step's GPU time goes (kernels by origin)
-    timeout 100 python3 experiments/bench/profile_step.py velocity-go1 4096 "$OUT/profile_velocity-go1_4096_captured.json" \
-      device=cuda env.capture_step=true env.compile_step=true 2>&1 | tail -4
+    for task in velocity-go1 mimoc-go1; do
+      timeout 100 python3 experiments/bench/profile_step.py $task 4096 "$OUT/profile_${task}_4096_captured.json" \
+        device=cuda env.capture_step=true env.compile_step=true 2>&1 | tail -4
+    done
+    # the same step captured without torch.compile: what the fusion buys, op by op
+    timeout 100 python3 experiments/bench/profile_step.py velocity-go1 4096 "$OUT/profile_velocity-go1_4096_captured_unfused.json" \
+      device=cuda env.capture_step=true env.compile_step=false 2>&1 | tail -4
     for task in velocity-go1 mimoc-go1; do
       python3 -m legged_lab.list 2>/dev/null | grep -q "^  $task " || { echo "skip $task (not registered)"; continue; }
       for n in 4096 8192; do

@@ -80,7 +80,7 @@ def main(task: str, num_envs: int, out: str, overrides: list[str]) -> dict:
                 "kernels_per_replay": sum(e.count for e in part_kernels) / STEPS,
                 "top_kernels": [{"name": e.key[:120], "ms_per_replay": e.self_device_time_total / STEPS / 1e3,
                                  "calls_per_replay": e.count / STEPS}
-                                for e in sorted(part_kernels, key=lambda e: -e.self_device_time_total)[:12]]}
+                                for e in sorted(part_kernels, key=lambda e: -e.self_device_time_total)[:30]]}
     with open(out, "w") as f:
         json.dump(result, f, indent=2)
     print(json.dumps({k: result[k] for k in ("captured", "gpu_ms_per_step_by_group", "gpu_ms_per_step_total")}))

@@ -28,8 +28,8 @@ case $1 in
     OUT=$R BUDGET=${CALIB_S:-200} bash experiments/calibration/gpu_run.sh 2>&1 | tail -8
     bash experiments/gpu/pack.sh $R calib ;;
   measure)
-    cp .gpu_mj/b1/* /tmp/mjstage/ && python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/mjsite \
-      /tmp/mjstage/*.whl 2>&1 | tail -1
+    [ -d .gpu_mj/b1 ] && cp .gpu_mj/b1/* /tmp/mjstage/ && python3 -m pip install -q --no-index --no-deps --no-compile \
+      --target /tmp/mjsite /tmp/mjstage/*.whl 2>&1 | tail -1
     R=/tmp/r_measure; rm -rf $R; mkdir -p $R/calib $R/bench
     if [ "${CALIB_S:-130}" -gt 0 ]; then
       OUT=$R/calib timeout ${CALIB_S:-130} bash experiments/calibration/gpu_run.sh > $R/calib/stdout.txt 2>&1
