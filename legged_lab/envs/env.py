@@ -282,12 +282,13 @@ class LeggedEnv:
     def _compile_pure_torch_parts(self) -> None:
         """Fuse the pure-torch parts of the step (the actuator law, the terms) into few kernels with
         ``torch.compile``; in a captured step each unfused op would cost a kernel of its own."""
-        try:
-            import triton  # noqa: F401  (Inductor's GPU backend)
-        except ImportError:
-            log.info("triton is not installed; the step's terms run unfused")
-            return
-        for name in ("_actuator_substep", "_evaluate_step", "_prepare_next_step"):
+        if self.device.type == "cuda":
+            try:
+                import triton  # noqa: F401  (Inductor's GPU backend)
+            except ImportError:
+                log.info("triton is not installed; the step's terms run unfused")
+                return
+        for name in ("_pre_physics", "_actuator_substep", "_evaluate_step", "_reset_state", "_prepare_next_step"):
             setattr(self, name, _compiled_or_eager(getattr(self, name)))
 
     def _pre_physics(self) -> None:
@@ -436,6 +437,14 @@ class LeggedEnv:
         self.reset_buf.copy_(mask)
         with self.sim._scope():
             mjw.reset_data(self.sim.model, self.sim.data, reset=self._reset_mask_wp)
+        self._reset_state()
+        self.sim.commit_fields()
+
+    def _reset_state(self) -> None:
+        """The pure-torch part of a reset, of the worlds in ``reset_buf``: start states, commands,
+        reset events and the env's own buffers. It takes no argument so that one compiled function
+        serves the step's resets and ``reset()`` alike."""
+        mask = self.reset_buf
         self.reset_qpos.copy_(self.default_qpos.expand_as(self.reset_qpos))
         self.reset_qvel.zero_()
         self.command.resample(mask)
@@ -454,7 +463,6 @@ class LeggedEnv:
         self._episode_length_buf.masked_fill_(mask, 0)
         for value in self.rewards.episode_sums.values():
             value.masked_fill_(mask, 0.0)
-        self.sim.commit_fields()
 
     def reset(self) -> dict[str, torch.Tensor]:
         with torch.inference_mode():

@@ -5,6 +5,8 @@ attribute to a new tensor would, once captured, keep reading the old one. The CP
 that invariant for every registered task; the CUDA test checks that replay equals eager stepping.
 """
 
+import shutil
+
 import pytest
 import torch
 
@@ -144,6 +146,40 @@ def test_copied_state_steps_the_same_on_cpu():
     out_a, out_b = a.step(actions), b.step(actions)
     assert torch.equal(a.sim.qpos, b.sim.qpos)
     assert torch.equal(out_a[0]["critic"], out_b[0]["critic"]) and torch.equal(out_a[1], out_b[1])
+
+
+@pytest.mark.skipif(shutil.which("c++") is None and shutil.which("g++") is None,
+                    reason="Inductor's CPU backend needs a C++ compiler")
+def test_compiled_step_matches_eager_step_on_cpu():
+    """The step's pure-torch parts fused by torch.compile (Inductor's C++ backend here, Triton on the
+    GPU) step like the eager ones from the same state, resets included, and every part compiled
+    (a part that fell back to eager would make this comparison empty)."""
+    n = 8
+    compiled, eager = _env("velocity-go1", n, "cpu", capture=False), _env("velocity-go1", n, "cpu", capture=False)
+    for env in (compiled, eager):
+        for group in env.cfg.observations.values():
+            group.noise = False
+    compiled._compile_pure_torch_parts()
+    parts = ("_pre_physics", "_actuator_substep", "_evaluate_step", "_reset_state", "_prepare_next_step")
+    torch.manual_seed(0)
+    reset_step, resetting = 3, torch.arange(n) < n // 2
+    for i in range(6):
+        _copy_state(compiled, eager)
+        if i == reset_step:
+            for env in (compiled, eager):
+                env.episode_length_buf = torch.where(resetting, env.max_episode_length, 0)
+        actions = 0.3 * torch.randn(n, compiled.num_actions)
+        obs_c, rew_c, done_c, _ = compiled.step(actions)
+        obs_e, rew_e, done_e, _ = eager.step(actions)
+        # reset worlds draw their start states from Inductor's random stream, not eager's
+        keep = ~resetting if i == reset_step else torch.ones(n, dtype=torch.bool)
+        for name, c, e in (("critic obs", obs_c["critic"], obs_e["critic"]), ("reward", rew_c, rew_e),
+                           ("qpos", compiled.sim.qpos, eager.sim.qpos),
+                           ("feet_air_time", compiled.feet_air_time, eager.feet_air_time)):
+            assert torch.allclose(c[keep], e[keep], atol=1e-5, rtol=1e-5), f"step {i}: {name} differs"
+        assert torch.equal(done_c, done_e) and torch.equal(compiled.episode_length_buf, eager.episode_length_buf)
+        assert torch.equal(compiled.actions[resetting], eager.actions[resetting]), f"step {i}: reset actions"
+    assert [p for p in parts if not getattr(getattr(compiled, p), "ok", False)] == []
 
 
 @pytest.mark.cuda
