@@ -10,7 +10,10 @@ every accessor symbolically) cost ~15 ms a solve, as much as two IPOPT iteration
 of a warm-started solve. Constraints on single variables with constant bounds (joint and speed
 limits, zero swing forces, feet on the ground) go to IPOPT as variable bounds
 (``detect_simple_bounds``): a smaller KKT system, and on the hard commands fewer iterations
-(200 -> 93-140 on obstacle jumps; same optimum).
+(200 -> 93-140 on obstacle jumps; same optimum). The detection is our own (``compiled.SimpleBounds``,
+the same rows as CasADi's ``detect_simple_bounds``), so that the reduced NLP can also be solved with
+compiled C functions (``JumpSolver(compiled=True)``, see ``compiled``): the same NLP, its Hessian and
+Jacobian evaluated 2.5x faster.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from . import compiled as _compiled
 from .command import JumpCommand
 from .heuristic import Heuristic, Trajectory, initialize
 from .model import TrajoptModel
@@ -38,7 +42,6 @@ IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
-    "detect_simple_bounds": True,
 }
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 VARIABLES = ("c", "v", "L", "rpy", "q", "f", "p", "qd")
@@ -64,14 +67,26 @@ class JumpPlan:
 
 
 class JumpSolver:
-    def __init__(self, model: TrajoptModel, schedule: Schedule | None = None, ipopt_options: dict | None = None):
+    def __init__(self, model: TrajoptModel, schedule: Schedule | None = None, ipopt_options: dict | None = None,
+                 compiled: bool = False):
+        """``compiled``: evaluate the NLP functions as compiled C (cached, see ``compiled``); falls back
+        to CasADi's interpreted SX functions without a C compiler (``self.compiled`` says which runs)."""
         self.model = model
         self.schedule = schedule or Schedule()
         t0 = time.perf_counter()
         pr = self.problem = JumpProblem(model, self.schedule)
         opti, x, par = pr.opti, pr.x, pr.par
-        options = {"expand": True, **IPOPT_OPTIONS, **(ipopt_options or {})}
-        self.nlp = ca.nlpsol("jump", "ipopt", {"x": opti.x, "p": opti.p, "f": opti.f, "g": opti.g}, options)
+        options = {**IPOPT_OPTIONS, **(ipopt_options or {})}
+        # the NLP in SX (Opti's MX expanded), single-variable rows moved to variable bounds
+        nlp_sx = ca.Function("nlp", [opti.x, opti.p], [opti.f, opti.g]).expand()
+        xs, ps = ca.SX.sym("x", opti.nx), ca.SX.sym("p", opti.np)
+        f, g = nlp_sx(xs, ps)
+        self._simple = _compiled.SimpleBounds(xs, ps, g)
+        nlp = {"x": xs, "p": ps, "f": f, "g": self._simple.reduced(g)}
+        self.nlp = _compiled.compiled_nlpsol("jump", nlp, options) if compiled else None
+        self.compiled = self.nlp is not None
+        if self.nlp is None:
+            self.nlp = ca.nlpsol("jump", "ipopt", nlp, options)
         variables = [getattr(x, k) for k in VARIABLES]
         self._pack_x = ca.Function("pack_x", variables, [opti.x])
         self._shapes = [v.shape for v in variables]
@@ -108,10 +123,14 @@ class JumpSolver:
                   "target": np.array(cmd.landing_target()), "z_end": heur.c_end[2],
                   "obstacle": np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0])}
         p = self._pack_p(*[values[k] for k in self._par_names], *[getattr(ref, k) for k in par.ref])
-        lbg, ubg = self._bounds(p)
-        args = {"x0": self._pack_x(*[getattr(guess, k) for k in VARIABLES]), "p": p, "lbg": lbg, "ubg": ubg}
+        lbg, ubg = (np.array(v).ravel() for v in self._bounds(p))
+        p = np.array(p).ravel()
+        simple = self._simple
+        lbx, ubx, lbg_r, ubg_r, which = simple.split(p, lbg, ubg)
+        args = {"x0": self._pack_x(*[getattr(guess, k) for k in VARIABLES]), "p": p, "lbx": lbx, "ubx": ubx,
+                "lbg": lbg_r, "ubg": ubg_r}
         if lam_g0 is not None:
-            args["lam_g0"] = lam_g0
+            args["lam_g0"], args["lam_x0"] = simple.lam_from_full(np.asarray(lam_g0, dtype=float))
 
         t0 = time.perf_counter()
         out = self.nlp(**args)
@@ -120,10 +139,12 @@ class JumpSolver:
         status = stats.get("return_status", "unknown")
         xs = np.array(out["x"]).ravel()
         traj = Trajectory(heur.reference.dt.copy(), heur.reference.contact.copy(), *self._unpack(xs))
-        g, lbg, ubg = (np.array(v).ravel() for v in (out["g"], lbg, ubg))
-        viol = float(max(np.max(np.maximum(lbg - g, 0), initial=0), np.max(np.maximum(g - ubg, 0), initial=0)))
+        g = np.array(out["g"]).ravel()
+        viol = float(max(np.max(np.maximum(lbg_r - g, 0), initial=0), np.max(np.maximum(g - ubg_r, 0), initial=0),
+                         np.max(np.maximum(lbx - xs, 0), initial=0), np.max(np.maximum(xs - ubx, 0), initial=0)))
+        lam_g = simple.lam_to_full(np.array(out["lam_g"]).ravel(), np.array(out["lam_x"]).ravel(), which)
         ok = status in CONVERGED and bool(np.all(np.isfinite(xs)))
         build_time = 0.0 if self._built_reported else self.build_time
         self._built_reported = True
         return JumpPlan(cmd, model.robot.name, traj, heur, ok, status, int(stats.get("iter_count", -1)),
-                        solve_time, build_time, viol, np.array(out["lam_g"]).ravel())
+                        solve_time, build_time, viol, lam_g)
