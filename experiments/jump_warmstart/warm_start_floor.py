@@ -52,8 +52,8 @@ def main(argv=None) -> int:
     ev._init(str(HERE / "net.pt"), data_dir=str(HERE / "data"))
     W = ev._W
     primal = W["solver_warm"]
-    dual = JumpSolver(W["model"], ipopt_options=ev.DUAL_WARM_START_OPTIONS)
-    tuned = JumpSolver(W["model"], ipopt_options={**ev.DUAL_WARM_START_OPTIONS, **TUNED})
+    dual = JumpSolver(W["model"], ipopt_options=ev.DUAL_WARM_START_OPTIONS, compiled=True)
+    tuned = JumpSolver(W["model"], ipopt_options={**ev.DUAL_WARM_START_OPTIONS, **TUNED}, compiled=True)
     # multipliers of some dataset jumps (re-solved from their stored solution, so they match it)
     X, Y = W["nn_x"], W["nn_y"]
     size = len(X) if a.dataset_duals <= 0 else min(a.dataset_duals, len(X))

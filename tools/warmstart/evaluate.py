@@ -87,8 +87,9 @@ def _init(net_path: str, threads: int = 1, data_dir: str | None = None) -> None:
 
     net = WarmStartNet.load(net_path)
     model = load(net.meta.get("robot", "mini_cheetah"))
-    solver = JumpSolver(model)
-    warm = JumpSolver(model, ipopt_options=WARM_START_OPTIONS)
+    # compiled NLP functions (the same NLP and iterates, faster evaluations; interpreted without a C compiler)
+    solver = JumpSolver(model, compiled=True)
+    warm = JumpSolver(model, ipopt_options=WARM_START_OPTIONS, compiled=True)
     _W.update(net=net, model=model, solver=solver, solver_warm=warm, layout=Layout(solver.schedule, model.n_joints))
     if data_dir:
         from . import dataset
@@ -148,7 +149,7 @@ def _one(args) -> dict:
         res, _ = rollout(model, traj, cmd)
         jump_ok, reason = res.success, "; ".join(res.reasons)
     return {"seed": seed, "seconds": seconds, "cpu_seconds": cpu_seconds, "opt_success": ok, "jump_success": jump_ok, "status": status,
-            "iterations": iters, "reason": reason}
+            "iterations": iters, "reason": reason, "compiled": bool(solver.compiled and _W["solver_warm"].compiled)}
 
 
 def time_direct(net_path: str, repeats: int = 2000, seed: int = 123) -> dict:
@@ -234,6 +235,16 @@ def summarize(out_dir: str, seeds: list[int], setups=SETUPS, direct_timing: dict
         obstacle = np.array([command_for_seed(r["seed"]).has_obstacle for r in rows])
         by_kind = {f"jump_success_rate_all_{k}_commands": float(jump[sel].mean()) if sel.any() else None
                    for k, sel in (("flat", ~obstacle), ("obstacle", obstacle))}
+        for k, sel in (("flat", ~obstacle), ("obstacle", obstacle)):  # the README's per-kind table
+            if not sel.any():
+                continue
+            o, j = opt[sel], jump[sel]
+            rate = float(o.mean()) * (float(j[o].mean()) if o.any() else 0.0)
+            by_kind[f"{k}_commands"] = {"n": int(sel.sum()), "mean_solve_ms": float(ms[sel].mean()),
+                                        "opt_success_rate": float(o.mean()),
+                                        "jump_success_rate": float(j[o].mean()) if o.any() else None,
+                                        "expected_ms_per_success": float(ms[sel].mean() / rate) if rate > 0 else None,
+                                        "mean_iterations": float(np.mean([r["iterations"] for r, s_ in zip(rows, sel) if s_]))}
         results.append({"setup": LABELS[setup], "mean_solve_ms": float(ms.mean()), "std_solve_ms": float(ms.std()),
                         "jump_success_rate": jump_rate, "opt_success_rate": opt_rate,
                         "expected_ms_per_success": expected, "speedup": None, "median_solve_ms": float(np.median(ms)),
@@ -245,6 +256,7 @@ def summarize(out_dir: str, seeds: list[int], setups=SETUPS, direct_timing: dict
                         "mean_iterations": float(np.mean([r["iterations"] for r in rows])),
                         "median_iterations": float(np.median([r["iterations"] for r in rows])),
                         "n_commands": len(rows), "n_obstacle_commands": int(obstacle.sum()),
+                        "compiled_nlp_functions": all(r.get("compiled", False) for r in rows),
                         "jump_success_rate_all_commands": float(jump.mean()), **by_kind, "cpu_model": cpu})
     base = next((r for r in results if r["setup"] == LABELS["heuristic"]), None)
     for r in results:
@@ -270,6 +282,25 @@ def table_md(results: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def kind_table_md(results: list[dict]) -> str:
+    """Per command kind: CPU ms a solve; jump success of the converged plans; expected ms per success."""
+    def cell(d):
+        if not d:
+            return "-"
+        j = "-" if d["jump_success_rate"] is None else f"{100 * d['jump_success_rate']:.1f}%"
+        e = d["expected_ms_per_success"]
+        e = "unbounded" if e is None else (f"{e:.3g}" if e < 10 else f"{e:.0f}")
+        ms = f"{d['mean_solve_ms']:.2g}" if d["mean_solve_ms"] < 10 else f"{d['mean_solve_ms']:.0f}"
+        return f"{ms}; {j}; {e}"
+
+    n = {k: next((r[f"{k}_commands"]["n"] for r in results if f"{k}_commands" in r), 0) for k in ("flat", "obstacle")}
+    lines = ["| per command kind (CPU ms a solve; jump success of the converged plans; expected ms per success) | "
+             f"flat ({n['flat']}) | obstacle ({n['obstacle']}) |", "|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r['setup']} | {cell(r.get('flat_commands'))} | {cell(r.get('obstacle_commands'))} |")
+    return "\n".join(lines) + "\n"
+
+
 def evaluate(net_path: str, out_dir: str, count: int = 500, first: int = 1_000_000, workers: int = 2,
              setups=SETUPS, data_dir: str | None = None) -> list[dict]:
     os.makedirs(out_dir, exist_ok=True)
@@ -284,5 +315,7 @@ def evaluate(net_path: str, out_dir: str, count: int = 500, first: int = 1_000_0
     with open(os.path.join(out_dir, "table.md"), "w") as f:
         f.write(f"CPU: {cpu_model()}; {count} sampled commands per setup (seeds {first}..{first + count - 1})\n\n")
         f.write(table_md(results))
+        f.write("\n" + kind_table_md(results))
     print(table_md(results))
+    print(kind_table_md(results))
     return results
