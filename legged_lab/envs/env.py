@@ -203,6 +203,8 @@ class LeggedEnv:
         self._lin_err_window = torch.zeros(2, device=dev)
         self.all_worlds = torch.ones(n, dtype=torch.bool, device=dev)
         self._reset_mask_wp = wp.from_torch(self.reset_buf, dtype=wp.bool)
+        self._skip_idle_sim_reset = self.device.type == "cpu"
+        """Skip MuJoCo Warp's reset when no world resets (see ``_reset_worlds``); CPU only."""
 
         self.command = (cfg.command_class or VelocityCommand)(self, cfg.commands)
         self.update_state()
@@ -435,8 +437,13 @@ class LeggedEnv:
     def _reset_worlds(self, mask: torch.Tensor) -> None:
         """Reset the worlds in ``mask`` (num_envs,) bool with masked writes (no host sync)."""
         self.reset_buf.copy_(mask)
-        with self.sim._scope():
-            mjw.reset_data(self.sim.model, self.sim.data, reset=self._reset_mask_wp)
+        # On the CPU a call costs ~5 ms of Warp's host work even when no world resets, and reading
+        # the mask costs nothing there; on the GPU it is a few kernels of the captured step, where
+        # reading the mask would be a host sync. The torch part always runs: it draws random
+        # numbers, and skipping it would change the random stream of later resets.
+        if not self._skip_idle_sim_reset or bool(mask.any()):
+            with self.sim._scope():
+                mjw.reset_data(self.sim.model, self.sim.data, reset=self._reset_mask_wp)
         self._reset_state()
         self.sim.commit_fields()
 

@@ -69,6 +69,45 @@ def test_reset_restores_default_pose_in_masked_worlds_only():
     assert env.episode_length_buf[1] == 0 and env.episode_length_buf[0] == 5
 
 
+def test_cpu_step_without_resets_matches_one_that_resets_nothing(monkeypatch):
+    """On the CPU the MuJoCo Warp reset is skipped when no world is done (it costs ~5 ms of host
+    work per call): the step must stay the same as one that calls it with an all-false mask."""
+    import mujoco_warp as mjw
+
+    from legged_lab.envs import env as env_module
+
+    calls = []
+    real_reset = mjw.reset_data
+
+    def counting_reset(*args, **kwargs):
+        calls.append(int(kwargs["reset"].numpy().sum()))
+        return real_reset(*args, **kwargs)
+
+    monkeypatch.setattr(env_module.mjw, "reset_data", counting_reset)
+    envs = []
+    for skip in (True, False):
+        cfg = registry.get("velocity-go1").env_cfg()
+        cfg.num_envs = 3
+        env = LeggedEnv(cfg, device="cpu", seed=4)
+        env._skip_idle_sim_reset = skip  # False: the GPU's path, which always calls it
+        envs.append(env)
+    calls.clear()
+    torch.manual_seed(0)
+    actions = [0.3 * torch.randn(3, envs[0].num_actions) for _ in range(4)]
+    for i, a in enumerate(actions):
+        if i == 2:
+            for env in envs:
+                env.episode_length_buf = torch.tensor([env.max_episode_length, 0, 0])
+        torch.manual_seed(10 + i)
+        skipped = envs[0].step(a)
+        torch.manual_seed(10 + i)
+        called = envs[1].step(a)
+        assert torch.equal(skipped[0]["critic"], called[0]["critic"]) and torch.equal(skipped[1], called[1])
+    assert torch.equal(envs[0].sim.qpos, envs[1].sim.qpos)
+    # the skipping env called it once, on the step with a done world; the other on every step
+    assert sorted(calls) == [0, 0, 0, 1, 1]
+
+
 def test_contact_overflow_is_detected_and_reported():
     import warnings
 
