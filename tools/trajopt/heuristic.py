@@ -122,18 +122,57 @@ def _hermite(p0, v0, p1, v1, T, t):
     return pos, d00 * p0 + d10 * v0 + d01 * p1 + d11 * v1
 
 
+class _Evaluator:
+    """A CasADi function of one vector, evaluated through its buffer (``Function.buffer``): the same
+    numbers as a call, without the ~30 us of argument and result conversion per call (1 us instead);
+    the heuristic makes some 150 such calls per command. Outputs are dense arrays, overwritten by
+    the next call."""
+
+    def __init__(self, fn):
+        self._buf, self._run = fn.buffer()
+        self._arg = np.zeros(fn.size1_in(0) * fn.size2_in(0))
+        self._buf.set_arg(0, memoryview(self._arg))
+        self._nz, self._out, self._idx = [], [], []
+        for i in range(fn.n_out()):
+            sp = fn.sparsity_out(i)
+            nz = np.zeros(sp.nnz())
+            self._buf.set_res(i, memoryview(nz))
+            self._nz.append(nz)
+            self._out.append(np.zeros(sp.shape))
+            rows, cols = sp.get_triplet()  # the nonzeros' order
+            self._idx.append(None if sp.is_dense() else (np.asarray(rows), np.asarray(cols)))
+
+    def __call__(self, x):
+        self._arg[:] = x
+        self._run()
+        for nz, out, idx in zip(self._nz, self._out, self._idx):
+            if idx is None:
+                out.T.flat[:] = nz  # column-major nonzeros of a dense output
+            else:
+                out[idx] = nz
+        return self._out
+
+
+def _evaluator(model: TrajoptModel, name: str) -> _Evaluator:
+    cache = model.__dict__.setdefault("_evaluators", {})
+    if name not in cache:
+        cache[name] = _Evaluator(getattr(model, name))
+    return cache[name]
+
+
 def _leg_ik(model: TrajoptModel, q0: np.ndarray, feet_b: np.ndarray, iters: int = 20) -> np.ndarray:
     """Joints placing the feet at ``feet_b`` (3, 4) in the base frame, damped Newton, clipped to the box."""
     q = q0.copy()
     damping = 1e-4 * np.eye(3)
+    feet_jac = _evaluator(model, "feet_jac_fn")
     for _ in range(iters):
-        # feet and Jacobian in one casadi call, the four legs' 3x3 solves in one batched call: each
-        # call costs ~30 us of overhead, and this loop is most of the heuristic's time
-        feet, jac = model.feet_jac_fn(q)
-        err = feet_b - np.array(feet)
+        # feet and Jacobian in one casadi evaluation, the four legs' 3x3 solves in one batched call:
+        # this loop is most of the heuristic's time
+        feet, jac = feet_jac(q)
+        err = feet_b - feet
         if np.abs(err).max() < 1e-5:
             break
-        j = np.array(jac).reshape(3, 4, 3).transpose(1, 0, 2)  # (leg, 3, 3)
+        j = jac.reshape(3, 4, 3).transpose(1, 0, 2)  # (leg, 3, 3)
         jt = j.transpose(0, 2, 1)
         q += np.linalg.solve(jt @ j + damping, jt @ err.T[:, :, None])[..., 0].ravel()
         q = np.clip(q, model.q_lower, model.q_upper)
@@ -194,7 +233,8 @@ def initialize(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule) -> Heu
     q_guess = np.zeros((12, n + 1))
     p_guess = np.zeros((12, n + 1))
     q_prev = model.q_default.copy()
-    com_prev = np.array(model.com_fn(q_prev)).ravel()
+    com_fn, feet_fn = _evaluator(model, "com_fn"), _evaluator(model, "feet_fn")
+    com_prev = com_fn(q_prev)[0].ravel().copy()
     for k in range(n + 1):
         rot = rot_rpy(rpy[:, k])
         base = c[:, k] - rot @ com_prev
@@ -212,10 +252,10 @@ def initialize(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule) -> Heu
         else:
             desired_b = rot.T @ (p_ref.reshape(4, 3, -1)[:, :, k].T - base[:, None])
             q = _leg_ik(model, q_prev, desired_b)
-        com_prev = np.array(model.com_fn(q)).ravel()  # also the next node's starting CoM offset
+        com_prev = com_fn(q)[0].ravel().copy()  # also the next node's starting CoM offset
         base = c[:, k] - rot @ com_prev
         q_guess[:, k] = q
-        p_guess[:, k] = (base[:, None] + rot @ np.array(model.feet_fn(q))).T.ravel()
+        p_guess[:, k] = (base[:, None] + rot @ feet_fn(q)[0]).T.ravel()
         q_prev = q
 
     qd_guess = np.diff(q_guess, axis=1) / dt
