@@ -49,9 +49,15 @@ CHUNK = 25
 # remove (with them even the exact solution as the start took 5.6 iterations; with mu-based ones a
 # network guess takes a median of 2-3). The heuristic setup keeps the default settings of
 # ``tools.trajopt.solve``, which suit its far-off guess.
+# MUMPS without its scaling and maximum-transversal permutation: near the optimum the KKT matrices
+# need neither, and computing them costs ~3 ms a solve (flat network starts: 29.2 -> 25.9 ms, the
+# same iterations and plans to 1e-13, 20 validation commands, seeds 5,000,000+; obstacle network
+# starts unchanged, 30 commands). Not for the heuristic setup: from its far-off guess the unscaled
+# factorizations took twice as long (891 -> 1600 ms on 10 obstacle commands, same iterations).
 WARM_START_OPTIONS = {"ipopt.mu_init": 1e-6, "ipopt.mu_strategy": "monotone", "ipopt.bound_mult_init_method": "mu-based",
                       "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
-                      "ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6}
+                      "ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6,
+                      "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
 # With the guess's own constraint multipliers too (``JumpSolver.solve(lam_g0=...)``): IPOPT starts
 # from the given primal-dual point and pushes it (almost) nowhere.
 DUAL_WARM_START_OPTIONS = {**WARM_START_OPTIONS, "ipopt.warm_start_init_point": "yes",
