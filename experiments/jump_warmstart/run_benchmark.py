@@ -4,6 +4,7 @@
 
 1. dataset: ``python -m tools.warmstart generate`` over seeds 0..699 into ``data/``, then over
    seeds 2000..2599 with obstacle commands only (where the data is thin; skipped when done); 2. network: ``train`` on the kept jumps -> ``net.pt`` (+ ``net.json``, the training curve);
+   the multiplier network: ``duals`` (the kept jumps' constraint multipliers) -> ``duals.pt`` (+ ``duals.json``);
 3. the four setups on ``--count`` freshly sampled commands (seeds 1,000,000 + i, never the
    dataset) -> ``bench/`` (per-command rows), ``results.json`` and ``table.md`` here. The CPU model
    comes from /proc/cpuinfo; each worker is one process with one thread.
@@ -27,8 +28,9 @@ def main(argv=None) -> int:
     ap.add_argument("--obstacle-seeds", type=int, default=600, help="extra obstacle-only commands, seeds 2000+")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--epochs", type=int, default=2000)
-    ap.add_argument("--setups", default="heuristic,network,tracking,direct",
-                    help="comma list; 'nearest' adds the nearest-dataset-solution baseline")
+    ap.add_argument("--setups", default="heuristic,network,tracking,direct,network_primal",
+                    help="comma list; 'nearest' adds the nearest-dataset-solution baseline, 'network_primal' the "
+                         "network start without the predicted multipliers")
     a = ap.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from tools.warmstart.dataset import generate
@@ -43,8 +45,13 @@ def main(argv=None) -> int:
     net = HERE / "net.pt"
     if not net.exists():
         print(json.dumps(train_from_dir(str(data), str(net), epochs=a.epochs)))
+    duals = HERE / "duals.pt"
+    if not duals.exists():
+        from tools.warmstart.duals import train_from_dir as train_duals
+
+        print(json.dumps(train_duals(str(data), str(duals))))
     results = evaluate(str(net), str(HERE / "bench"), count=a.count, workers=a.workers, setups=a.setups.split(","),
-                       data_dir=str(data))
+                       data_dir=str(data), duals_path=str(duals))
     (HERE / "results.json").write_text(json.dumps(results, indent=2))
     (HERE / "table.md").write_text((HERE / "bench" / "table.md").read_text())
     return 0

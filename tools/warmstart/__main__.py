@@ -2,15 +2,18 @@
 
     python -m tools.warmstart generate out=DIR [robot=mini_cheetah] [first=0] [count=600] [workers=2] [chunk=20] [obstacle_fraction=0.5]
     python -m tools.warmstart train data=DIR out=NET.pt [epochs=2000] [lr=1e-3] [seed=0]
-    python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2]
-           [setups=heuristic,network,tracking,direct[,nearest]] [data=DIR (for nearest)]
+    python -m tools.warmstart duals data=DIR out=DUALS.pt [epochs=600] [seed=0]
+    python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2] [duals=DUALS.pt]
+           [setups=heuristic,network,tracking,direct[,nearest,network_primal]] [data=DIR (for nearest)]
     python -m tools.warmstart verify data=DIR [robot=mini_cheetah] [workers=2]
     python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200] [obstacle_share=S]
 
 ``generate`` appends shards to DIR and skips seeds already there (resumable). ``evaluate`` samples
 fresh commands (seeds ``first`` .. ``first + count - 1``, disjoint from the dataset's), runs the four
 setups and writes ``results.json`` and ``table.md`` to DIR (per-command rows in chunk files; resumable).
-``verify`` re-runs the simulated check on a dataset's converged plans (after a change of the
+``duals`` re-solves the kept jumps from their solutions for their constraint multipliers and
+trains the multiplier network (the ``network`` setup starts from its multipliers when ``duals=`` is
+given). ``verify`` re-runs the simulated check on a dataset's converged plans (after a change of the
 tracking controller) and rewrites the verdicts. ``export`` writes the jump library of the RL task (``tasks/jumping``) from a dataset's kept jumps.
 """
 
@@ -42,7 +45,7 @@ def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] not in ("generate", "train", "evaluate", "export", "verify"):
+    if not argv or argv[0] not in ("generate", "train", "duals", "evaluate", "export", "verify"):
         print(__doc__)
         return 2
     cmd, args = argv[0], _parse(argv[1:])
@@ -63,6 +66,12 @@ def main(argv: list[str] | None = None) -> int:
         hist = train_from_dir(args["data"], args["out"], epochs=int(args.get("epochs", 2000)),
                               lr=float(args.get("lr", 1e-3)), seed=int(args.get("seed", 0)))
         print(json.dumps({k: v for k, v in hist.items() if not isinstance(v, list)}))
+    elif cmd == "duals":
+        _check(args, {"data", "out", "epochs", "seed"}, {"data", "out"}, cmd)
+        from .duals import train_from_dir as train_duals
+
+        print(json.dumps(train_duals(args["data"], args["out"], epochs=int(args.get("epochs", 600)),
+                                     seed=int(args.get("seed", 0)))))
     elif cmd == "verify":
         _check(args, {"data", "robot", "workers"}, {"data"}, cmd)
         from .dataset import reverify
@@ -76,12 +85,13 @@ def main(argv: list[str] | None = None) -> int:
                                 max_jumps=int(args.get("max_jumps", 200)),
                                 obstacle_share=float(args["obstacle_share"]) if "obstacle_share" in args else None)))
     else:
-        _check(args, {"net", "out", "count", "first", "workers", "setups", "data"}, {"net", "out"}, cmd)
+        _check(args, {"net", "out", "count", "first", "workers", "setups", "data", "duals"}, {"net", "out"}, cmd)
         from .evaluate import SETUPS, evaluate
 
         setups = args.get("setups", ",".join(SETUPS)).split(",")
         evaluate(args["net"], args["out"], count=int(args.get("count", 500)), first=int(args.get("first", 1_000_000)),
-                 workers=int(args.get("workers", 2)), setups=setups, data_dir=args.get("data"))
+                 workers=int(args.get("workers", 2)), setups=setups, data_dir=args.get("data"),
+                 duals_path=args.get("duals"))
     return 0
 
 

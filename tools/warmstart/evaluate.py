@@ -1,7 +1,9 @@
 """The four setups of the warm-start comparison, on freshly sampled commands.
 
 * ``heuristic``: the optimizer initialized (and referenced) by ``tools.trajopt.heuristic``;
-* ``network``: the heuristic reference, initial guess from the network;
+* ``network``: the heuristic reference, initial guess from the network; with a multiplier network
+  (``duals``), its constraint multipliers too (``DUAL_WARM_START_OPTIONS``);
+* ``network_primal`` (optional): ``network`` with the primal guess only (what the multipliers add);
 * ``tracking``: the network output is both the initial guess and the reference of the cost (stay
   near it while meeting every constraint);
 * ``direct``: the network output used as the plan, no optimization.
@@ -36,7 +38,8 @@ import numpy as np
 SETUPS = ("heuristic", "network", "tracking", "direct")
 LABELS = {"heuristic": "heuristic-initialized optimization", "network": "network-initialized optimization",
           "tracking": "network-initialized tracking optimization", "direct": "network output used directly",
-          "nearest": "nearest-dataset-solution-initialized optimization"}
+          "nearest": "nearest-dataset-solution-initialized optimization",
+          "network_primal": "network-initialized optimization, primal guess only"}
 # ``nearest`` (optional, not one of the issue's four): the initial guess is the dataset's kept
 # solution whose command is nearest (standardized Euclidean) to the sampled one; a baseline that
 # shows what the network adds over looking solutions up.
@@ -79,7 +82,7 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def _init(net_path: str, threads: int = 1, data_dir: str | None = None) -> None:
+def _init(net_path: str, threads: int = 1, data_dir: str | None = None, duals_path: str | None = None) -> None:
     os.environ["OMP_NUM_THREADS"] = str(threads)
     import torch
 
@@ -96,7 +99,14 @@ def _init(net_path: str, threads: int = 1, data_dir: str | None = None) -> None:
     # compiled NLP functions (the same NLP and iterates, faster evaluations; interpreted without a C compiler)
     solver = JumpSolver(model, compiled=True)
     warm = JumpSolver(model, ipopt_options=WARM_START_OPTIONS, compiled=True)
-    _W.update(net=net, model=model, solver=solver, solver_warm=warm, layout=Layout(solver.schedule, model.n_joints))
+    _W.update(net=net, model=model, solver=solver, solver_warm=warm, layout=Layout(solver.schedule, model.n_joints),
+              duals=None)
+    if duals_path:
+        duals = WarmStartNet.load(duals_path)
+        if duals.meta.get("n_constraints") != solver.problem.opti.ng:
+            raise ValueError(f"{duals_path}: multipliers of {duals.meta.get('n_constraints')} constraints, the problem has "
+                             f"{solver.problem.opti.ng}; retrain it (python -m tools.warmstart duals)")
+        _W.update(duals=duals, solver_dual=JumpSolver(model, ipopt_options=DUAL_WARM_START_OPTIONS, compiled=True))
     if data_dir:
         from . import dataset
 
@@ -105,6 +115,17 @@ def _init(net_path: str, threads: int = 1, data_dir: str | None = None) -> None:
     cmd = command_for_seed(WARMUP_SEED)
     solver.solve(cmd)
     warm.solve(cmd, guess=network_plan(cmd))
+    if _W["duals"] is not None:
+        _network_solve(cmd, network_plan(cmd))
+
+
+def _network_solve(cmd, guess):
+    """The ``network`` setup's solve: with the multiplier network's multipliers when there is one."""
+    if _W["duals"] is None:
+        return _W["solver_warm"].solve(cmd, guess=guess)
+    from .sampling import as_array
+
+    return _W["solver_dual"].solve(cmd, guess=guess, lam_g0=_W["duals"].predict(as_array(cmd)))
 
 
 def network_plan(cmd):
@@ -128,7 +149,9 @@ def _one(args) -> dict:
     t0 = time.perf_counter()
     if setup == "heuristic":
         plan = solver.solve(cmd)
-    elif setup in ("network", "tracking"):
+    elif setup == "network":
+        plan = _network_solve(cmd, network_plan(cmd))
+    elif setup in ("network_primal", "tracking"):
         guess = network_plan(cmd)
         plan = _W["solver_warm"].solve(cmd, guess=guess, reference=guess if setup == "tracking" else None)
     elif setup == "direct":
@@ -155,7 +178,8 @@ def _one(args) -> dict:
         res, _ = rollout(model, traj, cmd)
         jump_ok, reason = res.success, "; ".join(res.reasons)
     return {"seed": seed, "seconds": seconds, "cpu_seconds": cpu_seconds, "opt_success": ok, "jump_success": jump_ok, "status": status,
-            "iterations": iters, "reason": reason, "compiled": bool(solver.compiled and _W["solver_warm"].compiled)}
+            "iterations": iters, "reason": reason, "compiled": bool(solver.compiled and _W["solver_warm"].compiled),
+            "duals": setup == "network" and _W["duals"] is not None}
 
 
 def time_direct(net_path: str, repeats: int = 2000, seed: int = 123) -> dict:
@@ -187,7 +211,7 @@ def _all(args) -> list[dict]:
 
 
 def run_setups(net_path: str, out_dir: str, setups, seeds: list[int], workers: int = 2, progress: bool = True,
-               data_dir: str | None = None):
+               data_dir: str | None = None, duals_path: str | None = None):
     """Run ``setups`` on ``seeds``, interleaved per command; one result file per setup and chunk."""
     from tqdm import tqdm
 
@@ -197,7 +221,7 @@ def run_setups(net_path: str, out_dir: str, setups, seeds: list[int], workers: i
         return
     bar = tqdm(total=sum(len(seeds[s:s + CHUNK]) for s in todo), desc="+".join(setups), unit="cmd",
                disable=not progress)
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init, initargs=(net_path, 1, data_dir)) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init, initargs=(net_path, 1, data_dir, duals_path)) as pool:
         for s in todo:
             chunk = seeds[s:s + CHUNK]
             rows: dict[str, list] = {st: [] for st in setups}
@@ -263,6 +287,7 @@ def summarize(out_dir: str, seeds: list[int], setups=SETUPS, direct_timing: dict
                         "median_iterations": float(np.median([r["iterations"] for r in rows])),
                         "n_commands": len(rows), "n_obstacle_commands": int(obstacle.sum()),
                         "compiled_nlp_functions": all(r.get("compiled", False) for r in rows),
+                        "predicted_multipliers": all(r.get("duals", False) for r in rows),
                         "jump_success_rate_all_commands": float(jump.mean()), **by_kind, "cpu_model": cpu})
     base = next((r for r in results if r["setup"] == LABELS["heuristic"]), None)
     for r in results:
@@ -308,12 +333,13 @@ def kind_table_md(results: list[dict]) -> str:
 
 
 def evaluate(net_path: str, out_dir: str, count: int = 500, first: int = 1_000_000, workers: int = 2,
-             setups=SETUPS, data_dir: str | None = None) -> list[dict]:
+             setups=SETUPS, data_dir: str | None = None, duals_path: str | None = None) -> list[dict]:
     os.makedirs(out_dir, exist_ok=True)
     seeds = list(range(first, first + count))
     if "nearest" in setups and not data_dir:
         raise ValueError("evaluate: setup 'nearest' needs data_dir (the dataset the network was trained on)")
-    run_setups(net_path, out_dir, setups, seeds, workers=workers, data_dir=data_dir if "nearest" in setups else None)
+    run_setups(net_path, out_dir, setups, seeds, workers=workers, data_dir=data_dir if "nearest" in setups else None,
+               duals_path=duals_path)
     timing = time_direct(net_path) if "direct" in setups else None
     results = summarize(out_dir, seeds, setups, timing)
     with open(os.path.join(out_dir, "results.json"), "w") as f:
