@@ -66,13 +66,16 @@ def physics_in_env(env, steps: int, repeats: int) -> list[float]:
     rates = []
     sim.physics_step = timed_step
     try:
-        for _ in range(repeats):
-            count[0] = 0
-            for _ in range(steps):
-                env.step(actions)
-            _sync(env.device)
-            seconds = sum(a.elapsed_time(b) / 1e3 if cuda else b - a for a, b in marks)
-            rates.append(n_launch * env.num_envs / seconds)
+        # A captured step replays its physics inside its own graph(s), out of reach of the events:
+        # the rollout goes on uncaptured while it is timed (the physics graph is the same).
+        with env.stepping_uncaptured():
+            for _ in range(repeats):
+                count[0] = 0
+                for _ in range(steps):
+                    env.step(actions)
+                _sync(env.device)
+                seconds = sum(a.elapsed_time(b) / 1e3 if cuda else b - a for a, b in marks)
+                rates.append(n_launch * env.num_envs / seconds)
     finally:
         if shadowed is None:
             del sim.physics_step  # back to the class's method
@@ -120,9 +123,10 @@ def env_steps(env, steps: int, repeats: int) -> list[float]:
 
 def step_graph_ms(env, steps: int, repeats: int) -> list[float] | None:
     """Milliseconds per env step of the captured torch graphs alone (physics launches left out):
-    what the step costs beyond its physics. None when the step is not captured (CPU, or off)."""
+    what the step costs beyond its physics. None when the step is not captured in "split" mode
+    (CPU, capture off, or one graph that holds the physics too)."""
     graph = env._step_graph
-    if graph is None:
+    if graph is None or graph.mode != "split":
         return None
     pre, actuator, post = graph.graphs
     times = []
@@ -196,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
         "env_physics_steps_per_s": implied,
         "overhead_ratio": implied / raw,
         "step_captured": env._step_graph is not None,
+        "capture_mode": env._step_graph.mode if env._step_graph is not None else None,
         "physics_ms_per_env_step": 1e3 * env.num_envs * env.decimation / raw,
         "env_ms_per_env_step": 1e3 * env.num_envs / env_rate,
         "torch_graphs_ms_per_env_step": statistics.median(graph_ms) if graph_ms else None,
@@ -209,7 +214,8 @@ def main(argv: list[str] | None = None) -> int:
     }
     out = Path(str(bench_keys["out"]))
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"bench_{cfg.task}_{env.num_envs}_{dev.type}" + ("" if env.cfg.capture_step else "_eager")
+    stem = (f"bench_{cfg.task}_{env.num_envs}_{dev.type}" + ("" if env.cfg.capture_step else "_eager")
+            + ("_split" if env.cfg.capture_step and env.cfg.capture_mode == "split" else ""))
     (out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
     table = "\n".join(f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
                       for k, v in result.items() if k not in ("repeats", "versions"))

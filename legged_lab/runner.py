@@ -71,6 +71,10 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
     apply_overrides(cfg, [(k, v) for k, v in overrides if k != "task"], ALIASES)
     if cfg.env.num_envs < 1:
         raise ConfigError(f"env.num_envs: expected a positive integer, got {cfg.env.num_envs}")
+    if cfg.env.capture_mode not in ("whole", "split"):
+        raise ConfigError(f"env.capture_mode: expected 'whole' or 'split', got {cfg.env.capture_mode!r}")
+    if cfg.env.actuator.type not in ("ideal_pd", "dc_motor"):
+        raise ConfigError(f"env.actuator.type: expected 'ideal_pd' or 'dc_motor', got {cfg.env.actuator.type!r}")
     if cfg.policy not in ("checkpoint", "zero", "random"):
         raise ConfigError(f"policy: expected checkpoint, zero or random, got {cfg.policy!r}")
     if cfg.resume and not Path(cfg.resume).is_file():

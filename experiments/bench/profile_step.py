@@ -56,6 +56,7 @@ def main(task: str, num_envs: int, out: str, overrides: list[str]) -> dict:
     top = sorted(kernels, key=lambda e: -e.self_device_time_total)[:40]
     result = {
         "task": task, "num_envs": num_envs, "captured": env._step_graph is not None,
+        "capture_mode": env._step_graph.mode if env._step_graph is not None else None,
         "gpu": torch.cuda.get_device_name(env.device) if cuda else "",
         "gpu_ms_per_step_by_group": dict(groups),
         "gpu_ms_per_step_total": sum(groups.values()),
@@ -64,7 +65,7 @@ def main(task: str, num_envs: int, out: str, overrides: list[str]) -> dict:
         "host_ms_per_step": sum(e.self_cpu_time_total for e in prof.key_averages()) / STEPS / 1e3,
         "command": "python3 experiments/bench/profile_step.py " + " ".join(sys.argv[1:]),
     }
-    if cuda and env._step_graph is not None:
+    if cuda and env._step_graph is not None and env._step_graph.mode == "split":
         # each captured torch graph alone (no physics between), to tell which part of the step costs
         result["torch_graph_parts"] = {}
         for part, graph in zip(("pre", "actuator_substep", "post"), env._step_graph.graphs):
@@ -83,7 +84,10 @@ def main(task: str, num_envs: int, out: str, overrides: list[str]) -> dict:
                                 for e in sorted(part_kernels, key=lambda e: -e.self_device_time_total)[:30]]}
     with open(out, "w") as f:
         json.dump(result, f, indent=2)
-    print(json.dumps({k: result[k] for k in ("captured", "gpu_ms_per_step_by_group", "gpu_ms_per_step_total")}))
+    print(json.dumps({k: result[k] for k in ("captured", "capture_mode", "gpu_ms_per_step_by_group",
+                                             "gpu_ms_per_step_total")}))
+    for k in result["top_kernels"][:8]:
+        print(f"  {k['ms_per_step']:.3f} ms/step in {k['calls_per_step']:.0f} calls: {k['name'][:90]}")
     for part, info in result.get("torch_graph_parts", {}).items():
         print(f"{part}: {info['gpu_ms_per_replay']:.3f} ms per replay in {info['kernels_per_replay']:.0f} kernels")
     return result

@@ -110,8 +110,13 @@ class EnvCfg:
     """Replay the physics step as a captured Warp graph (CUDA and CPU)."""
     capture_step: bool = False
     """On CUDA, also capture the rest of the step (actions, actuator law, terms, masked resets) as
-    CUDA graphs around the physics graph, after a few eager steps. Needs ``capture_graph``.
-    Opt-in until its CUDA test passes on a GPU (experiments/bench/README.md says why)."""
+    CUDA graphs, after a few eager steps. Needs ``capture_graph``. Opt-in until its CUDA test
+    passes on a GPU (experiments/bench/README.md says why)."""
+    capture_mode: str = "whole"
+    """How ``capture_step`` records the step: "whole" (one CUDA graph: the torch work and MuJoCo
+    Warp's physics, its solver loop a conditional node, one launch per step; falls back to "split"
+    if the capture fails) or "split" (three torch graphs replayed around Warp's physics graph,
+    ``2 + 2 * decimation`` launches per step)."""
     compile_step: bool = False
     """On CUDA, fuse the step's pure-torch parts (actuator law, terms) with ``torch.compile``
     (Inductor + Triton), compiled during the first eager steps, before capture. Opt-in, as above."""

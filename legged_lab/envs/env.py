@@ -8,6 +8,7 @@ value back to the host.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 
@@ -77,29 +78,71 @@ def _compiled_or_eager(fn):
 
 
 class _StepGraph:
-    """The env step as CUDA graphs: ``pre``, ``decimation`` x (``actuator``, physics), ``post``.
+    """The env step as CUDA graphs, in one of two layouts (``EnvCfg.capture_mode``):
 
-    With ``record=False`` (CPU, where torch cannot be captured) the three parts are kept as the
-    functions themselves, so that the replayed step's control flow runs and is tested without a GPU.
+    - "whole": one graph holds the step: the torch work and MuJoCo Warp's kernels, its solver loop
+      a conditional node. torch begins the capture and registers it with Warp as external, so Warp
+      builds its conditional nodes into torch's graph; one launch per step.
+    - "split": ``pre``, ``decimation`` x (``actuator``, Warp's physics graph), ``post``; three torch
+      graphs replayed around the physics graph, ``2 + 2 * decimation`` launches per step.
+
+    With ``record=False`` (CPU, where torch cannot be captured) the parts are kept as the functions
+    themselves, so that the replayed step's control flow runs and is tested without a GPU.
     """
 
-    def __init__(self, env: LeggedEnv, record: bool = True):
-        self.env = env
-        parts = (env._pre_physics, env._actuator_substep, env._post_physics)
+    def __init__(self, env: LeggedEnv, record: bool = True, mode: str = "whole"):
+        self.env, self.mode = env, mode
+        self._warp_capture = None
         if not record:
+            parts = (env._step_body,) if mode == "whole" else (env._pre_physics, env._actuator_substep, env._post_physics)
             self.graphs = [_Replayable(fn) for fn in parts]
             return
         stream = torch.cuda.current_stream(env.device)  # Warp's stream (see Simulation)
         pool = torch.cuda.graph_pool_handle()
+        if mode == "whole":
+            try:
+                self.graphs = [self._capture_whole(stream, pool)]
+                return
+            except Exception as e:  # noqa: BLE001 (a driver or library that cannot nest the captures)
+                log.warning("capturing the whole step as one CUDA graph failed (%s: %s); capturing it split around "
+                            "the physics graph", type(e).__name__, e)
+                torch.cuda.synchronize(env.device)
+                self.mode = "split"
+                pool = torch.cuda.graph_pool_handle()
         self.graphs = []
-        for fn in parts:
+        for fn in (env._pre_physics, env._actuator_substep, env._post_physics):
             graph = torch.cuda.CUDAGraph()
             # Warp launches inside (the masked reset_data, set_const) join the capture on this stream.
             with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
                 fn()
             self.graphs.append(graph)
 
+    def _capture_whole(self, stream, pool) -> torch.cuda.CUDAGraph:
+        env, sim = self.env, self.env.sim
+        graph = torch.cuda.CUDAGraph()
+        device_index = env.device.index or 0
+        # Warp pauses and resumes the capture around each conditional node. CUDA keeps the capture's
+        # id across that, which is what torch's allocator uses to send the graph's tensors to its
+        # pool; routing this thread's allocations to the pool as well keeps that true if it did not.
+        route = getattr(torch._C, "_cuda_beginAllocateCurrentThreadToPool", None)
+        with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
+            if route is not None:
+                route(device_index, pool)
+            wp.capture_begin(stream=sim.wp_stream, external=True, force_module_load=False)
+            try:
+                with sim.stepping_kernels():
+                    env._step_body()
+            finally:
+                # Holds the Warp resources the capture allocated (solver scratch, module references).
+                self._warp_capture = wp.capture_end(stream=sim.wp_stream)
+                if route is not None:
+                    torch._C._cuda_endAllocateToPool(device_index, pool)
+        return graph
+
     def replay(self) -> None:
+        if self.mode == "whole":
+            self.graphs[0].replay()
+            return
         pre, actuator, post = self.graphs
         pre.replay()
         for _ in range(self.env.decimation):
@@ -149,6 +192,8 @@ class LeggedEnv:
         self.joint_pos_limits = as_t(np.stack([lo, hi], axis=-1))
         self.action_scale = cfg.actions.scale if cfg.actions.scale is not None else robot.action_scale
 
+        if cfg.capture_mode not in ("whole", "split"):
+            raise ValueError(f"env.capture_mode: expected 'whole' or 'split', got {cfg.capture_mode!r}")
         act = cfg.actuator
         if act.type not in ("ideal_pd", "dc_motor"):
             raise ValueError(f"env.actuator.type: expected 'ideal_pd' or 'dc_motor', got {act.type!r}")
@@ -233,6 +278,7 @@ class LeggedEnv:
         self._log_keys = list(self._logs())
         self._log_buf = torch.zeros(len(self._log_keys), device=dev)
         self._step_graph = None
+        self._hold_graph = False
         self._graph_attrs: dict[str, torch.Tensor] = {}
         self._eager_steps = 0
         self._capture_wanted = cfg.capture_graph and cfg.capture_step and self.device.type == "cuda"
@@ -266,7 +312,7 @@ class LeggedEnv:
             self._actions_in.copy_(actions)
             if self._step_graph is None and self._capture_wanted and self._eager_steps == _CAPTURE_AFTER_STEPS:
                 self._step_graph = self._capture_step()
-            if self._step_graph is not None:
+            if self._step_graph is not None and not self._hold_graph:
                 self._step_graph.replay()
             else:
                 self._step_body()
@@ -348,17 +394,11 @@ class LeggedEnv:
 
     # --- CUDA graph capture of the step ------------------------------------------------------------
     def _capture_step(self):
-        """Record the step as CUDA graphs around the physics graph; None (eager) if that fails.
-
-        MuJoCo Warp's solver loop is a conditional graph node, which a torch capture cannot
-        contain (Warp pauses and resumes the capture around it). So the torch work is captured in
-        three graphs (before the loop, one actuator substep, after the loop) that are replayed in
-        order with the Warp physics graph between them, all on one stream: one step costs
-        ``2 + 2 * decimation`` graph launches and no host work that grows with the terms.
-        """
+        """Record the step as CUDA graphs (``_StepGraph``, in ``cfg.capture_mode``); None (eager)
+        if that fails. Either way a step costs no host work that grows with the terms."""
         before = _tensor_attributes(self)
         try:
-            step = _StepGraph(self, record=self._capture_record)
+            step = _StepGraph(self, record=self._capture_record, mode=self.cfg.capture_mode)
         except Exception as e:  # keep training (slower) rather than die on a driver/runtime quirk
             log.warning("CUDA graph capture of the env step failed (%s: %s); stepping eagerly", type(e).__name__, e)
             if self.device.type == "cuda":
@@ -373,6 +413,19 @@ class LeggedEnv:
             return None
         self._graph_attrs = {k: getattr(self, k) for k in _DERIVED_STATE}
         return step
+
+    @contextlib.contextmanager
+    def stepping_uncaptured(self):
+        """Step with the torch work issued op by op and each physics step launched on its own, even
+        once the step is captured (the bench times the physics launches inside the env's rollout
+        this way); the captured step resumes afterwards from the state reached."""
+        self._hold_graph = True
+        try:
+            yield
+        finally:
+            self._hold_graph = False
+            with torch.inference_mode():
+                self._restore_graph_attrs()
 
     def _derived_names(self) -> set[str]:
         return set(_DERIVED_STATE) | set(getattr(self.command, "derived_attributes", ()))

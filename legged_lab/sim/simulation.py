@@ -61,6 +61,7 @@ class Simulation:
             self.wp_stream = wp.get_stream(self.wp_device)
             torch.cuda.set_stream(wp.stream_to_torch(self.wp_stream))
         self._step_graph = None
+        self._launch_graph = True
 
         t = wp.to_torch
         d = self.data
@@ -94,11 +95,21 @@ class Simulation:
 
     def physics_step(self) -> None:
         """One physics step of every world (a Warp graph launch once ``capture_physics`` ran)."""
-        if self._step_graph is not None:
+        if self._step_graph is not None and self._launch_graph:
             wp.capture_launch(self._step_graph)
         else:
             with self._scope():
                 mjw.step(self.model, self.data)
+
+    @contextlib.contextmanager
+    def stepping_kernels(self):
+        """``physics_step`` issues ``mjw.step``'s kernels instead of launching its graph: inside a
+        capture of a larger graph, where a graph launch cannot be recorded."""
+        self._launch_graph = False
+        try:
+            yield
+        finally:
+            self._launch_graph = True
 
     def capture_physics(self) -> None:
         """Record ``mjw.step`` as a Warp graph (CUDA or CPU), so each step is one launch."""

@@ -75,10 +75,12 @@ def test_feet_timers_accumulate_across_steps():
     assert torch.all(env.feet_air_time >= first) and torch.all(env.feet_air_time[first > 0] > first[first > 0])
 
 
-def test_replayed_step_is_the_eager_step_on_cpu():
+@pytest.mark.parametrize("mode", ["whole", "split"])
+def test_replayed_step_is_the_eager_step_on_cpu(mode):
     """The captured step's control flow (when capture happens, one step per call, the parts in
     order, derived state pointed back after an eager reset), with the parts replayed as functions."""
     replayed, eager = _env("velocity-go1", 6, "cpu"), _env("velocity-go1", 6, "cpu")
+    replayed.cfg.capture_mode = mode
     replayed._capture_wanted, replayed._capture_record = True, False
     torch.manual_seed(0)
     actions = [0.3 * torch.randn(6, replayed.num_actions) for _ in range(12)]
@@ -96,7 +98,8 @@ def test_replayed_step_is_the_eager_step_on_cpu():
         out_e = eager.step(a)
         assert torch.equal(out_r[0]["policy"], out_e[0]["policy"]), f"step {i}"
         assert torch.equal(out_r[1], out_e[1]) and torch.equal(out_r[2], out_e[2])
-    assert replayed._step_graph is not None
+    assert replayed._step_graph is not None and replayed._step_graph.mode == mode
+    assert len(replayed._step_graph.graphs) == (1 if mode == "whole" else 3)
     assert torch.equal(replayed.episode_length_buf, eager.episode_length_buf)
     assert torch.equal(replayed.sim.qpos, eager.sim.qpos)
     assert torch.equal(replayed.base_lin_vel_b, eager.base_lin_vel_b)
@@ -182,9 +185,28 @@ def test_compiled_step_matches_eager_step_on_cpu():
     assert [p for p in parts if not getattr(getattr(compiled, p), "ok", False)] == []
 
 
+def test_uncaptured_stepping_pauses_the_graph_and_resumes_it():
+    env = _env("velocity-go1", 2, "cpu")
+    env._capture_wanted, env._capture_record = True, False
+    actions = torch.zeros(2, env.num_actions)
+    for _ in range(5):
+        env.step(actions)
+    replays = []
+    graph = env._step_graph
+    graph.replay = lambda: (replays.append(1), type(graph).replay(graph))[1]
+    with env.stepping_uncaptured():
+        env.step(actions)
+    assert replays == [] and not env._hold_graph
+    # readers see the graph's tensors again (a replay writes those), holding the uncaptured step's values
+    assert all(getattr(env, name) is tensor for name, tensor in env._graph_attrs.items())
+    env.step(actions)
+    assert replays == [1]
+
+
 @pytest.mark.cuda
-@pytest.mark.parametrize("compile_step", [False, True], ids=["captured", "captured+compiled"])
-def test_captured_step_matches_eager_step(compile_step):
+@pytest.mark.parametrize("mode,compile_step", [("split", True), ("whole", False), ("whole", True)],
+                         ids=["split+compiled", "whole", "whole+compiled"])
+def test_captured_step_matches_eager_step(mode, compile_step):
     """Each step of the captured env, started from the eager env's exact state, gives the eager
     step's result: before the capture (steps 0-2), at it (3) and replayed (4-), with resets in
     some worlds on one step. Reset worlds draw new random start states (the graph's random stream
@@ -195,6 +217,7 @@ def test_captured_step_matches_eager_step(compile_step):
         cfg = registry.get("velocity-go1").env_cfg()
         cfg.num_envs = n
         cfg.capture_step, cfg.compile_step = capture, capture and compile_step
+        cfg.capture_mode = mode
         for group in cfg.observations.values():
             group.noise = False
         envs.append(LeggedEnv(cfg, device="cuda", seed=3))
@@ -223,6 +246,7 @@ def test_captured_step_matches_eager_step(compile_step):
         assert (captured._step_graph is not None) == (i >= 3), f"step {i}: capture should happen on the 4th step"
         assert all(torch.isfinite(v).all() for v in obs_c.values())
     assert eager._step_graph is None
+    assert captured._step_graph.mode == mode, "the capture fell back to another layout"
     # Outputs are copies: the next step does not change what was handed out.
     kept = obs_c["policy"].clone()
     captured.step(actions)

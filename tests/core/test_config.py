@@ -31,6 +31,8 @@ def test_good_overrides_reach_nested_fields():
     ("env.scene=1", "is a group of settings"),
     ("env.rewards.track_lin_vel_xy.func=x", "a function cannot be set"),
     ("seed", "expected key=value"),
+    ("env.capture_mode=one", "env.capture_mode: expected 'whole' or 'split', got 'one'"),
+    ("env.actuator.type=servo", "env.actuator.type: expected 'ideal_pd' or 'dc_motor', got 'servo'"),
 ])
 def test_bad_overrides_name_key_and_choices(arg, message):
     with pytest.raises(ConfigError, match=None) as info:
