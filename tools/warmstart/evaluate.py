@@ -241,7 +241,8 @@ def summarize(out_dir: str, seeds: list[int], setups=SETUPS, direct_timing: dict
     rows_by = {}
     for setup in setups:
         rows = []
-        for f in sorted(glob.glob(os.path.join(out_dir, f"{setup}_*.json"))):
+        # digits after the name: "network_*" would also match the network_primal files
+        for f in sorted(glob.glob(os.path.join(out_dir, f"{setup}_[0-9]*.json"))):
             with open(f) as fh:
                 rows += json.load(fh)
         wanted = set(seeds)
