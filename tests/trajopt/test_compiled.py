@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from tools.trajopt import compiled
-from tools.trajopt.solve import IPOPT_OPTIONS, VARIABLES, JumpSolver
-
 from tools.trajopt.command import JumpCommand
+from tools.trajopt.solve import IPOPT_OPTIONS, VARIABLES, JumpSolver
 
 EASY = JumpCommand(distance=0.35, yaw=0.0, height=0.0, jump=0.5, final_yaw=0.0)  # as in conftest
 
