@@ -19,7 +19,7 @@ from rsl_rl.runners import OnPolicyRunner
 from legged_lab import registry
 from legged_lab.agent import AgentCfg
 from legged_lab.config import ConfigError, apply_overrides, parse_overrides, to_dict
-from legged_lab.envs.cfg import EnvCfg
+from legged_lab.envs.cfg import EnvCfg, choice_error
 from legged_lab.envs.env import LeggedEnv
 from legged_lab.envs.vecenv import RslRlVecEnv
 
@@ -71,10 +71,8 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
     apply_overrides(cfg, [(k, v) for k, v in overrides if k != "task"], ALIASES)
     if cfg.env.num_envs < 1:
         raise ConfigError(f"env.num_envs: expected a positive integer, got {cfg.env.num_envs}")
-    if cfg.env.capture_mode not in ("whole", "split"):
-        raise ConfigError(f"env.capture_mode: expected 'whole' or 'split', got {cfg.env.capture_mode!r}")
-    if cfg.env.actuator.type not in ("ideal_pd", "dc_motor"):
-        raise ConfigError(f"env.actuator.type: expected 'ideal_pd' or 'dc_motor', got {cfg.env.actuator.type!r}")
+    if (error := choice_error(cfg.env)) is not None:
+        raise ConfigError(error)
     if cfg.policy not in ("checkpoint", "zero", "random"):
         raise ConfigError(f"policy: expected checkpoint, zero or random, got {cfg.policy!r}")
     if cfg.resume and not Path(cfg.resume).is_file():

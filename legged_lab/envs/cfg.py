@@ -120,3 +120,17 @@ class EnvCfg:
     compile_step: bool = False
     """On CUDA, fuse the step's pure-torch parts (actuator law, terms) with ``torch.compile``
     (Inductor + Triton), compiled during the first eager steps, before capture. Opt-in, as above."""
+
+
+_CHOICES = {"capture_mode": ("whole", "split"), "actuator.type": ("ideal_pd", "dc_motor")}
+
+
+def choice_error(cfg: EnvCfg) -> str | None:
+    """The first setting of ``cfg`` outside its allowed values, as a message naming the field and
+    what was expected; None when all are valid. Both the env and the CLI's config check call it."""
+    values = {"capture_mode": cfg.capture_mode, "actuator.type": cfg.actuator.type}
+    for name, allowed in _CHOICES.items():
+        if values[name] not in allowed:
+            expected = " or ".join(repr(a) for a in allowed)
+            return f"env.{name}: expected {expected}, got {values[name]!r}"
+    return None

@@ -19,7 +19,7 @@ import torch
 import warp as wp
 
 from legged_lab.actuators import JointActuator
-from legged_lab.envs.cfg import EnvCfg
+from legged_lab.envs.cfg import EnvCfg, choice_error
 from legged_lab.envs.managers import EventManager, ObservationManager, RewardManager, TerminationManager
 from legged_lab.mdp.commands import VelocityCommand
 from legged_lab.sim.scene import build_model, default_qpos, joint_indices
@@ -93,9 +93,9 @@ class _StepGraph:
     def __init__(self, env: LeggedEnv, record: bool = True, mode: str = "whole"):
         self.env, self.mode = env, mode
         self._warp_capture = None
+        split_parts = (env._pre_physics, env._actuator_substep, env._post_physics)
         if not record:
-            parts = (env._step_body,) if mode == "whole" else (env._pre_physics, env._actuator_substep, env._post_physics)
-            self.graphs = [_Replayable(fn) for fn in parts]
+            self.graphs = [_Replayable(fn) for fn in ((env._step_body,) if mode == "whole" else split_parts)]
             return
         stream = torch.cuda.current_stream(env.device)  # Warp's stream (see Simulation)
         pool = torch.cuda.graph_pool_handle()
@@ -110,7 +110,7 @@ class _StepGraph:
                 self.mode = "split"
                 pool = torch.cuda.graph_pool_handle()
         self.graphs = []
-        for fn in (env._pre_physics, env._actuator_substep, env._post_physics):
+        for fn in split_parts:
             graph = torch.cuda.CUDAGraph()
             # Warp launches inside (the masked reset_data, set_const) join the capture on this stream.
             with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
@@ -192,11 +192,9 @@ class LeggedEnv:
         self.joint_pos_limits = as_t(np.stack([lo, hi], axis=-1))
         self.action_scale = cfg.actions.scale if cfg.actions.scale is not None else robot.action_scale
 
-        if cfg.capture_mode not in ("whole", "split"):
-            raise ValueError(f"env.capture_mode: expected 'whole' or 'split', got {cfg.capture_mode!r}")
+        if (error := choice_error(cfg)) is not None:
+            raise ValueError(error)
         act = cfg.actuator
-        if act.type not in ("ideal_pd", "dc_motor"):
-            raise ValueError(f"env.actuator.type: expected 'ideal_pd' or 'dc_motor', got {act.type!r}")
         no_load = self.velocity_limit * act.no_load_speed_scale if act.type == "dc_motor" else math.inf
         calibrated_delay = [0]
         if robot.calibration:
