@@ -118,10 +118,10 @@ def test_jump_solver_without_a_compiler_falls_back(cheetah, easy_plan, tmp_path,
 
 
 def test_compiled_jump_solver_same_plans(cheetah, solver, easy_plan, obstacle_plan):
-    """The compiled jump NLP (when its library is already cached: compiling it takes about a minute,
-    too long for the test suite) returns the interpreted solver's plans."""
-    if compiled.compiler() is None or compiled.cached_library(solver.nlp, "jump") is None:
-        pytest.skip("compiled jump NLP not in the cache (python -m tools.trajopt.compiled builds it)")
+    """The compiled jump NLP returns the interpreted solver's plans. Without a cached library this
+    builds it (about a minute on two cores, once per checkout), the benchmark's own setup."""
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler here")
     fast = JumpSolver(cheetah, compiled=True)
     assert fast.compiled
     for plan in (easy_plan, obstacle_plan):

@@ -23,8 +23,7 @@ def test_multipliers_restart_their_solutions(tmp_path):
     out = tmp_path / "data"
     dataset.generate(str(out), range(0, 4), workers=1, chunk=2, progress=False)
     kept = dataset.load(str(out))
-    if not len(kept["seed"]):
-        pytest.skip("no kept jump among the first seeds")
+    assert len(kept["seed"]), "none of the first four seeds gave a kept jump"
     bank = duals.multipliers(str(out))
     assert len(bank["seed"]) == len(kept["seed"]) and np.all(np.isfinite(bank["lam_g"]))
     model = load("mini_cheetah")
