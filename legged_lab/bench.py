@@ -144,18 +144,45 @@ def step_graph_ms(env, steps: int, repeats: int) -> list[float] | None:
 
 
 def ppo_iterations(env, cfg, repeats: int) -> list[dict]:
+    """Full PPO iterations, each split into collection and update, and the collection further into
+    the env's own steps (timed on the device with events, so no sync is added inside the rollout)
+    and the rest (policy inference, rollout storage, rsl-rl's bookkeeping)."""
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
     times = []
     log = runner.logger.log
+    cuda = env.device.type == "cuda"
+    spans: list = []  # this iteration's env steps: (start, end) events on CUDA, seconds on CPU
+    env_step = env.step
+
+    def timed_step(actions):
+        if not cuda:
+            t0 = time.perf_counter()
+            out = env_step(actions)
+            spans.append(time.perf_counter() - t0)
+            return out
+        start, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+        start.record()
+        out = env_step(actions)
+        end.record()
+        spans.append((start, end))
+        return out
 
     def record(*args, **kwargs):
-        times.append((kwargs["collect_time"], kwargs["learn_time"]))
+        _sync(env.device)
+        env_s = sum(s.elapsed_time(e) / 1e3 for s, e in spans) if cuda else sum(spans)
+        spans.clear()
+        times.append((kwargs["collect_time"], kwargs["learn_time"], env_s))
         log(*args, **kwargs)
 
     runner.logger.log = record
-    runner.learn(repeats + 1)
+    env.step = timed_step
+    try:
+        runner.learn(repeats + 1)
+    finally:
+        del env.step  # back to the class's step
     collected = cfg.agent.num_steps_per_env * env.num_envs
-    return [{"collect_s": c, "learn_s": u, "env_steps_per_s": collected / (c + u)} for c, u in times[1:]]
+    return [{"collect_s": c, "learn_s": u, "collect_env_step_s": s, "env_steps_per_s": collected / (c + u)}
+            for c, u, s in times[1:]]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -207,6 +234,10 @@ def main(argv: list[str] | None = None) -> int:
         "ppo_env_steps_per_s": statistics.median(p["env_steps_per_s"] for p in ppo),
         "ppo_collect_s": statistics.median(p["collect_s"] for p in ppo),
         "ppo_learn_s": statistics.median(p["learn_s"] for p in ppo),
+        # the env's steps inside the collection, under the policy's actions (not the zero policy's)
+        "ppo_collect_env_step_s": statistics.median(p["collect_env_step_s"] for p in ppo),
+        "ppo_env_ms_per_env_step": 1e3 * statistics.median(p["collect_env_step_s"] for p in ppo)
+        / cfg.agent.num_steps_per_env,
         "repeats": {"raw_physics_steps_per_s": raw_rates, "raw_physics_standalone_steps_per_s": standalone_rates,
                     "env_steps_per_s": env_rates, "ppo": ppo, "torch_graphs_ms_per_env_step": graph_ms},
         "versions": {p: version(p) for p in ("torch", "mujoco", "mujoco-warp", "warp-lang", "rsl-rl-lib")},
@@ -223,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
                                     f"{table}\n")
     print(f"raw physics {raw:.3g} steps/s | env {env_rate:.3g} env-steps/s = {implied:.3g} physics steps/s "
           f"({implied / raw:.2f} of raw) | PPO {result['ppo_env_steps_per_s']:.3g} env-steps/s "
-          f"(collect {result['ppo_collect_s']:.2f} s, learn {result['ppo_learn_s']:.2f} s) -> {out / stem}.json")
+          f"(collect {result['ppo_collect_s']:.2f} s, of it env steps {result['ppo_collect_env_step_s']:.2f} s; learn {result['ppo_learn_s']:.2f} s) -> {out / stem}.json")
     return 0
 
 

@@ -35,10 +35,11 @@ def main(dirs: list[Path]) -> dict:
     rows = []
     for r in runs:
         rows.append({k: r.get(k) for k in (
-            "task", "num_envs", "step_captured", "decimation", "raw_physics_steps_per_s", "raw_physics_method",
+            "task", "num_envs", "step_captured", "capture_mode", "decimation", "raw_physics_steps_per_s", "raw_physics_method",
             "raw_physics_standalone_steps_per_s", "env_steps_per_s",
             "env_physics_steps_per_s", "overhead_ratio", "physics_ms_per_env_step", "env_ms_per_env_step",
-            "torch_graphs_ms_per_env_step", "ppo_env_steps_per_s", "ppo_collect_s", "ppo_learn_s", "gpu", "command")})
+            "torch_graphs_ms_per_env_step", "ppo_env_steps_per_s", "ppo_collect_s", "ppo_learn_s", "ppo_collect_env_step_s",
+            "ppo_env_ms_per_env_step", "gpu", "command")})
     mjlab = _load(dirs, "mjlab_*_cuda.json")
     # ours from the run right after mjlab's, on the same machine (gpu_bench.sh mjlab writes both in one folder)
     mjlab_dirs = [d for d in dirs if list(d.glob("mjlab_*_cuda.json"))]
@@ -54,7 +55,9 @@ def main(dirs: list[Path]) -> dict:
     train = json.loads((HERE.parent / "velocity" / "results.json").read_text())
     result["time_to_train_s"] = train.get("time_to_train_error_below_0.2_s")
     result["time_to_train_source"] = "experiments/velocity/results.json: wall time until the training-batch lin-vel error first fell below 0.2 m/s; its eval error at the end of the run was " + str(train.get("lin_vel_error_mps")) + " m/s, on " + str(train.get("gpu"))
-    result["overhead_ratio_min"] = min(r["overhead_ratio"] for r in rows if r["step_captured"])
+    # the verdict reads the default layout; a split-layout row is the A/B beside it
+    default = [r for r in rows if r["step_captured"] and r.get("capture_mode") != "split"]
+    result["overhead_ratio_min"] = min(r["overhead_ratio"] for r in default or [r for r in rows if r["step_captured"]])
     (HERE / "results.json").write_text(json.dumps(result, indent=2) + "\n")
 
     lines = [f"# GPU speed ({gpu})", "",
@@ -63,7 +66,7 @@ def main(dirs: list[Path]) -> dict:
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         graphs = f"{r['torch_graphs_ms_per_env_step']:.2f}" if r["torch_graphs_ms_per_env_step"] else "-"
-        lines.append(f"| {r['task']} | {r['num_envs']} | {'captured' if r['step_captured'] else 'eager'} | "
+        lines.append(f"| {r['task']} | {r['num_envs']} | {(r.get('capture_mode') or 'captured') if r['step_captured'] else 'eager'} | "
                      f"{r['raw_physics_steps_per_s']:.3g} | {r['env_steps_per_s']:.3g} | "
                      f"{r['env_physics_steps_per_s']:.3g} | {r['overhead_ratio']:.2f} | "
                      f"{r['physics_ms_per_env_step']:.2f} | {r['env_ms_per_env_step']:.2f} | {graphs} | "
