@@ -6,6 +6,7 @@
     python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2] [duals=DUALS.pt]
            [setups=heuristic,network,tracking,direct[,nearest,network_primal]] [data=DIR (for nearest)]
     python -m tools.warmstart verify data=DIR [robot=mini_cheetah] [workers=2]
+    python -m tools.warmstart refine data=DIR net=NET.pt out=DIR2 [duals=DUALS.pt] [workers=2] [first=F count=C obstacle_fraction=S]
     python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200] [obstacle_share=S]
 
 ``generate`` appends shards to DIR and skips seeds already there (resumable). ``evaluate`` samples
@@ -14,7 +15,8 @@ setups and writes ``results.json`` and ``table.md`` to DIR (per-command rows in 
 ``duals`` re-solves the kept jumps from their solutions for their constraint multipliers and
 trains the multiplier network (the ``network`` setup starts from its multipliers when ``duals=`` is
 given). ``verify`` re-runs the simulated check on a dataset's converged plans (after a change of the
-tracking controller) and rewrites the verdicts. ``export`` writes the jump library of the RL task (``tasks/jumping``) from a dataset's kept jumps.
+tracking controller) and rewrites the verdicts. ``refine`` solves every command of DIR again from the
+network's start (and the new seeds F .. F + C - 1, when given) into DIR2 (``refine.py``). ``export`` writes the jump library of the RL task (``tasks/jumping``) from a dataset's kept jumps.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] not in ("generate", "train", "duals", "evaluate", "export", "verify"):
+    if not argv or argv[0] not in ("generate", "train", "duals", "evaluate", "export", "verify", "refine"):
         print(__doc__)
         return 2
     cmd, args = argv[0], _parse(argv[1:])
@@ -77,6 +79,15 @@ def main(argv: list[str] | None = None) -> int:
         from .dataset import reverify
 
         print(json.dumps(reverify(args["data"], robot=args.get("robot", "mini_cheetah"), workers=int(args.get("workers", 2)))))
+    elif cmd == "refine":
+        _check(args, {"data", "net", "out", "duals", "workers", "first", "count", "obstacle_fraction"},
+               {"data", "net", "out"}, cmd)
+        from .refine import refine
+
+        new = range(int(args["first"]), int(args["first"]) + int(args["count"])) if "count" in args else None
+        print(json.dumps(refine(args["data"], args["net"], args["out"], duals_path=args.get("duals"),
+                                workers=int(args.get("workers", 2)), new_seeds=new,
+                                obstacle_fraction=float(args.get("obstacle_fraction", 0.5)))))
     elif cmd == "export":
         _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share"}, {"data", "out"}, cmd)
         from .export import export
