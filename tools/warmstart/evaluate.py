@@ -57,15 +57,24 @@ CHUNK = 25
 # same iterations and plans to 1e-13, 20 validation commands, seeds 5,000,000+; obstacle network
 # starts unchanged, 30 commands). Not for the heuristic setup: from its far-off guess the unscaled
 # factorizations took twice as long (891 -> 1600 ms on 10 obstacle commands, same iterations).
+# Slacks of the inequality constraints start at least 1e-3 inside their bounds (IPOPT's default, which
+# the heuristic setup keeps, is 1e-2): a network guess over an obstacle violates some inequalities
+# (feet through the box by up to 0.15 m, on the worst validation guesses), and with their slacks
+# put 1e-6 (1e-9 with the multipliers) from the bound the first steps were cut to 1e-8 of the Newton
+# step by the fraction-to-the-boundary rule for up to 14 iterations, sometimes ending in restoration.
+# On 40 obstacle validation commands (seeds 5,000,000+, the round-2 networks) 18.1 -> 12.6 mean
+# iterations (median 14 -> 10) with the multipliers, 19.7 -> 15.9 with the primal guess only; flat
+# commands unchanged (2.1 -> 2.0 iterations, 40 commands). The variables keep the push of 1e-6.
 WARM_START_OPTIONS = {"ipopt.mu_init": 1e-6, "ipopt.mu_strategy": "monotone", "ipopt.bound_mult_init_method": "mu-based",
                       "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
-                      "ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6,
+                      "ipopt.slack_bound_push": 1e-3, "ipopt.slack_bound_frac": 1e-3,
                       "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
 # With the guess's own constraint multipliers too (``JumpSolver.solve(lam_g0=...)``): IPOPT starts
-# from the given primal-dual point and pushes it (almost) nowhere.
+# from the given primal-dual point and pushes the variables and multipliers (almost) nowhere, the
+# slacks 1e-3 into their bounds (see above).
 DUAL_WARM_START_OPTIONS = {**WARM_START_OPTIONS, "ipopt.warm_start_init_point": "yes",
-                           **{f"ipopt.warm_start_{k}": 1e-9 for k in ("bound_push", "mult_bound_push", "slack_bound_push",
-                                                                       "bound_frac", "slack_bound_frac")}}
+                           **{f"ipopt.warm_start_{k}": 1e-9 for k in ("bound_push", "mult_bound_push", "bound_frac")},
+                           **{f"ipopt.warm_start_{k}": 1e-3 for k in ("slack_bound_push", "slack_bound_frac")}}
 WARMUP_SEED = 999_999  # one untimed solve per worker and solver builds IPOPT's NLP before the timed ones
 
 _W: dict = {}
