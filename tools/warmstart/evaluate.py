@@ -62,8 +62,9 @@ CHUNK = 25
 # (feet through the box by up to 0.15 m, on the worst validation guesses), and with their slacks
 # put 1e-6 (1e-9 with the multipliers) from the bound the first steps were cut to 1e-8 of the Newton
 # step by the fraction-to-the-boundary rule for up to 14 iterations, sometimes ending in restoration.
-# On 40 obstacle validation commands (seeds 5,000,000+, the round-2 networks) 18.1 -> 12.6 mean
-# iterations (median 14 -> 10) with the multipliers, 19.7 -> 15.9 with the primal guess only; flat
+# On the 40 obstacle validation commands (seeds 5,000,000+, the round-2 networks) the value was
+# chosen on, 18.1 -> 12.6 mean iterations with the multipliers, 19.7 -> 15.9 with the primal guess
+# only; on two fresh sets of 40 (final networks) 14.6 -> 12.7 and 18.3 -> 19.1: a small gain. Flat
 # commands unchanged (2.1 -> 2.0 iterations, 40 commands). The variables keep the push of 1e-6.
 WARM_START_OPTIONS = {"ipopt.mu_init": 1e-6, "ipopt.mu_strategy": "monotone", "ipopt.bound_mult_init_method": "mu-based",
                       "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
