@@ -3,8 +3,14 @@
     nice -n 10 .venv/bin/python experiments/jump_warmstart/run_benchmark.py [--count 500] [--workers 2]
 
 1. dataset: ``python -m tools.warmstart generate`` over seeds 0..699 into ``data/``, then over
-   seeds 2000..2599 with obstacle commands only (where the data is thin; skipped when done); 2. network: ``train`` on the kept jumps -> ``net.pt`` (+ ``net.json``, the training curve);
-   the multiplier network: ``duals`` (the kept jumps' constraint multipliers) -> ``duals.pt`` (+ ``duals.json``);
+   seeds 2000..2599 with obstacle commands only (where the data is thin; skipped when done);
+2. round-0 networks: ``train`` on the kept jumps -> ``net_round0.pt`` (+ ``.json``, the training curve), the
+   multiplier network ``duals`` (the kept jumps' constraint multipliers) -> ``duals_round0.pt``;
+   refinement (``tools/warmstart/refine.py``, ``ROUNDS``): every command of ``data/`` solved again from the
+   round-0 networks' start -> ``data_refined1/`` -> round-1 networks; those commands and 1500 new
+   obstacle-only seeds (3000..4499) from the round-1 start -> ``data_refined2/`` -> round-2 networks; those
+   and 1500 more (4500..5999) from the round-2 start -> ``data_refined/``, on which the benchmark's
+   networks ``net.pt`` / ``duals.pt`` are trained (every stage is skipped when its output exists);
 3. the four setups on ``--count`` freshly sampled commands (seeds 1,000,000 + i, never the
    dataset) -> ``bench/`` (per-command rows), ``results.json`` and ``table.md`` here. The CPU model
    comes from /proc/cpuinfo; each worker is one process with one thread.
@@ -19,6 +25,15 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+# The refinement rounds (tools/warmstart/refine.py): output directory, new obstacle-only seeds (first,
+# count) and the IPOPT options that differ from today's DUAL_WARM_START_OPTIONS. Rounds 1 and 2 ran
+# before the slacks' warm-start push went from 1e-9 to 1e-3 (tools/warmstart/evaluate.py), with
+# these. In git: data_refined/ (the last round's dataset), net.pt / duals.pt (trained on it) and the
+# round-0 networks; the other rounds' datasets and networks are rebuilt from those when net.pt is missing.
+_SESSION5_PUSH = {"ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6,
+                  "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
+ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH), ("data_refined2", 3000, 1500, _SESSION5_PUSH),
+          ("data_refined", 4500, 1500, None))
 
 
 def main(argv=None) -> int:
@@ -28,6 +43,8 @@ def main(argv=None) -> int:
     ap.add_argument("--obstacle-seeds", type=int, default=600, help="extra obstacle-only commands, seeds 2000+")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--epochs", type=int, default=2000)
+    ap.add_argument("--redo", action="store_true",
+                    help="delete bench/'s per-command rows first, so that no row of an earlier run is reused")
     ap.add_argument("--setups", default="heuristic,network,tracking,direct,network_primal",
                     help="comma list; 'nearest' adds the nearest-dataset-solution baseline, 'network_primal' the "
                          "network start without the predicted multipliers")
@@ -42,14 +59,33 @@ def main(argv=None) -> int:
     if a.obstacle_seeds:
         print(json.dumps(generate(str(data), range(2000, 2000 + a.obstacle_seeds), workers=a.workers,
                                   obstacle_fraction=1.0)))
-    net = HERE / "net.pt"
-    if not net.exists():
-        print(json.dumps(train_from_dir(str(data), str(net), epochs=a.epochs)))
-    duals = HERE / "duals.pt"
-    if not duals.exists():
-        from tools.warmstart.duals import train_from_dir as train_duals
+    from tools.warmstart.duals import train_from_dir as train_duals
+    from tools.warmstart.refine import refine
 
-        print(json.dumps(train_duals(str(data), str(duals))))
+    def nets(data_dir, net, duals):
+        if not net.exists():
+            print(json.dumps(train_from_dir(str(data_dir), str(net), epochs=a.epochs)))
+        if not duals.exists():
+            print(json.dumps(train_duals(str(data_dir), str(duals))))
+
+    net, duals = HERE / "net.pt", HERE / "duals.pt"
+    source = data
+    for r, (out, first, count, options) in enumerate(ROUNDS, start=1):
+        trained = HERE / (f"net_round{r}.pt" if r < len(ROUNDS) else "net.pt")
+        if net.exists() or trained.exists():
+            # the round was finished (a round's network is trained only then); its data may be gone
+            source = HERE / out
+            continue
+        nets(source, HERE / f"net_round{r - 1}.pt", HERE / f"duals_round{r - 1}.pt")
+        new = range(first, first + count) if count else None
+        print(json.dumps(refine(str(source), str(HERE / f"net_round{r - 1}.pt"), str(HERE / out),
+                                str(HERE / f"duals_round{r - 1}.pt"), workers=a.workers, new_seeds=new,
+                                obstacle_fraction=1.0, ipopt_options=options)))
+        source = HERE / out
+    nets(source, net, duals)
+    if a.redo:
+        for f in (HERE / "bench").glob("*.json"):
+            f.unlink()
     results = evaluate(str(net), str(HERE / "bench"), count=a.count, workers=a.workers, setups=a.setups.split(","),
                        data_dir=str(data), duals_path=str(duals))
     (HERE / "results.json").write_text(json.dumps(results, indent=2))
