@@ -46,3 +46,11 @@ def test_obstacle_runs_take_seeds_of_their_own(tmp_path):
         dataset.generate(str(out), range(0, 2), workers=1, chunk=1, progress=False, obstacle_fraction=1.0)
     with pytest.raises(ValueError, match="expected a share"):
         dataset.generate(str(out), range(200, 201), workers=1, progress=False, obstacle_fraction=1.5)
+
+
+def test_min_height_raises_only_the_obstacles():
+    """``min_height`` (training data aimed at high obstacles) keeps every other draw of the seed."""
+    for s in range(30):
+        assert command_for_seed(s) == command_for_seed(s, 0.5, 0.0)
+        high = command_for_seed(s, 1.0, 0.05)
+        assert 0.05 <= high.height <= 0.08

@@ -43,6 +43,13 @@ def test_refine_resolves_every_seed_from_the_network(tmp_path):
     again = refine.refine(str(src), str(net_path), str(out), workers=1, progress=False, new_seeds=range(100, 101),
                           obstacle_fraction=1.0)
     assert again["attempted"] == 0 and again["skipped"] == 4  # resumable
+    # only the new seeds solved, the source rows copied as they are
+    only_new = refine.refine(str(src), str(net_path), str(tmp_path / "r3"), workers=1, progress=False,
+                             new_seeds=range(101, 102), obstacle_fraction=1.0, min_height=0.06, resolve=False)
+    assert only_new["attempted"] == 1
+    r3 = dataset.load(str(tmp_path / "r3"), kept_only=False)
+    assert list(r3["seed"]) == [0, 1, 2, 101] and r3["command"][3, 2] >= 0.06
+    np.testing.assert_array_equal(r3["traj"][:3], rows["traj"])
     with pytest.raises(ValueError, match="differ"):
         refine.refine(str(src), str(net_path), str(src), workers=1, progress=False)
     with pytest.raises(ValueError, match="overlap"):

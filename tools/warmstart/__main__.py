@@ -6,7 +6,7 @@
     python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2] [duals=DUALS.pt]
            [setups=heuristic,network,tracking,direct[,nearest,network_primal]] [data=DIR (for nearest)]
     python -m tools.warmstart verify data=DIR [robot=mini_cheetah] [workers=2]
-    python -m tools.warmstart refine data=DIR net=NET.pt out=DIR2 [duals=DUALS.pt] [workers=2] [first=F count=C obstacle_fraction=S]
+    python -m tools.warmstart refine data=DIR net=NET.pt out=DIR2 [duals=DUALS.pt] [workers=2] [first=F count=C obstacle_fraction=S min_height=H resolve=1]
     python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200] [obstacle_share=S]
 
 ``generate`` appends shards to DIR and skips seeds already there (resumable). ``evaluate`` samples
@@ -80,14 +80,17 @@ def main(argv: list[str] | None = None) -> int:
 
         print(json.dumps(reverify(args["data"], robot=args.get("robot", "mini_cheetah"), workers=int(args.get("workers", 2)))))
     elif cmd == "refine":
-        _check(args, {"data", "net", "out", "duals", "workers", "first", "count", "obstacle_fraction"},
+        _check(args, {"data", "net", "out", "duals", "workers", "first", "count", "obstacle_fraction", "min_height",
+                      "resolve"},
                {"data", "net", "out"}, cmd)
         from .refine import refine
 
         new = range(int(args["first"]), int(args["first"]) + int(args["count"])) if "count" in args else None
         print(json.dumps(refine(args["data"], args["net"], args["out"], duals_path=args.get("duals"),
                                 workers=int(args.get("workers", 2)), new_seeds=new,
-                                obstacle_fraction=float(args.get("obstacle_fraction", 0.5)))))
+                                obstacle_fraction=float(args.get("obstacle_fraction", 0.5)),
+                                min_height=float(args.get("min_height", 0.0)),
+                                resolve=args.get("resolve", "1") not in ("0", "false", "no"))))
     elif cmd == "export":
         _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share"}, {"data", "out"}, cmd)
         from .export import export

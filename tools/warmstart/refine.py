@@ -76,13 +76,16 @@ def _row(args) -> dict:
 
 def refine(data_dir: str, net_path: str, out_dir: str, duals_path: str | None = None, workers: int = 2,
            chunk: int = 20, progress: bool = True, new_seeds: range | None = None,
-           obstacle_fraction: float = 0.5, ipopt_options: dict | None = None) -> dict:
+           obstacle_fraction: float = 0.5, ipopt_options: dict | None = None, min_height: float = 0.0,
+           resolve: bool = True) -> dict:
     """Every seed of ``data_dir`` (all attempted rows) solved from the network start into ``out_dir``.
 
     ``new_seeds``: also sample these seeds' commands (``sampling.command_for_seed`` with
     ``obstacle_fraction``; seeds of no run of ``data_dir``) and solve them the same way: new data
     at the cost of network-started solves. ``ipopt_options`` override the setup's IPOPT options
-    (to redo a round made with earlier ones; recorded in ``meta.json``). Resumable: seeds already in ``out_dir`` are skipped.
+    (to redo a round made with earlier ones; recorded in ``meta.json``). ``min_height``: the new
+    seeds' obstacles are at least this high (``sampling.command_for_seed``). ``resolve=False``
+    copies ``data_dir``'s rows as they are and solves only the new seeds. Resumable: seeds already in ``out_dir`` are skipped.
     ``out_dir/meta.json`` is ``data_dir``'s (plus the new run, marked ``"start": "network"``) with
     ``refined_from`` (the network, the multiplier network and the source dataset)."""
     from tqdm import tqdm
@@ -98,16 +101,21 @@ def refine(data_dir: str, net_path: str, out_dir: str, duals_path: str | None = 
     if new_seeds is not None and len(new_seeds):
         run = {"first_seed": new_seeds.start, "last_seed": new_seeds.stop - 1, "obstacle_fraction": obstacle_fraction,
                "start": "network"}
-        clash = [r for r in meta.get("runs", []) if r.get("start") != "network"
+        if min_height:
+            run["min_height"] = min_height
+        clash = [r for r in meta.get("runs", []) if r != run
                  and r["first_seed"] <= run["last_seed"] and run["first_seed"] <= r["last_seed"]]
         if clash:
             raise ValueError(f"refine: new seeds {run['first_seed']}..{run['last_seed']} overlap the run {clash[0]} of {data_dir}")
         if run not in meta.setdefault("runs", []):
             meta["runs"].append(run)
-        pairs += [(s, as_array(command_for_seed(s, obstacle_fraction))) for s in new_seeds]
+        pairs += [(s, as_array(command_for_seed(s, obstacle_fraction, min_height))) for s in new_seeds]
     os.makedirs(out_dir, exist_ok=True)
+    if not resolve:  # the source rows as they are
+        copy_dataset(data_dir, out_dir)
+        pairs = pairs[len(src["seed"]):]
     meta["refined_from"] = {"data": str(data_dir), "net": str(net_path), "duals": None if duals_path is None else str(duals_path),
-                            "ipopt_options": ipopt_options or {}}
+                            "ipopt_options": ipopt_options or {}, **({} if resolve else {"resolved": "new seeds only"})}
     with open(os.path.join(out_dir, "meta.json"), "w") as f:
         json.dump(meta, f)
     done = dataset.done_seeds(out_dir)

@@ -10,11 +10,12 @@ NAMES = tuple(RANGES)
 MAX_TRIES = 1000
 
 
-def command_for_seed(seed: int, obstacle_fraction: float = 0.5) -> JumpCommand:
+def command_for_seed(seed: int, obstacle_fraction: float = 0.5, min_height: float = 0.0) -> JumpCommand:
     """The command of ``seed``: uniform in the ranges, rejection-sampled to a valid command.
 
     ``obstacle_fraction`` of the seeds have an obstacle (height uniform in its range but above
-    1 cm); the rest have none (height 0): a flat-ground jump is a command of its own, not a
+    1 cm, and above ``min_height``: training data aimed at the high obstacles, never the benchmark's
+    commands); the rest have none (height 0): a flat-ground jump is a command of its own, not a
     zero-probability corner of the height range.
     """
     rng = np.random.default_rng([seed, 7919])
@@ -23,7 +24,7 @@ def command_for_seed(seed: int, obstacle_fraction: float = 0.5) -> JumpCommand:
         if rng.uniform() >= obstacle_fraction:
             v["height"] = 0.0
         else:
-            v["height"] = float(rng.uniform(max(0.01, RANGES["height"][0]), RANGES["height"][1]))
+            v["height"] = float(rng.uniform(max(0.01, RANGES["height"][0], min_height), RANGES["height"][1]))
         try:
             return JumpCommand(**v).validate()
         except ValueError:
