@@ -28,8 +28,9 @@ HERE = Path(__file__).resolve().parent
 # The refinement rounds (tools/warmstart/refine.py): output directory, new obstacle-only seeds (first,
 # count) and the IPOPT options that differ from today's DUAL_WARM_START_OPTIONS. Rounds 1 and 2 ran
 # before the slacks' warm-start push went from 1e-9 to 1e-3 (tools/warmstart/evaluate.py), with
-# these. In git: data_refined/ (the last round's dataset), net.pt / duals.pt (trained on it) and the
-# round-0 networks; the other rounds' datasets and networks are rebuilt from those when net.pt is missing.
+# these. In the tree: net.pt / duals.pt (trained on the last round's data_refined/, which is in commit
+# 3142eb4; the round-0 networks are session 5's net.pt / duals.pt, commit aded966); every round's
+# dataset and network is rebuilt when net.pt is missing.
 _SESSION5_PUSH = {"ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6,
                   "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
 ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH), ("data_refined2", 3000, 1500, _SESSION5_PUSH),
