@@ -16,14 +16,15 @@ case "${1:-ours}" in
     timeout 240 python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short tests/core/test_capture.py \
       > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
     $B task=velocity-go1 env.num_envs=4096 2>&1 | tail -1
-    # where the split step's GPU time goes, graph part by part (kernels by origin): what to fix next
-    $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_split.json" device=cuda env.capture_step=true \
-      env.compile_step=true env.capture_mode=split 2>&1 | tail -14
     $B task=velocity-go1 env.num_envs=8192 2>&1 | tail -1
     for n in 4096 8192; do $B task=mimoc-go1 env.num_envs=$n 2>&1 | tail -1; done
-    $B task=velocity-go1 env.num_envs=4096 env.capture_mode=split 2>&1 | tail -1
+    # where the whole step's GPU time goes (kernels by origin): what to fix next
     $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_whole.json" device=cuda env.capture_step=true \
-      env.compile_step=true 2>&1 | tail -10
+      env.compile_step=true 2>&1 | tail -14
+    # the A/B: the split layout (three torch graphs around Warp's physics graph), and its profile
+    $B task=velocity-go1 env.num_envs=4096 env.capture_mode=split 2>&1 | tail -1
+    $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_split.json" device=cuda env.capture_step=true \
+      env.compile_step=true env.capture_mode=split 2>&1 | tail -10
     if [ "${EAGER:-0}" = 1 ]; then  # the step before this work: only the physics captured, torch eager
       timeout 100 python3 -m legged_lab.bench task=velocity-go1 env.num_envs=4096 device=cuda env.capture_step=false \
         out="$OUT" repeats=3 bench_steps=50 2>&1 | tail -1
