@@ -58,6 +58,9 @@ class SimpleBounds:
         # offset b(p) = g_i(x = 0, p) of the simple rows (they are affine in x_j)
         offset = ca.substitute(g[self.rows.tolist()], x, ca.DM.zeros(x.numel()))
         self._offset = ca.Function("simple_bound_offset", [p], [offset])
+        from .buffered import Buffered
+
+        self._offset_buf = Buffered(self._offset)  # per solve: no DM conversions
 
     def reduced(self, g: ca.SX) -> ca.SX:
         return g[self.keep.tolist()]
@@ -67,7 +70,7 @@ class SimpleBounds:
 
         ``bound rows`` (2, n_x): the simple row that sets each variable's lower / upper bound (-1: none),
         to map multipliers back."""
-        b = np.array(self._offset(p)).ravel()
+        b = self._offset_buf(p)[0]
         lo_g, hi_g = lbg[self.rows], ubg[self.rows]
         pos = self.coef > 0
         lo = np.where(pos, (lo_g - b) / self.coef, (hi_g - b) / self.coef)

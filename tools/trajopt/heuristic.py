@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 from .command import JumpCommand
 from .model import GRAVITY, TrajoptModel
@@ -89,10 +90,22 @@ class Heuristic:
     feet_end: np.ndarray  # (3, 4) world
 
 
+def _default_pose(model: TrajoptModel):
+    """Feet (3, 4) and CoM (3,) of the default pose in the base frame, cached per model and
+    ``q_default`` (two CasADi calls per use otherwise; read-only arrays)."""
+    key = model.q_default.tobytes()
+    cached = model.__dict__.get("_default_pose")
+    if cached is None or cached[0] != key:
+        feet_b = np.array(model.feet_fn(model.q_default))
+        com_b = np.array(model.com_fn(model.q_default)).ravel()
+        feet_b.flags.writeable = com_b.flags.writeable = False
+        cached = model.__dict__["_default_pose"] = (key, feet_b, com_b)
+    return cached[1], cached[2]
+
+
 def standing_pose(model: TrajoptModel, xy, yaw: float):
     """CoM, base position and feet (3, 4) of the default pose standing with its CoM over ``xy``."""
-    feet_b = np.array(model.feet_fn(model.q_default))
-    com_b = np.array(model.com_fn(model.q_default)).ravel()
+    feet_b, com_b = _default_pose(model)
     rot = rot_z(yaw)
     base = np.zeros(3)
     base[2] = model.foot_radius - feet_b[2].mean()
@@ -138,7 +151,8 @@ class _Evaluator:
             nz = np.zeros(sp.nnz())
             self._buf.set_res(i, memoryview(nz))
             self._nz.append(nz)
-            self._out.append(np.zeros(sp.shape))
+            # a dense output is a column-major view of its nonzeros (no copy per call)
+            self._out.append(nz.reshape(sp.shape, order="F") if sp.is_dense() else np.zeros(sp.shape))
             rows, cols = sp.get_triplet()  # the nonzeros' order
             self._idx.append(None if sp.is_dense() else (np.asarray(rows), np.asarray(cols)))
 
@@ -146,9 +160,7 @@ class _Evaluator:
         self._arg[:] = x
         self._run()
         for nz, out, idx in zip(self._nz, self._out, self._idx):
-            if idx is None:
-                out.T.flat[:] = nz  # column-major nonzeros of a dense output
-            else:
+            if idx is not None:
                 out[idx] = nz
         return self._out
 
@@ -160,10 +172,14 @@ def _evaluator(model: TrajoptModel, name: str) -> _Evaluator:
     return cache[name]
 
 
+_DAMPING = 1e-4 * np.eye(3)
+
+
 def _leg_ik(model: TrajoptModel, q0: np.ndarray, feet_b: np.ndarray, iters: int = 20) -> np.ndarray:
     """Joints placing the feet at ``feet_b`` (3, 4) in the base frame, damped Newton, clipped to the box."""
     q = q0.copy()
-    damping = 1e-4 * np.eye(3)
+    damping = _DAMPING
+    lo, hi = model.q_lower, model.q_upper
     feet_jac = _evaluator(model, "feet_jac_fn")
     for _ in range(iters):
         # feet and Jacobian in one casadi evaluation, the four legs' 3x3 solves in one batched call:
@@ -174,8 +190,10 @@ def _leg_ik(model: TrajoptModel, q0: np.ndarray, feet_b: np.ndarray, iters: int 
             break
         j = jac.reshape(3, 4, 3).transpose(1, 0, 2)  # (leg, 3, 3)
         jt = j.transpose(0, 2, 1)
-        q += np.linalg.solve(jt @ j + damping, jt @ err.T[:, :, None])[..., 0].ravel()
-        q = np.clip(q, model.q_lower, model.q_upper)
+        # np.linalg.solve's own gufunc (LAPACK gesv; the matrix is positive definite), without its
+        # checks; np.clip as minimum(maximum()): the same numbers, a third of the time
+        q += _umath_linalg.solve(jt @ j + damping, jt @ err.T[:, :, None], signature="dd->d")[..., 0].ravel()
+        q = np.minimum(np.maximum(q, lo), hi)
     return q
 
 
@@ -227,7 +245,7 @@ def initialize(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule) -> Heu
                 f[3 * i: 3 * i + 3, k] = share
 
     # feet references and joint guesses
-    feet_b_def = np.array(model.feet_fn(model.q_default))
+    feet_b_def = _default_pose(model)[0]
     touched_down = np.zeros(4, bool)
     p_ref = np.zeros((12, n + 1))
     q_guess = np.zeros((12, n + 1))
@@ -235,14 +253,16 @@ def initialize(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule) -> Heu
     q_prev = model.q_default.copy()
     com_fn, feet_fn = _evaluator(model, "com_fn"), _evaluator(model, "feet_fn")
     com_prev = com_fn(q_prev)[0].ravel().copy()
+    first_flight, contact_l = schedule.first_node("flight"), contact.tolist()
     for k in range(n + 1):
+        contact_k = contact_l[k]
         rot = rot_rpy(rpy[:, k])
         base = c[:, k] - rot @ com_prev
-        airborne_before = k >= schedule.first_node("flight")
+        airborne_before = k >= first_flight
         for i in range(4):
-            if contact[k, i] and airborne_before:
+            if contact_k[i] and airborne_before:
                 touched_down[i] = True
-            if contact[k, i]:
+            if contact_k[i]:
                 target = feet_end[:, i] if touched_down[i] else feet_start[:, i]
             else:
                 target = base + rot @ feet_b_def[:, i]

@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from . import compiled as _compiled
+from .buffered import Buffered
 from .command import JumpCommand
 from .heuristic import Heuristic, Trajectory, initialize
 from .model import TrajoptModel
@@ -42,6 +43,9 @@ IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
+    # the parameters' multipliers are never read; computing them costs a gradient evaluation of the
+    # whole NLP after every solve (~0.3 ms; the other outputs are bitwise the same without it)
+    "calc_lam_p": False,
 }
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 VARIABLES = ("c", "v", "L", "rpy", "q", "f", "p", "qd")
@@ -96,6 +100,13 @@ class JumpSolver:
         # every parameter must be an input, else the Function has free variables and fails here
         self._pack_p = ca.Function("pack_p", parameters, [opti.p])
         self._bounds = ca.Function("bounds", [opti.p], [opti.lbg, opti.ubg])
+        # the per-solve calls through buffers (no DM conversions; the same numbers)
+        self._pack_p_buf, self._pack_x_buf = Buffered(self._pack_p), Buffered(self._pack_x)
+        self._bounds_buf, self._nlp_buf = Buffered(self._bounds), Buffered(self.nlp)
+        self._ref_names = tuple(par.ref)
+        self._nlp_out = {k: self.nlp.index_out(k) for k in ("x", "g", "lam_x", "lam_g")}
+        if [self.nlp.name_in(i) for i in range(8)] != ["x0", "p", "lbx", "ubx", "lbg", "ubg", "lam_x0", "lam_g0"]:
+            raise RuntimeError(f"JumpSolver: unexpected nlpsol inputs {self.nlp.name_in()}")
         self.build_time = time.perf_counter() - t0
         self._built_reported = False
 
@@ -110,39 +121,53 @@ class JumpSolver:
         cost is then the deviation from that trajectory, under all the same constraints). Both must
         be on this solver's schedule with the command's time steps (``heuristic.timing``).
         ``lam_g0`` (n_constraints,) starts the constraint multipliers (0 when not given)."""
-        model, par = self.model, self.problem.par
+        model = self.model
         heur = initialize(model, cmd, self.schedule)
         ref = heur.reference if reference is None else reference
         guess = heur.guess if guess is None else guess
+        dt = heur.reference.dt
         for name, tr in (("guess", guess), ("reference", ref)):
-            if tr.q.shape != heur.guess.q.shape or not np.allclose(tr.dt, heur.reference.dt):
+            # np.allclose's test (|a - b| <= 1e-8 + 1e-5 |b|) without its overhead
+            if tr.q.shape != heur.guess.q.shape or tr.dt.shape != dt.shape or not (
+                    tr.dt is dt or np.all(np.abs(tr.dt - dt) <= 1e-8 + 1e-5 * np.abs(dt))):
                 raise ValueError(f"JumpSolver.solve: {name} has q {tr.q.shape} and dt {np.round(tr.dt, 4)}; expected q "
-                                 f"{heur.guess.q.shape} and the command's time steps {np.round(heur.reference.dt, 4)}")
+                                 f"{heur.guess.q.shape} and the command's time steps {np.round(dt, 4)}")
         (x0, x1), _, (_, h) = cmd.obstacle_box()
-        values = {"dt": heur.reference.dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
-                  "target": np.array(cmd.landing_target()), "z_end": heur.c_end[2],
-                  "obstacle": np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0])}
-        p = self._pack_p(*[values[k] for k in self._par_names], *[getattr(ref, k) for k in par.ref])
-        lbg, ubg = (np.array(v).ravel() for v in self._bounds(p))
-        p = np.array(p).ravel()
+        values = {"dt": dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
+                  "target": cmd.landing_target(), "z_end": heur.c_end[2],
+                  "obstacle": (x0, x1, h, 1.0 if cmd.has_obstacle else 0.0)}
+        pp = self._pack_p_buf
+        for i, k in enumerate(self._par_names):
+            pp.set(i, values[k])
+        for i, k in enumerate(self._ref_names, start=len(self._par_names)):
+            pp.set(i, getattr(ref, k))
+        p = pp.run()[0]
+        lbg, ubg = self._bounds_buf(p)
         simple = self._simple
         lbx, ubx, lbg_r, ubg_r, which = simple.split(p, lbg, ubg)
-        args = {"x0": self._pack_x(*[getattr(guess, k) for k in VARIABLES]), "p": p, "lbx": lbx, "ubx": ubx,
-                "lbg": lbg_r, "ubg": ubg_r}
+        px = self._pack_x_buf
+        for i, k in enumerate(VARIABLES):
+            px.set(i, getattr(guess, k))
+        nlp = self._nlp_buf
+        for i, a in enumerate((px.run()[0], p, lbx, ubx, lbg_r, ubg_r)):
+            nlp.inputs[i][:] = a
         if lam_g0 is not None:
-            args["lam_g0"], args["lam_x0"] = simple.lam_from_full(np.asarray(lam_g0, dtype=float))
+            nlp.inputs[7][:], nlp.inputs[6][:] = simple.lam_from_full(np.asarray(lam_g0, dtype=float))
+        else:  # the solver's defaults
+            nlp.inputs[6][:] = 0.0
+            nlp.inputs[7][:] = 0.0
 
         t0 = time.perf_counter()
-        out = self.nlp(**args)
+        res = nlp.run()
         solve_time = time.perf_counter() - t0
-        stats = self.nlp.stats()
+        stats = nlp.stats()
         status = stats.get("return_status", "unknown")
-        xs = np.array(out["x"]).ravel()
-        traj = Trajectory(heur.reference.dt.copy(), heur.reference.contact.copy(), *self._unpack(xs))
-        g = np.array(out["g"]).ravel()
+        names = self._nlp_out
+        xs, g = res[names["x"]].copy(), res[names["g"]]
+        traj = Trajectory(dt.copy(), heur.reference.contact.copy(), *self._unpack(xs))
         viol = float(max(np.max(np.maximum(lbg_r - g, 0), initial=0), np.max(np.maximum(g - ubg_r, 0), initial=0),
                          np.max(np.maximum(lbx - xs, 0), initial=0), np.max(np.maximum(xs - ubx, 0), initial=0)))
-        lam_g = simple.lam_to_full(np.array(out["lam_g"]).ravel(), np.array(out["lam_x"]).ravel(), which)
+        lam_g = simple.lam_to_full(res[names["lam_g"]], res[names["lam_x"]], which)
         ok = status in CONVERGED and bool(np.all(np.isfinite(xs)))
         build_time = 0.0 if self._built_reported else self.build_time
         self._built_reported = True

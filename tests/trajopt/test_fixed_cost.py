@@ -1,0 +1,97 @@
+"""The per-solve shortcuts give bitwise the same numbers as the calls they replace: buffered CasADi
+evaluations (``buffered.Buffered``), the solve through the NLP solver's buffer, and the heuristic's
+leg IK with LAPACK's solve called directly."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from tools.trajopt import heuristic
+from tools.trajopt.buffered import Buffered
+from tools.trajopt.command import JumpCommand
+from tools.trajopt.heuristic import initialize
+from tools.trajopt.solve import VARIABLES
+
+CMDS = [JumpCommand(0.35, 0.0, 0.05, 0.75, 0.0), JumpCommand(0.4, 0.25, 0.08, 0.88, -0.25),
+        JumpCommand(0.33, -0.2, 0.0, 0.4, 0.2)]
+
+
+def test_buffered_matches_call():
+    a, b = ca.SX.sym("a", 2, 3), ca.SX.sym("b", 3)
+    dense = ca.vertcat(ca.vec(ca.sin(a)), b * a[0, 0])
+    sparse = ca.diag(ca.vertcat(b[0] * b[1], 0, b[2]))  # structural zeros off the diagonal
+    fn = ca.Function("f", [a, b], [dense, sparse])
+    rng = np.random.default_rng(3)
+    buf = Buffered(fn)
+    for _ in range(3):
+        av, bv = rng.normal(size=(2, 3)), rng.normal(size=3)
+        ref = [np.array(o) for o in fn(av, bv)]
+        out = buf(av, bv)
+        np.testing.assert_array_equal(out[0], ref[0].ravel(order="F"))
+        np.testing.assert_array_equal(out[1], ref[1].ravel(order="F"))
+
+
+def _old_leg_ik(model, q0, feet_b, iters=20):
+    """The IK as written before (np.linalg.solve, np.clip), for the comparison."""
+    q = q0.copy()
+    damping = 1e-4 * np.eye(3)
+    for _ in range(iters):
+        feet, jac = (np.array(o) for o in model.feet_jac_fn(q))
+        err = feet_b - feet
+        if np.abs(err).max() < 1e-5:
+            break
+        j = jac.reshape(3, 4, 3).transpose(1, 0, 2)
+        jt = j.transpose(0, 2, 1)
+        q += np.linalg.solve(jt @ j + damping, jt @ err.T[:, :, None])[..., 0].ravel()
+        q = np.clip(q, model.q_lower, model.q_upper)
+    return q
+
+
+def test_leg_ik_bitwise_as_before(cheetah):
+    rng = np.random.default_rng(11)
+    feet0 = np.array(cheetah.feet_fn(cheetah.q_default))
+    for _ in range(20):
+        target = feet0 + rng.normal(scale=0.04, size=feet0.shape)
+        q0 = cheetah.q_default + rng.normal(scale=0.1, size=12)
+        np.testing.assert_array_equal(heuristic._leg_ik(cheetah, q0, target), _old_leg_ik(cheetah, q0, target))
+
+
+def test_default_pose_cache(cheetah):
+    feet_b, com_b = heuristic._default_pose(cheetah)
+    np.testing.assert_array_equal(feet_b, np.array(cheetah.feet_fn(cheetah.q_default)))
+    np.testing.assert_array_equal(com_b, np.array(cheetah.com_fn(cheetah.q_default)).ravel())
+    with pytest.raises(ValueError):
+        feet_b[0, 0] = 1.0  # shared between calls: read-only
+    # the initializer does not change across calls (no state leaks through the cached arrays)
+    a, b = initialize(cheetah, CMDS[1], heuristic.Schedule()), initialize(cheetah, CMDS[1], heuristic.Schedule())
+    for k in ("c", "q", "p", "f"):
+        np.testing.assert_array_equal(getattr(a.guess, k), getattr(b.guess, k))
+        np.testing.assert_array_equal(getattr(a.reference, k), getattr(b.reference, k))
+
+
+def _call_as_before(solver, cmd, plan):
+    """The solve's NLP call the way it was written before the buffers: DM arguments, a plain call."""
+    heur = plan.heuristic
+    (x0, x1), _, (_, h) = cmd.obstacle_box()
+    values = {"dt": heur.reference.dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
+              "target": np.array(cmd.landing_target()), "z_end": heur.c_end[2],
+              "obstacle": np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0])}
+    p = solver._pack_p(*[values[k] for k in solver._par_names], *[getattr(heur.reference, k) for k in solver.problem.par.ref])
+    lbg, ubg = (np.array(v).ravel() for v in solver._bounds(p))
+    p = np.array(p).ravel()
+    lbx, ubx, lbg_r, ubg_r, _ = solver._simple.split(p, lbg, ubg)
+    out = solver.nlp(x0=solver._pack_x(*[getattr(heur.guess, k) for k in VARIABLES]), p=p, lbx=lbx, ubx=ubx,
+                     lbg=lbg_r, ubg=ubg_r)
+    return np.array(out["x"]).ravel(), solver.nlp.stats()["iter_count"]
+
+
+def test_buffered_solve_bitwise_as_call(solver):
+    cmd = CMDS[2]
+    plan = solver.solve(cmd)
+    x, iters = _call_as_before(solver, cmd, plan)
+    assert plan.success and plan.iterations == iters
+    np.testing.assert_array_equal(np.array(solver._pack_x(*[getattr(plan.trajectory, k) for k in VARIABLES])).ravel(), x)
+    # warm-started from the plan with its multipliers, the result does not alias the buffers
+    again = solver.solve(cmd, guess=plan.trajectory, lam_g0=plan.lam_g)
+    assert again.success and again.iterations <= plan.iterations
+    np.testing.assert_array_equal(plan.trajectory.c, solver.solve(cmd).trajectory.c)
