@@ -13,8 +13,9 @@ P="timeout 100 python3 experiments/bench/profile_step.py"
 case "${1:-ours}" in
   ours)
     # -p no:logging: the failure report of a captured torch.compile step would otherwise be all DEBUG lines
-    timeout 240 python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short tests/core/test_capture.py \
-      > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
+    # CUDA_TESTS narrows the equivalence tests (a pytest -k expression, e.g. "whole and compiled") when time is short
+    timeout ${CUDA_TESTS_S:-240} python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short \
+      ${CUDA_TESTS:+-k "$CUDA_TESTS"} tests/core/test_capture.py > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
     $B task=velocity-go1 env.num_envs=4096 2>&1 | tail -1
     $B task=velocity-go1 env.num_envs=8192 2>&1 | tail -1
     for n in 4096 8192; do $B task=mimoc-go1 env.num_envs=$n 2>&1 | tail -1; done
