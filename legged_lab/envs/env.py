@@ -127,7 +127,10 @@ class _StepGraph:
         route = getattr(torch._C, "_cuda_beginAllocateCurrentThreadToPool", None)
         with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
             if route is not None:
-                route(device_index, pool)
+                try:
+                    route(device_index, pool)
+                except RuntimeError:  # torch 2.11 already routes the capture to this pool (H100, 2026-12-17)
+                    route = None
             wp.capture_begin(stream=sim.wp_stream, external=True, force_module_load=False)
             try:
                 with sim.stepping_kernels():
