@@ -129,8 +129,6 @@ def generate(out_dir: str, seeds: range, robot: str = "mini_cheetah", workers: i
     Each run's seed range and fraction are appended to ``meta.json`` (``runs``)."""
     if not 0.0 <= obstacle_fraction <= 1.0:
         raise ValueError(f"generate: obstacle_fraction={obstacle_fraction}; expected a share in [0, 1]")
-    from tqdm import tqdm
-
     os.makedirs(out_dir, exist_ok=True)
     meta_path = os.path.join(out_dir, "meta.json")
     meta = {"robot": robot, "runs": []}
@@ -151,13 +149,23 @@ def generate(out_dir: str, seeds: range, robot: str = "mini_cheetah", workers: i
     with open(meta_path, "w") as f:
         json.dump(meta, f)
     todo = [s for s in seeds if s not in done_seeds(out_dir)]
-    counts = {"attempted": 0, "opt_success": 0, "kept": 0, "skipped": len(seeds) - len(todo)}
+    return solve_into_shards(out_dir, todo, _run_seed, _init_worker, (robot, threads, obstacle_fraction), workers,
+                             chunk, progress, f"jumps ({robot})", skipped=len(seeds) - len(todo))
+
+
+def solve_into_shards(out_dir: str, todo: list, solve_one, init, initargs: tuple, workers: int, chunk: int,
+                      progress: bool, desc: str, skipped: int = 0) -> dict:
+    """Run ``solve_one`` over ``todo`` in ``workers`` processes (each set up by ``init(*initargs)``),
+    writing its rows to shards of ``chunk`` as they come (so an interrupted run resumes), with a
+    progress bar; returns the counts (attempted, converged, kept, skipped, seconds)."""
+    from tqdm import tqdm
+
+    counts = {"attempted": 0, "opt_success": 0, "kept": 0, "skipped": skipped}
     t0 = time.perf_counter()
     buffer: list[dict] = []
-    bar = tqdm(total=len(todo), disable=not progress, desc=f"jumps ({robot})", unit="cmd", smoothing=0.05)
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
-                             initargs=(robot, threads, obstacle_fraction)) as pool:
-        for row in pool.map(_run_seed, todo, chunksize=1):
+    bar = tqdm(total=len(todo), disable=not progress, desc=desc, unit="cmd", smoothing=0.05)
+    with ProcessPoolExecutor(max_workers=workers, initializer=init, initargs=initargs) as pool:
+        for row in pool.map(solve_one, todo, chunksize=1):
             buffer.append(row)
             counts["attempted"] += 1
             counts["opt_success"] += int(row["opt_success"])

@@ -22,8 +22,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -88,7 +86,6 @@ def refine(data_dir: str, net_path: str, out_dir: str, duals_path: str | None = 
     copies ``data_dir``'s rows as they are and solves only the new seeds. Resumable: seeds already in ``out_dir`` are skipped.
     ``out_dir/meta.json`` is ``data_dir``'s (plus the new run, marked ``"start": "network"``) with
     ``refined_from`` (the network, the multiplier network and the source dataset)."""
-    from tqdm import tqdm
 
     from .sampling import as_array, command_for_seed
 
@@ -120,26 +117,8 @@ def refine(data_dir: str, net_path: str, out_dir: str, duals_path: str | None = 
         json.dump(meta, f)
     done = dataset.done_seeds(out_dir)
     todo = [(s, c) for s, c in pairs if s not in done]
-    counts = {"attempted": 0, "opt_success": 0, "kept": 0, "skipped": len(pairs) - len(todo)}
-    t0 = time.perf_counter()
-    buffer: list[dict] = []
-    bar = tqdm(total=len(todo), disable=not progress, desc="refine", unit="cmd", smoothing=0.05)
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init, initargs=(net_path, duals_path, ipopt_options)) as pool:
-        for row in pool.map(_row, todo, chunksize=1):
-            buffer.append(row)
-            counts["attempted"] += 1
-            counts["opt_success"] += int(row["opt_success"])
-            counts["kept"] += int(row["opt_success"] and row["sim_success"])
-            bar.update(1)
-            bar.set_postfix(opt=counts["opt_success"], kept=counts["kept"])
-            if len(buffer) >= chunk:
-                dataset._write_shard(out_dir, buffer)
-                buffer = []
-    if buffer:
-        dataset._write_shard(out_dir, buffer)
-    bar.close()
-    counts["seconds"] = time.perf_counter() - t0
-    return counts
+    return dataset.solve_into_shards(out_dir, todo, _row, _init, (net_path, duals_path, ipopt_options), workers, chunk,
+                                     progress, "refine", skipped=len(pairs) - len(todo))
 
 
 def copy_dataset(src: str, dst: str) -> None:
