@@ -5,7 +5,8 @@ Measures, in one run on one device:
    timed inside the env's zero-policy rollout (same model, worlds, states, contacts and solver
    settings), plus a stand-alone loop of the same graph for reference;
 2. the task's env-steps/s with a zero policy, and the physics steps/s that implies
-   (env-steps x decimation), with their ratio to (1);
+   (env-steps x decimation), with their ratio to (1); (1) and (2) alternate in adjacent blocks of
+   one rollout and the ratio is the median of the pairs' ratios (``paired_rates``);
 3. env-steps/s of full PPO iterations (collection plus update) and the split between the two.
 Medians over ``repeats`` after warm-up and capture. Writes ``bench_TASK_N_DEVICE.json`` and a
 markdown table under ``out``.
@@ -106,9 +107,9 @@ def raw_physics(env, steps: int, repeats: int) -> list[float]:
     return rates
 
 
-def env_steps(env, steps: int, repeats: int) -> list[float]:
+def env_steps(env, steps: int, repeats: int, warmup: int = 5) -> list[float]:
     actions = torch.zeros(env.num_envs, env.num_actions, device=env.device)
-    for _ in range(5):
+    for _ in range(warmup):
         env.step(actions)
     rates = []
     for _ in range(repeats):
@@ -119,6 +120,23 @@ def env_steps(env, steps: int, repeats: int) -> list[float]:
         _sync(env.device)
         rates.append(steps * env.num_envs / (time.perf_counter() - t0))
     return rates
+
+
+def paired_rates(env, steps: int, repeats: int, warmup: int = 50) -> tuple[list[float], list[float]]:
+    """Env-steps/s and in-env physics steps/s from adjacent blocks of one zero-policy rollout.
+
+    The solver's cost follows the contacts, which drift as the worlds settle and walk, so an env
+    block and a physics block far apart in the rollout compare different states (on an H100 three
+    env repeats ran 465 k to 819 k env-steps/s). Each repeat is ``steps`` env steps timed as the
+    product runs them, then the next ``steps`` with each physics launch timed
+    (``physics_in_env``); the overhead ratio is taken per pair. Returns ``(env_rates, raw_rates)``,
+    one of each per repeat."""
+    env_rates, raw_rates = [], []
+    env_steps(env, 0, 0, warmup=warmup)  # past the drop onto the ground and the capture
+    for _ in range(repeats):
+        env_rates += env_steps(env, steps, 1, warmup=0)
+        raw_rates += physics_in_env(env, steps, 1)
+    return env_rates, raw_rates
 
 
 def step_graph_ms(env, steps: int, repeats: int) -> list[float] | None:
@@ -202,8 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     repeats, steps = int(bench_keys["repeats"]), int(bench_keys["bench_steps"])
     env = make_env(cfg)
     dev = env.device
-    env_rates = env_steps(env, steps, repeats)
-    raw_rates = physics_in_env(env, steps, repeats)
+    env_rates, raw_rates = paired_rates(env, steps, repeats)
+    pair_ratios = [e * env.decimation / r for e, r in zip(env_rates, raw_rates)]
     standalone_rates = raw_physics(env, steps * env.decimation, repeats)
     graph_ms = step_graph_ms(env, steps, repeats)
     ppo = ppo_iterations(env, cfg, repeats)
@@ -225,7 +243,9 @@ def main(argv: list[str] | None = None) -> int:
         "raw_physics_standalone_steps_per_s": statistics.median(standalone_rates),
         "env_steps_per_s": env_rate,
         "env_physics_steps_per_s": implied,
-        "overhead_ratio": implied / raw,
+        # median of the per-pair ratios (adjacent blocks, see paired_rates), not the ratio of medians
+        "overhead_ratio": statistics.median(pair_ratios),
+        "overhead_ratio_method": "median over repeats of env physics / in-env raw physics, adjacent blocks of one rollout",
         "step_captured": env._step_graph is not None,
         "capture_mode": env._step_graph.mode if env._step_graph is not None else None,
         "physics_ms_per_env_step": 1e3 * env.num_envs * env.decimation / raw,
@@ -239,7 +259,8 @@ def main(argv: list[str] | None = None) -> int:
         "ppo_env_ms_per_env_step": 1e3 * statistics.median(p["collect_env_step_s"] for p in ppo)
         / cfg.agent.num_steps_per_env,
         "repeats": {"raw_physics_steps_per_s": raw_rates, "raw_physics_standalone_steps_per_s": standalone_rates,
-                    "env_steps_per_s": env_rates, "ppo": ppo, "torch_graphs_ms_per_env_step": graph_ms},
+                    "env_steps_per_s": env_rates,
+                    "overhead_ratio": pair_ratios, "ppo": ppo, "torch_graphs_ms_per_env_step": graph_ms},
         "versions": {p: version(p) for p in ("torch", "mujoco", "mujoco-warp", "warp-lang", "rsl-rl-lib")},
         "command": "python -m legged_lab.bench " + " ".join(argv),
     }
@@ -253,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
     (out / f"{stem}.md").write_text(f"# {cfg.task}, {env.num_envs} envs on {dev}\n\n| metric | value |\n|---|---|\n"
                                     f"{table}\n")
     print(f"raw physics {raw:.3g} steps/s | env {env_rate:.3g} env-steps/s = {implied:.3g} physics steps/s "
-          f"({implied / raw:.2f} of raw) | PPO {result['ppo_env_steps_per_s']:.3g} env-steps/s "
+          f"({result['overhead_ratio']:.2f} of raw, pairs {min(pair_ratios):.2f}-{max(pair_ratios):.2f}) | PPO {result['ppo_env_steps_per_s']:.3g} env-steps/s "
           f"(collect {result['ppo_collect_s']:.2f} s, of it env steps {result['ppo_collect_env_step_s']:.2f} s; learn {result['ppo_learn_s']:.2f} s) -> {out / stem}.json")
     return 0
 

@@ -9,7 +9,7 @@ from legged_lab.runner import load_run_cfg, make_env
 
 
 def test_bench_writes_consistent_figures(tmp_path):
-    rc = bench.main(["task=velocity-go1", "env.num_envs=4", "device=cpu", "repeats=1", "bench_steps=3",
+    rc = bench.main(["task=velocity-go1", "env.num_envs=4", "device=cpu", "repeats=3", "bench_steps=3",
                      "agent.num_steps_per_env=4", f"out={tmp_path}"])
     assert rc == 0
     result = json.loads((tmp_path / "bench_velocity-go1_4_cpu_eager.json").read_text())
@@ -18,9 +18,12 @@ def test_bench_writes_consistent_figures(tmp_path):
                 "env_physics_steps_per_s", "overhead_ratio", "ppo_env_steps_per_s", "ppo_collect_s", "ppo_learn_s"):
         assert result[key] > 0, key
     assert result["env_physics_steps_per_s"] == result["env_steps_per_s"] * result["decimation"]
-    assert abs(result["overhead_ratio"] - result["env_physics_steps_per_s"] / result["raw_physics_steps_per_s"]) < 1e-9
+    pairs = [e * result["decimation"] / r for e, r in
+             zip(result["repeats"]["env_steps_per_s"], result["repeats"]["raw_physics_steps_per_s"])]
+    assert len(pairs) == 3 and result["repeats"]["overhead_ratio"] == pairs
+    assert result["overhead_ratio"] == sorted(pairs)[1]  # the median pair, not the ratio of the medians
     # the env step contains its physics launches, so it cannot be faster than them
-    assert result["overhead_ratio"] < 1.0
+    assert max(pairs) < 1.0
     assert "velocity-go1" in result["command"] and result["versions"]["torch"]
     # the env's steps are part of the collection, which is more than them (the policy runs too)
     assert 0 < result["ppo_collect_env_step_s"] < result["ppo_collect_s"]
