@@ -121,15 +121,22 @@ class _StepGraph:
         env, sim = self.env, self.env.sim
         graph = torch.cuda.CUDAGraph()
         device_index = env.device.index or 0
-        # Warp pauses and resumes the capture around each conditional node. CUDA keeps the capture's
-        # id across that, which is what torch's allocator uses to send the graph's tensors to its
-        # pool; routing this thread's allocations to the pool as well keeps that true if it did not.
+        # Warp pauses and resumes the capture around each conditional node (the solver loop). torch's
+        # allocator sends a capture's tensors to the graph's pool by the stream's capture id; should a
+        # resumed capture carry a new id, the torch work after the physics would allocate outside any
+        # pool, in memory that others may reuse between replays. So this thread's allocations are
+        # routed as well, to a side pool of their own: torch (2.11) refuses a second routing to the
+        # graph's pool ("already recording to mempool_id", H100, 2026-12-17), and it tries the
+        # capture-id route first, so the side pool only takes what that route would miss. Nothing
+        # frees the side pool, so its blocks stay the graph's for the env's life.
         route = getattr(torch._C, "_cuda_beginAllocateCurrentThreadToPool", None)
+        self._side_pool = torch.cuda.graph_pool_handle() if route is not None else None
         with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
             if route is not None:
                 try:
-                    route(device_index, pool)
-                except RuntimeError:  # torch 2.11 already routes the capture to this pool (H100, 2026-12-17)
+                    route(device_index, self._side_pool)
+                except RuntimeError as e:
+                    log.warning("routing the capture thread's allocations failed (%s); relying on the capture id", e)
                     route = None
             wp.capture_begin(stream=sim.wp_stream, external=True, force_module_load=False)
             try:
@@ -139,7 +146,7 @@ class _StepGraph:
                 # Holds the Warp resources the capture allocated (solver scratch, module references).
                 self._warp_capture = wp.capture_end(stream=sim.wp_stream)
                 if route is not None:
-                    torch._C._cuda_endAllocateToPool(device_index, pool)
+                    torch._C._cuda_endAllocateToPool(device_index, self._side_pool)
         return graph
 
     def replay(self) -> None:
