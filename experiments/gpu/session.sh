@@ -7,6 +7,7 @@
 #   bash experiments/gpu/session.sh measure      # + .gpu_mj/b1 (CALIB_S=0 after calib): install mjlab; calibrator timing; bench
 #   bash experiments/gpu/session.sh mjlab        # mjlab's Go1 task and ours, right after the bench
 #   bash experiments/gpu/session.sh trainings    # the imitation tasks side by side (trainings.sh)
+#   bash experiments/gpu/session.sh multigpu     # velocity-go1 on one GPU, then torchrun on all (experiments/multigpu)
 # Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
 set -uo pipefail
 : "${OUT:=/tmp/out}"
@@ -42,4 +43,9 @@ case $1 in
     OUT=$R timeout ${MJLAB_S:-250} bash experiments/bench/gpu_bench.sh mjlab 2>&1 | grep -v "^Module" | tail -12
     bash experiments/gpu/pack.sh $R mjlab ;;
   trainings) WALL_S=${WALL_S:-400} bash experiments/gpu/trainings.sh ;;
+  multigpu)
+    R=/tmp/r_multigpu; rm -rf $R; mkdir -p $R
+    OUT=$R bash experiments/multigpu/run.sh 2>&1 | grep -v "^Module" | tail -6
+    python3 experiments/multigpu/collect.py $R --out $R/results.json | tail -12
+    bash experiments/gpu/pack.sh $R multigpu ;;
 esac
