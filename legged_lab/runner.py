@@ -25,6 +25,8 @@ from legged_lab.envs.vecenv import RslRlVecEnv
 
 # Per-policy-step command change (m/s, rad/s) above which evaluate_tracking counts a new command.
 _COMMAND_JUMP = 0.05
+# Seconds after a command change before evaluate_tracking counts a step's error.
+EVAL_SETTLE_S = 1.0
 
 ALIASES = {"robot": "env.robot"}
 
@@ -241,12 +243,13 @@ def save_config(cfg: RunCfg, directory: Path) -> None:
 
 
 @torch.inference_mode()
-def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = 1.0) -> dict[str, float]:
+def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = EVAL_SETTLE_S) -> dict[str, float]:
     """Deterministic rollout over resampled commands; tracking errors after each command settles.
 
     Observation noise, pushes and randomized resets stay as configured; the error counts only
     steps at least ``settle_s`` after a command jump (a change of more than 0.05 m/s or rad/s
-    in one policy step) and excludes worlds that fell.
+    in one policy step) and excludes worlds that fell. Raises ``ValueError`` when no step could be
+    counted (a rollout shorter than the settling time), rather than report an error of 0.
     """
     obs = env.reset()
     lin_sum = torch.zeros((), device=env.device)
@@ -268,8 +271,12 @@ def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = 1.0)
         ang_sum += (ang * valid).sum()
         count += valid.sum()
         falls += (done & env.terminations.terminated).sum()
-    n = max(float(count.item()), 1.0)
+    n = float(count.item())
+    if n == 0:
+        raise ValueError(f"evaluate_tracking: no step was counted in {steps} policy steps of {env.dt:g} s: a step counts "
+                         f"{settle_s:g} s after its world's last command change or reset; evaluate for longer")
     return {"lin_vel_error_mps": float(lin_sum.item()) / n, "ang_vel_error_radps": float(ang_sum.item()) / n,
+            "counted_samples": int(n),
             "falls_per_env_minute": float(falls.item()) / env.num_envs / (steps * env.dt / 60.0),
             "eval_steps": steps, "eval_envs": env.num_envs}
 

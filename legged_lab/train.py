@@ -15,6 +15,7 @@ import torch
 
 from legged_lab.config import ConfigError
 from legged_lab.runner import (
+    EVAL_SETTLE_S,
     RunCfg,
     Runner,
     TimeLimitReached,
@@ -32,9 +33,13 @@ from legged_lab.runner import (
 def train(cfg: RunCfg) -> dict:
     rank, world = distributed_rank() if cfg.distributed else (0, 1)
     log_dir = run_dir(cfg)
+    env = make_env(cfg)
+    if 0 < cfg.eval_steps * env.dt <= EVAL_SETTLE_S:
+        raise ConfigError(f"eval_steps={cfg.eval_steps}: the evaluation counts a step only {EVAL_SETTLE_S:g} s after a "
+                          f"command change, so at {env.dt:g} s per policy step it needs more than "
+                          f"{int(EVAL_SETTLE_S / env.dt)} steps (eval_steps=0 skips it)")
     if rank == 0:
         save_config(cfg, log_dir)
-    env = make_env(cfg)
     # Only rank 0 logs, saves checkpoints and exports.
     runner = Runner(env, cfg.agent, str(log_dir) if rank == 0 else None, str(env.device), cfg.task,
                     cfg.time_limit_s, distributed=cfg.distributed)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Data-parallel velocity-go1 on every GPU of this host against one GPU, same per-rank settings.
 #   OUT=DIR bash experiments/multigpu/run.sh                  # on the GPU machine (any number of GPUs)
-#   OUT=DIR DEVICE=cpu NGPU=2 ENVS=2 ITERS=2 bash experiments/multigpu/run.sh   # CPU smoke (gloo)
+#   OUT=DIR DEVICE=cpu NGPU=2 ENVS=2 ITERS=2 EVAL=60 bash experiments/multigpu/run.sh   # CPU smoke (gloo)
 # Two trainings, one after the other (never sharing a GPU): plain `legged_lab.train` on one device,
 # then `torchrun --nproc_per_node=NGPU ... distributed=true`. With one GPU the second is the 1-rank
 # distributed run, which shows what the distributed wiring costs by itself. Each writes its

@@ -17,7 +17,7 @@ from legged_lab.train import main as train_main
 
 def _train(tmp_path: Path, *extra: str) -> Path:
     args = ["task=velocity-go1", "device=cpu", "env.num_envs=4", "agent.max_iterations=2", "agent.num_steps_per_env=4",
-            "agent.save_interval=1", f"log_root={tmp_path}", "eval_steps=5", "seed=1", *extra]
+            "agent.save_interval=1", f"log_root={tmp_path}", "eval_steps=60", "seed=1", *extra]
     assert train_main(args) == 0
     runs = sorted((tmp_path / "velocity-go1").iterdir())
     return runs[-1]
@@ -103,3 +103,13 @@ def test_play_rejects_a_foreign_checkpoint(tmp_path, capsys):
     assert "is not a checkpoint of task 'velocity-go1'" in capsys.readouterr().err
     (tmp_path / "junk.pt").write_text("not a checkpoint")
     assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={tmp_path / 'junk.pt'}"]) == 2
+
+
+def test_too_short_evaluation_is_refused_before_training(tmp_path, capsys):
+    """An evaluation shorter than the settling time would count no step; train says so and writes nothing."""
+    args = ["task=velocity-go1", "device=cpu", "env.num_envs=2", "agent.max_iterations=1", f"log_root={tmp_path}",
+            "eval_steps=5"]
+    assert train_main(args) == 2
+    err = capsys.readouterr().err
+    assert "eval_steps=5" in err and "more than 50 steps" in err
+    assert not (tmp_path / "velocity-go1").exists()
