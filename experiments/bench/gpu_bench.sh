@@ -13,19 +13,26 @@ P="timeout 100 python3 experiments/bench/profile_step.py"
 case "${1:-ours}" in
   ours)
     # -p no:logging: the failure report of a captured torch.compile step would otherwise be all DEBUG lines
-    # CUDA_TESTS narrows the equivalence tests (a pytest -k expression, e.g. "whole and compiled") when time is short
-    timeout ${CUDA_TESTS_S:-240} python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short \
-      ${CUDA_TESTS:+-k "$CUDA_TESTS"} tests/core/test_capture.py > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
-    $B task=velocity-go1 env.num_envs=4096 2>&1 | tail -1
-    $B task=velocity-go1 env.num_envs=8192 2>&1 | tail -1
-    for n in 4096 8192; do $B task=mimoc-go1 env.num_envs=$n 2>&1 | tail -1; done
-    # where the whole step's GPU time goes (kernels by origin): what to fix next
-    $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_whole.json" device=cuda env.capture_step=true \
-      env.compile_step=true 2>&1 | tail -14
-    # the A/B: the split layout (three torch graphs around Warp's physics graph), and its profile
-    $B task=velocity-go1 env.num_envs=4096 env.capture_mode=split 2>&1 | tail -1
-    $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_split.json" device=cuda env.capture_step=true \
-      env.compile_step=true env.capture_mode=split 2>&1 | tail -10
+    # CUDA_TESTS narrows the equivalence tests (a pytest -k expression, e.g. "whole and compiled") when time is
+    # short; TESTS=0 skips them. ROWS picks the bench rows (TASK:N ...), PROFILE=0 / AB=0 skip the
+    # profiles and the split A/B: a machine can be taken back mid-call, and then nothing of the call returns,
+    # so a short session spreads the rows over several calls.
+    if [ "${TESTS:-1}" = 1 ]; then
+      timeout ${CUDA_TESTS_S:-240} python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short \
+        ${CUDA_TESTS:+-k "$CUDA_TESTS"} tests/core/test_capture.py > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
+    fi
+    for row in ${ROWS:-velocity-go1:4096 velocity-go1:8192 mimoc-go1:4096 mimoc-go1:8192}; do
+      $B task=${row%%:*} env.num_envs=${row##*:} 2>&1 | tail -1
+    done
+    if [ "${PROFILE:-1}" = 1 ]; then  # where the whole step's GPU time goes (kernels by origin): what to fix next
+      $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_whole.json" device=cuda env.capture_step=true \
+        env.compile_step=true 2>&1 | tail -14
+    fi
+    if [ "${AB:-1}" = 1 ]; then  # the split layout (three torch graphs around Warp's physics graph), and its profile
+      $B task=velocity-go1 env.num_envs=4096 env.capture_mode=split 2>&1 | tail -1
+      $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_split.json" device=cuda env.capture_step=true \
+        env.compile_step=true env.capture_mode=split 2>&1 | tail -10
+    fi
     if [ "${EAGER:-0}" = 1 ]; then  # the step before this work: only the physics captured, torch eager
       timeout 100 python3 -m legged_lab.bench task=velocity-go1 env.num_envs=4096 device=cuda env.capture_step=false \
         out="$OUT" repeats=3 bench_steps=50 2>&1 | tail -1
