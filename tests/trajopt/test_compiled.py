@@ -19,10 +19,7 @@ def _casadi_reference(solver, cmd):
                     {"expand": True, **IPOPT_OPTIONS, "detect_simple_bounds": True})
     plan = solver.solve(cmd)  # same parameters and guess as below
     heur = plan.heuristic
-    (x0, x1), _, (_, h) = cmd.obstacle_box()
-    values = {"dt": heur.reference.dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
-              "target": np.array(cmd.landing_target()), "z_end": heur.c_end[2],
-              "obstacle": np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0])}
+    values = solver.parameter_values(cmd, heur)
     p = solver._pack_p(*[values[k] for k in solver._par_names], *[getattr(heur.reference, k) for k in solver.problem.par.ref])
     lbg, ubg = solver._bounds(p)
     out = ref(x0=solver._pack_x(*[getattr(heur.guess, k) for k in VARIABLES]), p=p, lbg=lbg, ubg=ubg)
@@ -54,10 +51,7 @@ def test_multipliers_round_trip(solver, easy_plan):
 
 def _p(solver, plan):
     cmd, heur = plan.command, plan.heuristic
-    (x0, x1), _, (_, h) = cmd.obstacle_box()
-    values = {"dt": heur.reference.dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
-              "target": np.array(cmd.landing_target()), "z_end": heur.c_end[2],
-              "obstacle": np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0])}
+    values = solver.parameter_values(cmd, heur)
     return np.array(solver._pack_p(*[values[k] for k in solver._par_names],
                                    *[getattr(heur.reference, k) for k in solver.problem.par.ref])).ravel()
 

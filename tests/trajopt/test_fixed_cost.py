@@ -72,10 +72,7 @@ def test_default_pose_cache(cheetah):
 def _call_as_before(solver, cmd, plan):
     """The solve's NLP call the way it was written before the buffers: DM arguments, a plain call."""
     heur = plan.heuristic
-    (x0, x1), _, (_, h) = cmd.obstacle_box()
-    values = {"dt": heur.reference.dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
-              "target": np.array(cmd.landing_target()), "z_end": heur.c_end[2],
-              "obstacle": np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0])}
+    values = solver.parameter_values(cmd, heur)
     p = solver._pack_p(*[values[k] for k in solver._par_names], *[getattr(heur.reference, k) for k in solver.problem.par.ref])
     lbg, ubg = (np.array(v).ravel() for v in solver._bounds(p))
     p = np.array(p).ravel()

@@ -114,6 +114,14 @@ class JumpSolver:
         """Opti's x is the variables' column-major vecs, concatenated in declaration order."""
         return [xs[a:b].reshape(shape, order="F") for a, b, shape in zip(self._offsets[:-1], self._offsets[1:], self._shapes)]
 
+    @staticmethod
+    def parameter_values(cmd: JumpCommand, heur: Heuristic) -> dict:
+        """The command-dependent parameters of the NLP by name (``_par_names``), before packing."""
+        (x0, x1), _, (_, h) = cmd.obstacle_box()
+        return {"dt": heur.reference.dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
+                "target": np.array(cmd.landing_target()), "z_end": heur.c_end[2],
+                "obstacle": np.array([x0, x1, h, 1.0 if cmd.has_obstacle else 0.0])}
+
     def solve(self, cmd: JumpCommand, guess: Trajectory | None = None, reference: Trajectory | None = None,
               lam_g0: np.ndarray | None = None) -> JumpPlan:
         """Solve for ``cmd``. ``guess`` replaces the heuristic initial guess (a warm start);
@@ -132,10 +140,7 @@ class JumpSolver:
                     tr.dt is dt or np.all(np.abs(tr.dt - dt) <= 1e-8 + 1e-5 * np.abs(dt))):
                 raise ValueError(f"JumpSolver.solve: {name} has q {tr.q.shape} and dt {np.round(tr.dt, 4)}; expected q "
                                  f"{heur.guess.q.shape} and the command's time steps {np.round(dt, 4)}")
-        (x0, x1), _, (_, h) = cmd.obstacle_box()
-        values = {"dt": dt, "c_start": heur.c_start, "yaw": cmd.yaw, "final_yaw": cmd.final_yaw,
-                  "target": cmd.landing_target(), "z_end": heur.c_end[2],
-                  "obstacle": (x0, x1, h, 1.0 if cmd.has_obstacle else 0.0)}
+        values = self.parameter_values(cmd, heur)
         pp = self._pack_p_buf
         for i, k in enumerate(self._par_names):
             pp.set(i, values[k])
