@@ -1,13 +1,16 @@
 """MIMOC multi-gait motion data for the latent models and the latent-style task (go1: trot, pace, bound).
 
     python experiments/latent/make_data.py                                  # train: 60 s per gait, seed 0
-    python experiments/latent/make_data.py --seed 1 --duration 30 --split test   # held-out test set
+    python experiments/latent/make_data.py --seed 1 --duration 32 --sweep 0 --skip 2 --split test   # held-out test set
 
 Runs the reference generator CLI (``python -m tools.reference robot=go1 gait=G duration=D``) for each
 gait unless its raw dataset already exists under ``--raw``, then resamples the 100 Hz log to the
 policy rate of ``latent-style-go1`` (50 Hz: every second step) and keeps only the per-step quantities
 that the environment measures too, so a window of the policy's own motion is featurized exactly like
-the data:
+the data. Every seed starts with the same stand and, by default, the same axis sweep (24 s of
+identical commands): the held-out set runs without the sweep (``--sweep 0``) and drops its first
+stand (``--skip 2``), so that none of its windows repeats a training window (``run_models.py``
+counts the ones that do):
 
     joint_pos (12) rad, joint_vel (12) rad/s, base_lin_vel_b (3) m/s, base_ang_vel_b (3) rad/s,
     projected_gravity (3, unit vector in the base frame), base_pos (3) m (base_height = z),
@@ -41,10 +44,10 @@ def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
     return -np.stack([gx, gy, gz], axis=-1)
 
 
-def convert(raw_npz: Path, gait: str, step: int, chunk_steps: int) -> dict[str, np.ndarray]:
+def convert(raw_npz: Path, gait: str, step: int, chunk_steps: int, skip_steps: int = 0) -> dict[str, np.ndarray]:
     with np.load(raw_npz) as z:
         d = {k: z[k] for k in z.files}
-    sl = slice(None, None, step)
+    sl = slice(skip_steps, None, step)
     out = {
         "joint_pos": d["joint_pos"][sl], "joint_vel": d["joint_vel"][sl],
         "base_lin_vel_b": d["base_lin_vel_b"][sl], "base_ang_vel_b": d["base_ang_vel_b"][sl],
@@ -71,20 +74,22 @@ def main(argv=None) -> int:
     p.add_argument("--rate", type=float, default=50.0, help="output rate, Hz (the task's policy rate)")
     p.add_argument("--chunk", type=float, default=10.0, help="piece length for the episode split, s")
     p.add_argument("--split", default="train", help="name suffix of the output files (go1_GAIT_SPLIT.npz)")
+    p.add_argument("--sweep", type=int, choices=(0, 1), default=1, help="1: the generator's axis sweep first; 0: random commands only")
+    p.add_argument("--skip", type=float, default=0.0, help="seconds dropped at the start of the log (the first stand)")
     a = p.parse_args(argv)
     raw, out = Path(a.raw), Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     for gait in GAITS:
-        base = raw / f"go1_{gait}_seed{a.seed}_{a.duration:g}s"
+        base = raw / f"go1_{gait}_seed{a.seed}_{a.duration:g}s{'' if a.sweep else '_nosweep'}"
         if not base.with_suffix(".npz").exists():
             cmd = [sys.executable, "-m", "tools.reference", "robot=go1", f"gait={gait}", f"duration={a.duration}",
-                   f"out={base}", f"seed={a.seed}", "quiet=1"]
+                   f"out={base}", f"seed={a.seed}", f"sweep={a.sweep}", "quiet=1"]
             print(" ".join(cmd), file=sys.stderr)
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         meta = json.loads(base.with_suffix(".json").read_text())
         rate = float(meta["rates"]["log_hz"])
         step = max(1, round(rate / a.rate))
-        arrays = convert(base.with_suffix(".npz"), gait, step, max(1, round(a.chunk * rate / step)))
+        arrays = convert(base.with_suffix(".npz"), gait, step, max(1, round(a.chunk * rate / step)), round(a.skip * rate))
         dest = out / a.split / f"go1_{gait}.npz"
         dest.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(dest, **arrays)

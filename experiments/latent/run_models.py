@@ -1,12 +1,12 @@
 """Latent motion models on the MIMOC go1 multi-gait data: train all four types, evaluate, export the style model.
 
-    python experiments/latent/make_data.py && python experiments/latent/make_data.py --seed 1 --duration 30 --split test
+    python experiments/latent/make_data.py && python experiments/latent/make_data.py --seed 1 --duration 32 --sweep 0 --skip 2 --split test
     python experiments/latent/run_models.py [--steps 4000] [--out logs/latent/mimoc] [--device cpu]
 
 Trains ``ae``, ``vae``, ``vqvae`` and ``cvae_prior`` (categorical VAE + co-trained prior, the prior seeing
 m_0 and the velocity command) on ``data/train`` with ``tools.latent.train`` (same settings for all:
 window T = 24 steps = 0.48 s at 50 Hz, features measurable in the env), evaluates each on the held-out
-``data/test`` set (another seed of the generator: other command sweeps) with ``tools.latent.evaluate``,
+``data/test`` set (another seed of the generator, random commands only: no window repeats training, see ``test_overlap``) with ``tools.latent.evaluate``,
 fits the foot-contact gait classifier on the train data and scores it on the test data, and writes
 
 - ``results.json`` (``models`` per type: recon_mse, perplexity, dead_codes, nmi, ari, ...; ``planner``:
@@ -78,6 +78,51 @@ def style_reward_oracle(style_file, data_dir, draws: int = 32) -> dict:
             vals = [(probs * m.sample_library(torch.full((len(win),), m.gait_index(h)), gen)).sum(-1).mean().item()
                     for _ in range(draws // 8)]
             out[f"{g}/{h}"] = float(np.mean(vals))
+        if g == m.gait_names[0]:
+            stand = standing_window(eps, m)
+    # A robot standing still (the first frame of the data held, no velocity, four feet down), which
+    # no gait's data holds: what the reward pays a policy that does not move its feet at all.
+    probs = torch.softmax(m.encode_logits(stand[None]), -1)
+    for h in m.gait_names:
+        vals = [(probs * m.sample_library(torch.full((1,), m.gait_index(h)), gen)).sum(-1).mean().item()
+                for _ in range(draws * 8)]
+        out[f"stand/{h}"] = float(np.mean(vals))
+    return out
+
+
+def standing_window(eps, m) -> torch.Tensor:
+    """(T, D) raw features of standing still at the pose of the data's first frame."""
+    frame = torch.as_tensor(eps.feats[0][0]).clone()
+    offsets = np.cumsum([0] + list(m.feature_dims))
+    for name, lo, hi in zip(m.feature_names, offsets[:-1], offsets[1:]):
+        if name in ("joint_vel", "base_ang_vel_b", "base_lin_vel_b"):
+            frame[lo:hi] = 0.0
+        elif name == "foot_contact":
+            frame[lo:hi] = 1.0
+    return frame.expand(m.T, -1)
+
+
+def raw_windows(path, T: int) -> torch.Tensor:
+    """(N, T * D) float64 every T-step window inside one data piece of ``path``, raw units."""
+    with np.load(path) as z:
+        x = np.concatenate([z[k].reshape(len(z[k]), -1) for k in
+                            ("joint_pos", "joint_vel", "base_ang_vel_b", "projected_gravity", "foot_contact")], 1)
+        ep = z["episode"]
+    pieces = [x[ep == e] for e in np.unique(ep)]
+    w = [p[s : s + T].ravel() for p in pieces for s in range(len(p) - T + 1)]
+    return torch.as_tensor(np.stack(w), dtype=torch.float64)
+
+
+@torch.no_grad()
+def test_train_overlap(train_dir, test_dir, T: int, tol: float = 1e-6) -> dict:
+    """Per data file, the share of held-out test windows that (nearly) repeat a training window: mean
+    squared difference per element under ``tol`` in raw units. Every generator seed starts with the same
+    stand and, unless ``sweep=0``, the same axis sweep, so a test set made the default way repeats training."""
+    out = {}
+    for test in sorted(Path(test_dir).glob("*.npz")):
+        a, b = raw_windows(test, T), raw_windows(Path(train_dir) / test.name, T)
+        d = torch.cat([torch.cdist(chunk, b).min(1).values for chunk in a.split(512)]).pow(2) / a.shape[1]
+        out[test.stem] = {"test_windows": len(a), "repeating_train": float((d < tol).float().mean())}
     return out
 
 
@@ -119,6 +164,8 @@ def main(argv=None) -> int:
                                   "centroids": dict(zip(clf.names, clf.centroids.tolist())),
                                   "features": list(clf.to_dict()["features"])}
     log(f"gait classifier test accuracy per gait: {acc}")
+    results["test_overlap"] = test_train_overlap(train_dir, test_dir, COMMON["window"])
+    log(f"test windows that repeat a training window: {results['test_overlap']}")
 
     for name in args.models.split(","):
         ckpt = out / name
@@ -146,7 +193,8 @@ def main(argv=None) -> int:
             results["planner"] = {k: m[k] for k in ["K"] + keys}
     results["settings"] = {"common": COMMON, "models": MODELS, "steps": args.steps, "seed": args.seed,
                            "train_data": "experiments/latent/data/train (go1 trot/pace/bound, 60 s each, seed 0)",
-                           "test_data": "experiments/latent/data/test (go1 trot/pace/bound, 30 s each, seed 1)",
+                           "test_data": "experiments/latent/data/test (go1 trot/pace/bound, 30 s each, seed 1, random commands only: "
+                                        "make_data.py --seed 1 --duration 32 --sweep 0 --skip 2)",
                            }
     # Merge into what is there (the models may be trained by separate processes, --models a,b).
     merged = json.loads(results_path.read_text()) if results_path.exists() else {}

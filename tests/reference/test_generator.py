@@ -119,3 +119,19 @@ def test_windows_stay_inside_episodes(tmp_path):
     assert torch.all(ep == ep[:, :1])
     with pytest.raises(ValueError, match="episode"):
         ds.sample_windows(1, 60)
+
+
+def test_sweep_off_gives_seeded_random_commands_only(capsys):
+    """``sweep=0``: after the first stand every target is a seeded random command, so two seeds share
+    only that stand (a held-out set must not repeat the axis sweep that every seed starts with)."""
+    from tools.reference.commands import ROBOT_RANGES, CommandSchedule
+
+    with_sweep = CommandSchedule(ROBOT_RANGES["go1"], 30.0, seed=0).targets
+    a = CommandSchedule(ROBOT_RANGES["go1"], 30.0, seed=0, sweep=False).targets
+    b = CommandSchedule(ROBOT_RANGES["go1"], 30.0, seed=1, sweep=False).targets
+    assert np.array_equal(with_sweep[1], [1.0, 0.0, 0.0])  # the sweep's first target: full forward speed
+    assert np.array_equal(a[0], [0.0, 0.0, 0.0]) and np.array_equal(b[0], [0.0, 0.0, 0.0])
+    assert not np.any(np.all(a[1:, None] == with_sweep[None, 1:8], -1))  # no sweep target repeats
+    assert np.all(np.abs(a[1:] - b[1:]).max(-1) > 0)  # other seed, other commands
+    assert main(["robot=go1", "sweep=2", "quiet=1"]) == 2
+    assert "sweep: expected 1" in capsys.readouterr().err

@@ -5,7 +5,9 @@ dataset (PATH.npz + PATH.json) and prints the baseline report (JSON on stdout).
 
 Keys: robot (go1 | mini_cheetah), gait (trot | pace | bound | stand), duration (s), out (path
 without suffix; default out/reference/ROBOT_GAIT_seedN), seed, hold and ramp (s, command
-schedule), command=vx,vy,wz (a fixed command instead of the sweep), vx / vy / yaw_rate = lo,hi
+schedule), command=vx,vy,wz (a fixed command instead of the sweep), sweep (1 | 0: 0 skips the axis
+sweep, so that the commands after the first stand are all seeded random ones: a held-out set that
+does not repeat the sweep every seed shares), vx / vy / yaw_rate = lo,hi
 (command ranges), period and duty (gait), horizon and mpc_dt (MPC), quiet (no progress bar),
 precision (64 | 32: float bits in the file; 32 halves it, 64 replays bitwise), wbc (force |
 id: the whole-body step, torque-feasible force allocation or the Pinocchio inverse-dynamics QP;
@@ -29,7 +31,7 @@ def parse(argv: list[str]) -> dict[str, str]:
     return out
 
 
-KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "vx", "vy", "yaw_rate", "period", "duty",
+KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "sweep", "vx", "vy", "yaw_rate", "period", "duty",
         "horizon", "mpc_dt", "quiet", "precision", "wbc"}
 
 
@@ -94,8 +96,11 @@ def run(argv=None) -> int:
     if ctrl.wbc.mode not in ("force", "id"):
         raise ValueError(f"wbc: expected force or id, got {ctrl.wbc.mode!r}")
     fixed = pair(args["command"]) if "command" in args else None
+    sweep = args.get("sweep", "1")
+    if sweep not in ("0", "1"):
+        raise ValueError(f"sweep: expected 1 (axis sweep first) or 0 (random commands only), got {sweep!r}")
     commands = CommandSchedule(ranges, duration, hold=float(args.get("hold", 2.0)), ramp=float(args.get("ramp", 1.0)),
-                               seed=seed, fixed=fixed)
+                               seed=seed, sweep=sweep == "1", fixed=fixed)
     out = args.get("out", f"out/reference/{robot_name}_{gait.name}_seed{seed}")
     rcfg = RolloutCfg(duration=duration)
     rollout = Rollout(robot, gait, ctrl, rcfg)
@@ -116,7 +121,7 @@ def run(argv=None) -> int:
                   "log_hz": 1.0 / rollout.control_dt, "mpc_hz": 1.0 / rollout.control_dt, "mpc_dt": mpc.dt,
                   "torque_hold": "zero-order hold over each control step"},
         "gait": {"name": gait.name, "period": gait.period, "duty": gait.duty, "offsets": list(gait.offsets)},
-        "command": {"ranges": ranges.to_dict(), "hold": commands.hold, "ramp": commands.ramp, "fixed": list(fixed) if fixed else None,
+        "command": {"ranges": ranges.to_dict(), "hold": commands.hold, "ramp": commands.ramp, "fixed": list(fixed) if fixed else None, "sweep": sweep == "1",
                     "targets": commands.targets.tolist()},
         "controller": ctrl.to_dict(),
         "rollout": {"duration": duration, "decimation": rcfg.decimation, "fall_height": rcfg.fall_height, "fall_tilt": rcfg.fall_tilt, "settle": rcfg.settle},

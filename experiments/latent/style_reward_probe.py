@@ -1,0 +1,112 @@
+"""What candidate style rewards pay real gaits, wrong gaits, and motion that is no gait at all.
+
+    python experiments/latent/style_reward_probe.py [--out experiments/latent/style_reward_probe.json]
+
+The task's style reward (``tasks.latent_style.mdp.style_agreement``) is the encoder's probability of
+the commanded code on the policy's own last T steps. An encoder trained only on data can give any
+code to motion unlike the data, so a policy may earn style reward without the gait. This script
+scores three candidates on the same windows, each against every gait's code library of
+``style_go1.pt``:
+
+- ``held_code``: the task's reward with a library code held (what training does; the code's phase
+  is not the motion's);
+- ``best_code``: the same agreement with the library code that fits the window best (the commanded
+  gait with its phase tracked);
+- ``motion_distance``: the mean squared distance, each feature group weighted equally, from the
+  window to the nearest decoded library window of the gait (normalized units; lower is closer).
+
+Windows: the held-out test data of each gait (every 4th start), the env standing still under zero
+actions, and the session-7 CPU policy (``cpu_results/latent_style_go1_cpu.pt``, which learned to
+shuffle its feet) with codes forced per world (``forced_style=split``), 24 worlds, seed 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+HERE = Path(__file__).resolve().parent
+
+
+def data_windows(m, path, stride: int = 4) -> torch.Tensor:
+    from tools.latent.data import load_episodes
+
+    eps = load_episodes(str(path), ",".join(m.feature_names), None, None)
+    return torch.stack([torch.as_tensor(f[s : s + m.T]) for f in eps.feats
+                        for s in range(0, len(f) - m.T + 1, stride)]).float()
+
+
+@torch.no_grad()
+def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_envs: int = 24) -> torch.Tensor:
+    """(N, T, D) windows of latent-style-go1 on CPU: a policy's, or zero actions (standing) if None."""
+    from legged_lab.runner import Runner, load_checkpoint, load_run_cfg, make_env
+
+    cfg = load_run_cfg(["task=latent-style-go1", f"env.num_envs={num_envs}", "device=cpu", "seed=3",
+                        "env.commands.forced_style=split"])
+    env = make_env(cfg)
+    if checkpoint is None:
+        policy = lambda obs: torch.zeros(env.num_envs, env.num_actions)  # noqa: E731
+    else:
+        runner = Runner(env, cfg.agent, None, "cpu", cfg.task)
+        load_checkpoint(runner, checkpoint, "cpu", "checkpoint")
+        policy = runner.get_inference_policy("cpu")
+    out = []
+    with torch.inference_mode():
+        obs = env.reset()
+        for t in range(steps):
+            obs, *_ = env.step(policy(obs))
+            if t >= settle and t % 4 == 0:
+                out.append(env.command.window_with_current().clone())
+    return torch.cat(out)
+
+
+@torch.no_grad()
+def score(m, windows: torch.Tensor) -> dict:
+    from tools.latent.models.cvae import one_hot
+
+    weight = torch.cat([torch.full((d,), 1.0 / d) for d in m.feature_dims])
+    weight = weight / weight.sum()
+    probs = torch.softmax(m.encode_logits(windows), -1)  # (N, n_codes, n_classes)
+    x = m.normalize(windows)
+    out = {}
+    for g, name in enumerate(m.gait_names):
+        keep = m.library_weights[g] > 0
+        codes = one_hot(m.library[g][keep], m.n_classes).float()  # (M, n_codes, n_classes)
+        w = m.library_weights[g][keep]
+        agree = torch.einsum("nck,mck->nm", probs, codes) / m.n_codes  # (N, M)
+        decoded = m.model.decode(codes)  # (M, T, D)
+        dist = torch.stack([(((xi[None] - decoded) ** 2) * weight).sum(-1).mean(-1) for xi in x])  # (N, M)
+        out[name] = {"held_code": float((agree * w).sum(1).mean()), "best_code": float(agree.max(1).values.mean()),
+                     "motion_distance": float(dist.min(1).values.mean())}
+    return out
+
+
+def main(argv=None) -> int:
+    a = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    a.add_argument("--out", default=str(HERE / "style_reward_probe.json"))
+    a.add_argument("--style", default=str(HERE / "style_go1.pt"))
+    a.add_argument("--policy", default=str(HERE / "cpu_results" / "latent_style_go1_cpu.pt"))
+    args = a.parse_args(argv)
+    sys.path.insert(0, str(HERE.parents[1]))
+    from tools.latent.style import StyleModel
+
+    torch.manual_seed(0)
+    m = StyleModel.load(args.style)
+    sets = {f"data_{g}": data_windows(m, HERE / "data" / "test" / f"go1_{g}.npz") for g in m.gait_names}
+    sets["env_standing"] = env_windows(None, steps=120)
+    sets["cpu_policy_shuffle"] = env_windows(args.policy)
+    result = {"style_file": Path(args.style).name, "windows": {k: len(v) for k, v in sets.items()},
+              "scores": {k: score(m, v) for k, v in sets.items()}}
+    Path(args.out).write_text(json.dumps(result, indent=1))
+    for k, per_gait in result["scores"].items():
+        print(f"{k:20s} " + "  ".join(f"{g}: " + " ".join(f"{v:.2f}" for v in s.values()) for g, s in per_gait.items()))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
