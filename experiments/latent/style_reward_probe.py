@@ -10,6 +10,8 @@ scores three candidates on the same windows, each against every gait's code libr
 
 - ``held_code``: the task's reward with a library code held (what training does; the code's phase
   is not the motion's);
+- ``held_code_gated``: the held code's agreement times the share of feet that lift and land in the
+  window (``style_agreement(stepping_gate=True)``, the task's reward since 2026-12-17);
 - ``best_code``: the same agreement with the library code that fits the window best (the commanded
   gait with its phase tracked);
 - ``motion_distance``: the mean squared distance, each feature group weighted equally, from the
@@ -66,12 +68,14 @@ def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_
 
 @torch.no_grad()
 def score(m, windows: torch.Tensor) -> dict:
+    from tasks.latent_style.mdp import stepping_share
     from tools.latent.models.cvae import one_hot
 
     weight = torch.cat([torch.full((d,), 1.0 / d) for d in m.feature_dims])
     weight = weight / weight.sum()
     probs = torch.softmax(m.encode_logits(windows), -1)  # (N, n_codes, n_classes)
     x = m.normalize(windows)
+    stepping = stepping_share(windows, m.feature_slice("foot_contact"))  # (N,)
     out = {}
     for g, name in enumerate(m.gait_names):
         keep = m.library_weights[g] > 0
@@ -80,7 +84,9 @@ def score(m, windows: torch.Tensor) -> dict:
         agree = torch.einsum("nck,mck->nm", probs, codes) / m.n_codes  # (N, M)
         decoded = m.model.decode(codes)  # (M, T, D)
         dist = torch.stack([(((xi[None] - decoded) ** 2) * weight).sum(-1).mean(-1) for xi in x])  # (N, M)
-        out[name] = {"held_code": float((agree * w).sum(1).mean()), "best_code": float(agree.max(1).values.mean()),
+        held = (agree * w).sum(1)
+        out[name] = {"held_code": float(held.mean()), "held_code_gated": float((held * stepping).mean()),
+                     "best_code": float(agree.max(1).values.mean()),
                      "motion_distance": float(dist.min(1).values.mean())}
     return out
 

@@ -5,7 +5,8 @@ The style comes from data, not from reward terms: ``LatentStyleCommand`` holds a
 gait's code library), and the policy earns the style reward when the model's encoder, run on the
 policy's own last T steps, gives that code. The rest is velocity tracking and regularization that
 favours no gait: torque, joint acceleration, action rate, joint limits, no knee or trunk contact. There
-is no foot-air-time, gait-clock or orientation term.
+is no foot-air-time, gait-clock or orientation term; the style reward counts only the feet that lift
+and land within its window, which every gait of the data does and standing still does not.
 
 Per-robot files in ``robots/`` take this config and change what their robot needs.
 """
@@ -46,7 +47,8 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
         command_class=LatentStyleCommand,
         observations={"policy": policy, "critic": critic},
         rewards={
-            "style": RewardTermCfg(mdp.style_agreement, weight=4.0),
+            # Gated by stepping: the encoder pays standing still more than bounding (see mdp.style_agreement).
+            "style": RewardTermCfg(mdp.style_agreement, weight=4.0, params={"stepping_gate": True}),
             "track_lin_vel_xy": RewardTermCfg(rewards.track_lin_vel_xy_exp, weight=1.5, params={"std": 0.5}),
             "track_ang_vel_z": RewardTermCfg(rewards.track_ang_vel_z_exp, weight=0.75, params={"std": 0.5}),
             "joint_torques": RewardTermCfg(rewards.joint_torques_l2, weight=-2.0e-4),

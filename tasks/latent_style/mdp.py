@@ -22,13 +22,29 @@ def own_style_probs(env: LeggedEnv) -> torch.Tensor:
     return torch.softmax(cmd.model.encode_logits(cmd.window_with_current()), -1).flatten(1)
 
 
-def style_agreement(env: LeggedEnv) -> torch.Tensor:
+def stepping_share(window: torch.Tensor, contact: slice) -> torch.Tensor:
+    """(num_envs,) in [0, 1]: share of feet that are both in and out of contact within the window.
+
+    ``window`` (num_envs, T, D) raw features, ``contact`` the columns of the 0/1 foot contacts."""
+    down = window[:, :, contact] > 0.5  # (n, T, feet)
+    return (down.any(1) & (~down).any(1)).float().mean(-1)
+
+
+def style_agreement(env: LeggedEnv, stepping_gate: bool = False) -> torch.Tensor:
     """(num_envs,) in [0, 1]: mean over code slots of the probability the encoder gives the commanded
     class for the world's own last T steps (window ending at the current state). Zero until the
-    window holds T steps of the current episode."""
+    window holds T steps of the current episode.
+
+    ``stepping_gate``: times the share of feet that lift and land within the window. The encoder has
+    only seen gaits, and gives a robot standing still a bound code with more confidence than it gives
+    bounding itself (``experiments/latent/style_reward_probe.py``); every foot steps in 81-100 % of
+    the data's windows, so the gate costs real gaits little and takes the reward from not stepping."""
     cmd = env.command
-    probs = torch.softmax(cmd.model.encode_logits(cmd.window_with_current()), -1)  # (n, n_codes, n_classes)
+    window = cmd.window_with_current()
+    probs = torch.softmax(cmd.model.encode_logits(window), -1)  # (n, n_codes, n_classes)
     agree = (probs * cmd.style).sum(-1).mean(-1)
+    if stepping_gate:
+        agree = agree * stepping_share(window, cmd.model.feature_slice("foot_contact"))
     return agree * (cmd.valid >= cmd.T - 1)
 
 

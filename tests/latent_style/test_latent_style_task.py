@@ -96,3 +96,27 @@ def test_env_features_match_the_data_layout(style_file):
 def test_missing_style_file_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="env.commands.style_file: style model file"):
         make(str(tmp_path / "none.pt"), n=2)
+
+
+def test_stepping_share_counts_feet_that_lift_and_land():
+    window = torch.zeros(2, 6, 5)  # 2 worlds, 6 steps, columns 1..4 = foot contacts
+    window[:, :, 1:] = 1.0
+    window[1, 2:4, 1] = 0.0  # world 1: foot 0 lifts and lands, foot 1 is in the air throughout
+    window[1, :, 2] = 0.0
+    assert torch.equal(mdp.stepping_share(window, slice(1, 5)), torch.tensor([0.0, 0.25]))
+
+
+def test_stepping_gate_takes_the_style_reward_from_standing_still(style_file):
+    env = make(style_file, "env.commands.forced_style=split", n=3)
+    cmd = env.command
+    for _ in range(3 * cmd.T):  # past the drop from the spawn height, when the feet first land
+        env.step(torch.zeros(3, 12))
+    plain, gated = mdp.style_agreement(env), mdp.style_agreement(env, stepping_gate=True)
+    assert (plain > 0).all() and (gated == 0).all()
+    # With the feet's contacts alternating, the gate passes the encoder's agreement on unchanged.
+    contact = cmd.model.feature_slice("foot_contact")
+    window = cmd.window_with_current()
+    window[:, ::2, contact] = 1.0
+    window[:, 1::2, contact] = 0.0
+    assert torch.equal(mdp.stepping_share(window, contact), torch.ones(3))
+    assert env.cfg.rewards["style"].params == {"stepping_gate": True}

@@ -150,6 +150,14 @@ class StyleModel(nn.Module):
         pick = (cdf <= u).sum(-1).clamp_max(cdf.shape[1] - 1)  # (B,)
         return one_hot(self.library[gait, pick], self.n_classes)
 
+    def feature_slice(self, name: str) -> slice:
+        """Columns of per-step feature ``name`` in a raw (..., D) feature vector."""
+        if name not in self.feature_names:
+            raise ValueError(f"style model has no feature {name!r}; it has {self.feature_names}")
+        i = self.feature_names.index(name)
+        start = sum(self.feature_dims[:i])
+        return slice(start, start + self.feature_dims[i])
+
     def gait_index(self, name: str) -> int:
         if name not in self.gait_names:
             raise ValueError(f"style gait {name!r}: expected one of {self.gait_names}")
