@@ -14,7 +14,8 @@ after a command change, worlds that fell excluded from the steps after the fall.
 
 Output (flat JSON): ``gait_recognition_rate/<gait>``, ``vel_error_mps`` (all gaits),
 ``vel_error_mps/<gait>``, ``yaw_rate_error_radps``, ``fall_rate/<gait>``, ``style_agreement/<gait>``
-(mean style reward value), ``confusion/<gait>/<classified>`` (share of windows), and the settings.
+(mean encoder agreement), ``style_agreement_stepping/<gait>`` (the same times the stepping
+share: the task's style reward since 2026-12-17), ``confusion/<gait>/<classified>`` (share of windows), and the settings.
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ def main(argv=None) -> int:
     ang_sum = torch.zeros(n, device=dev)
     cnt = torch.zeros(n, device=dev)
     agree_sum = torch.zeros(n, device=dev)
+    gated_sum = torch.zeros(n, device=dev)
     since = torch.zeros(n, device=dev)
     world_gait = env.command.gait.clone()
     with torch.inference_mode():
@@ -80,6 +82,7 @@ def main(argv=None) -> int:
             if t >= settle:
                 contacts[:, t - settle] = env.feet_contact
             agree_sum += mdp.style_agreement(env)
+            gated_sum += mdp.style_agreement(env, stepping_gate=True)
             changed = (env.command.command != previous).any(-1) | done
             since = torch.where(changed, torch.zeros_like(since), since + env.dt)
             valid = (since >= 1.0) & ~fell
@@ -99,6 +102,7 @@ def main(argv=None) -> int:
         res[f"fall_rate/{g}"] = float((fell & w).float().sum() / k)
         res[f"vel_error_mps/{g}"] = float((lin_sum * w).sum() / (cnt * w).sum().clamp_min(1))
         res[f"style_agreement/{g}"] = float((agree_sum * w).sum() / (k * L))
+        res[f"style_agreement_stepping/{g}"] = float((gated_sum * w).sum() / (k * L))
         for ci, c in enumerate(clf.names):
             res[f"confusion/{g}/{c}"] = float((share[:, ci] * w).sum() / k)
         res[f"confusion/{g}/none"] = float(((1 - share.sum(-1)) * w).sum() / k)

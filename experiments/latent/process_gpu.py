@@ -38,6 +38,7 @@ def main(argv=None) -> int:
         "yaw_rate_error_radps": ev["yaw_rate_error_radps"],
         "fall_rate": per("fall_rate"),
         "style_agreement": per("style_agreement"),
+        "style_agreement_stepping": per("style_agreement_stepping") if f"style_agreement_stepping/{gaits[0]}" in ev else None,
         "confusion": {g: {k.split("/")[2]: v for k, v in ev.items() if k.startswith(f"confusion/{g}/")} for g in gaits},
         "eval": {k: ev[k] for k in ("num_envs", "steps", "rollout_s", "settle_s", "device", "gpu")},
         "train": {"iterations": summary["iterations"], "wall_time_s": summary["wall_time_s"],
