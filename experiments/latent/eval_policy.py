@@ -71,6 +71,7 @@ def main(argv=None) -> int:
     cnt = torch.zeros(n, device=dev)
     agree_sum = torch.zeros(n, device=dev)
     gated_sum = torch.zeros(n, device=dev)
+    contact = style.feature_slice("foot_contact")
     since = torch.zeros(n, device=dev)
     world_gait = env.command.gait.clone()
     with torch.inference_mode():
@@ -81,8 +82,9 @@ def main(argv=None) -> int:
             fell |= done & env.terminations.terminated
             if t >= settle:
                 contacts[:, t - settle] = env.feet_contact
-            agree_sum += mdp.style_agreement(env)
-            gated_sum += mdp.style_agreement(env, stepping_gate=True)
+            agree = mdp.style_agreement(env)
+            agree_sum += agree
+            gated_sum += agree * mdp.stepping_share(env.command.window_with_current(), contact)
             changed = (env.command.command != previous).any(-1) | done
             since = torch.where(changed, torch.zeros_like(since), since + env.dt)
             valid = (since >= 1.0) & ~fell

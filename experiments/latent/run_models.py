@@ -93,12 +93,11 @@ def style_reward_oracle(style_file, data_dir, draws: int = 32) -> dict:
 def standing_window(eps, m) -> torch.Tensor:
     """(T, D) raw features of standing still at the pose of the data's first frame."""
     frame = torch.as_tensor(eps.feats[0][0]).clone()
-    offsets = np.cumsum([0] + list(m.feature_dims))
-    for name, lo, hi in zip(m.feature_names, offsets[:-1], offsets[1:]):
+    for name in m.feature_names:
         if name in ("joint_vel", "base_ang_vel_b", "base_lin_vel_b"):
-            frame[lo:hi] = 0.0
+            frame[m.feature_slice(name)] = 0.0
         elif name == "foot_contact":
-            frame[lo:hi] = 1.0
+            frame[m.feature_slice(name)] = 1.0
     return frame.expand(m.T, -1)
 
 
