@@ -47,7 +47,9 @@ def main(argv=None) -> int:
 
     t0 = time.time()
     cfg = load_run_cfg(["task=latent-style-go1", f"env.num_envs={args.num_envs}", f"device={args.device}",
-                        f"seed={args.seed}", "env.commands.forced_style=split", *args.overrides])
+                        f"seed={args.seed}", "env.commands.forced_style=split",
+                        # every evaluated episode starts from the usual reset, never inside a gait of the data
+                        "env.commands.start_from_data=0.0", *args.overrides])
     env = make_env(cfg)
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
     load_checkpoint(runner, args.checkpoint, str(env.device), "checkpoint")

@@ -42,7 +42,7 @@ def main(argv=None) -> int:
     overrides = ["task=latent-style-go1", f"env.num_envs={args.num_envs}", f"device={args.device}", f"seed={args.seed}",
                  f"env.commands.forced_style={args.schedule}", f"env.commands.lin_vel_x=[{args.vx},{args.vx}]",
                  "env.commands.lin_vel_y=[0,0]", "env.commands.ang_vel_z=[0,0]", "env.events.push.interval_s=[1000,1000]",
-                 f"env.episode_length_s={args.steps * 0.02 + 1.0}"]
+                 f"env.episode_length_s={args.steps * 0.02 + 1.0}", "env.commands.start_from_data=0.0"]
     cfg = load_run_cfg(overrides)
     env = make_env(cfg)
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)

@@ -46,3 +46,20 @@ def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 def wrap_to_pi(angle: torch.Tensor) -> torch.Tensor:
     return torch.remainder(angle + torch.pi, 2 * torch.pi) - torch.pi
+
+
+def quat_align(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """(..., 4) the shortest rotation taking unit vectors ``a`` (..., 3) onto unit vectors ``b`` (..., 3).
+
+    Opposite vectors have no unique shortest rotation; they get a half turn about an axis normal to ``a``."""
+    dot = (a * b).sum(-1, keepdim=True)
+    axis = torch.cross(a, b, dim=-1)
+    # A fallback axis normal to ``a`` for the half turn: a x e_x, or a x e_y when a is near e_x.
+    ex = torch.zeros_like(a)
+    ex[..., 0] = 1.0
+    ey = torch.zeros_like(a)
+    ey[..., 1] = 1.0
+    normal = torch.where(a[..., :1].abs() < 0.9, torch.cross(a, ex, dim=-1), torch.cross(a, ey, dim=-1))
+    opposite = dot < -1.0 + 1e-6
+    q = torch.where(opposite, torch.cat([torch.zeros_like(dot), normal], -1), torch.cat([1.0 + dot, axis], -1))
+    return q / q.norm(dim=-1, keepdim=True)

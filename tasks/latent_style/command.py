@@ -40,6 +40,7 @@ if TYPE_CHECKING:
 PLANNER = -1  # source id of planner worlds in ``gait``
 
 DEFAULT_STYLE_FILE = str(Path(__file__).resolve().parents[2] / "experiments" / "latent" / "style_go1.pt")
+DEFAULT_START_DATA = str(Path(__file__).resolve().parents[2] / "experiments" / "latent" / "data" / "train")
 
 
 @dataclass
@@ -58,6 +59,11 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     """How long a library code is held before the next one is drawn from the same gait, s."""
     forced_style: str = ""
     """"" (training mix), "planner", a gait name, or a schedule "GAIT@T_S;GAIT@T_S" (see module doc)."""
+    start_from_data: float = 0.0
+    """Share of episodes that start in a frame of ``start_data`` of the world's gait (planner worlds: a
+    random gait), through the ``reset_to_style_data`` event; 0 = every episode from the usual reset."""
+    start_data: str = DEFAULT_START_DATA
+    """Motion data (file or folder, ``gait``-labelled) whose frames serve as start states."""
 
 
 def parse_schedule(spec: str, gait_names: list[str]) -> list[tuple[float, int]]:
@@ -121,6 +127,17 @@ class LatentStyleCommand:
             raise ConfigError(f"env.commands.planner_fraction: expected a value in [0, 1], got {cfg.planner_fraction}")
         if cfg.planning_interval_s <= 0:
             raise ConfigError(f"env.commands.planning_interval_s: expected > 0 s, got {cfg.planning_interval_s}")
+        if not 0.0 <= cfg.start_from_data <= 1.0:
+            raise ConfigError(f"env.commands.start_from_data: expected a share in [0, 1], got {cfg.start_from_data}")
+        self.start_frames = None
+        if cfg.start_from_data > 0:
+            from tasks.latent_style.start_states import StartFrames
+
+            self.start_frames = StartFrames(cfg.start_data, m.gait_names, env.num_joints, dev)
+        self.starts_in_data = torch.zeros(n, dtype=torch.bool, device=dev)
+        """(num_envs,) whether the world's current episode started in a data frame."""
+        self.start_gait = torch.zeros(n, dtype=torch.long, device=dev)
+        self.start_frame = torch.zeros(n, dtype=torch.long, device=dev)
         self.schedule_t = None if self.schedule is None else torch.tensor([t for t, _ in self.schedule], device=dev)
         self.schedule_g = None if self.schedule is None else torch.tensor([g for _, g in self.schedule], device=dev)
         # Until the first step plans, every world holds a library code of its gait (never an all-zero code).
@@ -156,6 +173,13 @@ class LatentStyleCommand:
         else:
             gait = self.schedule_g[0].expand(n)
         self.gait.copy_(torch.where(mask, gait, self.gait))
+        if self.start_frames is not None:
+            # Planner worlds start in a random gait; the planner then proposes a code from that state.
+            start_gait = torch.where(self.gait == PLANNER, torch.randint(n_gaits, (n,), device=dev), self.gait)
+            self.start_gait.copy_(torch.where(mask, start_gait, self.start_gait))
+            self.start_frame.copy_(torch.where(mask, self.start_frames.draw(start_gait), self.start_frame))
+            use = torch.rand(n, device=dev) < self.cfg.start_from_data
+            self.starts_in_data.copy_(torch.where(mask, use, self.starts_in_data))
         self.valid.masked_fill_(mask, 0)
         self.next_draw.masked_fill_(mask, 0.0)
 

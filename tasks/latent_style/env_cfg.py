@@ -6,7 +6,9 @@ gait's code library), and the policy earns the style reward when the model's enc
 policy's own last T steps, gives that code. The rest is velocity tracking and regularization that
 favours no gait: torque, joint acceleration, action rate, joint limits, no knee or trunk contact. There
 is no foot-air-time, gait-clock or orientation term; the style reward counts only the feet that lift
-and land within its window, which every gait of the data does and standing still does not.
+and land within its window, which every gait of the data does and standing still does not. A share
+of the episodes (``commands.start_from_data``) starts in a frame of the style data of the commanded
+gait (``start_states.py``), so that the policy sees stepping states before it has learned to step.
 
 Per-robot files in ``robots/`` take this config and change what their robot needs.
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 from legged_lab.agent import AgentCfg
 from legged_lab.envs.cfg import (
     EnvCfg,
+    EventTermCfg,
     ObsTermCfg,
     RewardTermCfg,
 )
@@ -25,6 +28,7 @@ from legged_lab.robots import RobotCfg
 from legged_lab.sim.scene import SceneCfg
 from tasks.latent_style import mdp
 from tasks.latent_style.command import LatentStyleCommand, LatentStyleCommandCfg
+from tasks.latent_style.start_states import reset_to_style_data
 from tasks.velocity.env_cfg import locomotion_events, locomotion_terminations, policy_observations
 
 
@@ -36,6 +40,9 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
     critic.terms["base_height"] = ObsTermCfg(obs.base_height)
     critic.terms["feet_contact"] = ObsTermCfg(obs.feet_contact)
     critic.terms["own_style"] = ObsTermCfg(mdp.own_style_probs)
+    events = locomotion_events()
+    # After reset_base and reset_joints: it keeps their heading and overrides the rest where it applies.
+    events["reset_to_data"] = EventTermCfg(reset_to_style_data, mode="reset")
     return EnvCfg(
         num_envs=4096,
         robot=robot,
@@ -58,7 +65,7 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
             "undesired_contacts": RewardTermCfg(rewards.undesired_contacts, weight=-1.0),
         },
         terminations=locomotion_terminations(),
-        events=locomotion_events(),
+        events=events,
     )
 
 

@@ -120,3 +120,33 @@ def test_stepping_gate_takes_the_style_reward_from_standing_still(style_file):
     window[:, 1::2, contact] = 0.0
     assert torch.equal(mdp.stepping_share(window, contact), torch.ones(3))
     assert env.cfg.rewards["style"].params == {"stepping_gate": True}
+
+
+def test_episodes_start_in_frames_of_the_commanded_gait(style_file):
+    env = make(style_file, "env.commands.start_from_data=1.0", "env.commands.planner_fraction=0.5", n=8)
+    cmd = env.command
+    frames = cmd.start_frames
+    assert cmd.starts_in_data.all()
+    library = cmd.gait != PLANNER
+    assert torch.equal(cmd.start_gait[library], cmd.gait[library])  # library worlds: their own gait
+    g, f = cmd.start_gait, cmd.start_frame
+    # The env's measurements of the reset state are the frame's (heading aside).
+    assert torch.allclose(env.joint_pos, frames.get("joint_pos", g, f), atol=1e-5)
+    assert torch.allclose(env.joint_vel, frames.get("joint_vel", g, f), atol=1e-5)
+    assert torch.allclose(env.base_pos_w[:, 2], frames.get("base_height", g, f)[:, 0], atol=1e-5)
+    gravity = torch.nn.functional.normalize(frames.get("projected_gravity", g, f), dim=-1)
+    assert torch.allclose(env.projected_gravity_b, gravity, atol=1e-5)
+    assert torch.allclose(env.base_lin_vel_b, frames.get("base_lin_vel_b", g, f), atol=1e-4)
+    assert torch.allclose(env.base_ang_vel_b, frames.get("base_ang_vel_b", g, f), atol=1e-4)
+    # Different worlds drew different frames, and the start is a moving gait, not the default pose.
+    assert len(set(f.tolist())) > 1 and env.joint_vel.abs().max() > 0.5
+    # A share of 0 leaves the usual reset: no frames loaded, default-pose scaled joints at rest.
+    env0 = make(style_file, "env.commands.start_from_data=0.0", n=4)
+    assert env0.command.start_frames is None and torch.equal(env0.joint_vel, torch.zeros(4, 12))
+
+
+def test_start_data_errors_name_the_field(style_file, tmp_path):
+    with pytest.raises(ValueError, match="env.commands.start_data: .*not found"):
+        make(style_file, f"env.commands.start_data={tmp_path / 'missing'}", n=2)
+    with pytest.raises(ValueError, match="env.commands.start_from_data: expected a share in"):
+        make(style_file, "env.commands.start_from_data=1.5", n=2)

@@ -11,7 +11,7 @@ from tasks.latent_style.env_cfg import latent_style_agent_cfg, latent_style_env_
 
 def env_cfg():
     commands = LatentStyleCommandCfg(lin_vel_x=(-0.6, 1.0), lin_vel_y=(-0.4, 0.4), ang_vel_z=(-1.0, 1.0),
-                                     standing_fraction=0.0)
+                                     standing_fraction=0.0, start_from_data=0.5)
     return latent_style_env_cfg(go1.make(), commands)
 
 

@@ -1,0 +1,111 @@
+"""Reference-state initialization for latent-style locomotion: episodes that start inside a gait of the data.
+
+A policy that starts every episode from the default pose, standing, has to discover stepping before
+the style reward (which needs a window of stepping) pays anything. Starting a share of the episodes
+in a frame of the style model's own motion data, of the gait whose code the world is commanded,
+shows it states of that gait from the first step (as reference-state initialization does for motion
+imitation). The data carries no yaw and no position: the heading is the one ``reset_base`` drew and
+the base stays above the world's origin.
+
+``StartFrames`` holds the frames on the device, per gait; ``reset_to_style_data`` is the reset event.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+
+from legged_lab.config import ConfigError
+from legged_lab.utils.math import quat_align, quat_from_yaw, quat_mul, quat_rotate, yaw_from_quat
+
+if TYPE_CHECKING:
+    from legged_lab.envs.env import LeggedEnv
+
+FIELDS = {"joint_pos": None, "joint_vel": None, "base_lin_vel_b": 3, "base_ang_vel_b": 3,
+          "projected_gravity": 3, "base_height": 1}
+"""Per-step data fields a start state is made of (joint fields: one column per joint)."""
+
+
+class StartFrames:
+    """Frames of motion data grouped by gait: ``field[name]`` is (n_gaits, n_frames, d) on the device.
+
+    ``path``: a data file or folder the ``tools.latent`` loader reads (files with a ``gait`` label);
+    ``gait_names``: the style model's gaits, in its order; every one needs frames. Gaits with more
+    frames are subsampled evenly to the smallest gait's count (at most ``max_frames``)."""
+
+    def __init__(self, path: str, gait_names: list[str], num_joints: int, device, max_frames: int = 4096):
+        from tools.latent.data import DataError, load_episodes
+
+        if not Path(path).exists():
+            raise ConfigError(f"env.commands.start_data: {path!r} not found (a folder of motion data files "
+                              "with a 'gait' label, e.g. experiments/latent/data/train)")
+        try:
+            eps = load_episodes(path, ",".join(FIELDS), "gait", None)
+        except DataError as e:
+            raise ConfigError(f"env.commands.start_data: {e}") from None
+        dims = dict(zip(eps.feature_names, eps.feature_dims))
+        for name, d in FIELDS.items():
+            want = num_joints if d is None else d
+            if dims[name] != want:
+                raise ConfigError(f"env.commands.start_data: {path}: field {name!r} has {dims[name]} columns; "
+                                  f"the robot needs {want}")
+        x = np.concatenate(eps.feats, 0)
+        label = np.concatenate(eps.labels, 0) if eps.labels is not None else np.full(len(x), -1)
+        per_gait = []
+        for name in gait_names:
+            idx = eps.label_names.index(name) if name in eps.label_names else -1
+            rows = np.flatnonzero(label == idx) if idx >= 0 else np.zeros(0, np.int64)
+            if len(rows) == 0:
+                raise ConfigError(f"env.commands.start_data: {path} holds no frame of gait {name!r} "
+                                  f"(its gaits: {eps.label_names}); the style model needs every one of {gait_names}")
+            per_gait.append(x[rows])
+        n = min(max_frames, min(len(r) for r in per_gait))
+        frames = np.stack([r[np.linspace(0, len(r) - 1, n).round().astype(np.int64)] for r in per_gait])
+        frames = torch.as_tensor(frames, dtype=torch.float32, device=device)  # (G, F, sum of dims)
+        self.field: dict[str, torch.Tensor] = {}
+        start = 0
+        for name in FIELDS:
+            self.field[name] = frames[..., start : start + dims[name]]
+            start += dims[name]
+        self.n_gaits, self.n_frames = frames.shape[0], frames.shape[1]
+
+    def draw(self, gait: torch.Tensor) -> torch.Tensor:
+        """(num_envs,) frame indices drawn uniformly (default generator: replayable in a CUDA graph)."""
+        return torch.randint(self.n_frames, gait.shape, device=gait.device)
+
+    def get(self, name: str, gait: torch.Tensor, frame: torch.Tensor) -> torch.Tensor:
+        """(num_envs, d) field ``name`` of frame ``frame[b]`` of gait ``gait[b]``."""
+        return self.field[name][gait, frame]
+
+
+def reset_to_style_data(env: LeggedEnv, mask: torch.Tensor) -> None:
+    """Reset event: the worlds of ``mask`` that ``LatentStyleCommand.resample`` chose to start from data
+    take the joint state, base height, tilt and velocities of their drawn frame (after ``reset_base``
+    and ``reset_joints``, whose heading it keeps)."""
+    cmd = env.command
+    frames: StartFrames | None = cmd.start_frames
+    if frames is None:
+        return
+    use = (mask & cmd.starts_in_data).unsqueeze(-1)
+    g, f = cmd.start_gait, cmd.start_frame
+    b, v = env.base_qpos_adr, env.base_qvel_adr
+    qpos, qvel = env.reset_qpos.clone(), env.reset_qvel.clone()
+    down = torch.zeros(env.num_envs, 3, device=env.device)
+    down[:, 2] = -1.0
+    gravity_b = frames.get("projected_gravity", g, f)
+    gravity_b = gravity_b / gravity_b.norm(dim=-1, keepdim=True)
+    # The base orientation whose body-frame gravity is the frame's, turned to the heading reset_base drew.
+    tilt = quat_align(gravity_b, down)
+    quat = quat_mul(quat_from_yaw(yaw_from_quat(qpos[:, b + 3 : b + 7])), tilt)
+    qpos[:, b + 2] = frames.get("base_height", g, f)[:, 0]
+    qpos[:, b + 3 : b + 7] = quat
+    qpos[:, env.joint_qpos_idx] = frames.get("joint_pos", g, f)
+    # A free joint's qvel: linear velocity in the world frame, angular velocity in the body frame.
+    qvel[:, v : v + 3] = quat_rotate(quat, frames.get("base_lin_vel_b", g, f))
+    qvel[:, v + 3 : v + 6] = frames.get("base_ang_vel_b", g, f)
+    qvel[:, env.joint_qvel_idx] = frames.get("joint_vel", g, f)
+    env.reset_qpos.copy_(torch.where(use, qpos, env.reset_qpos))
+    env.reset_qvel.copy_(torch.where(use, qvel, env.reset_qvel))
