@@ -21,9 +21,9 @@ def _load(path: Path) -> dict:
     try:
         summary = json.loads(path.read_text())
     except FileNotFoundError:
-        raise SystemExit(f"error: {path} is missing (run.sh writes it; did that training fail? see its *_log.txt)")
+        raise SystemExit(f"error: {path} is missing (run.sh writes it; did that training fail? see its *_log.txt)") from None
     except json.JSONDecodeError as e:
-        raise SystemExit(f"error: {path} is not JSON ({e})")
+        raise SystemExit(f"error: {path} is not JSON ({e})") from None
     for key in ("env_steps_per_s", "world_size", "num_envs", "iterations", "wall_time_s"):
         if key not in summary:
             raise SystemExit(f"error: {path} has no '{key}' (expected a legged_lab.train summary.json)")
