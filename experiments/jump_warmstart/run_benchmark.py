@@ -9,7 +9,8 @@
    refinement (``tools/warmstart/refine.py``, ``ROUNDS``): every command of ``data/`` solved again from the
    round-0 networks' start -> ``data_refined1/`` -> round-1 networks; those commands and 1500 new
    obstacle-only seeds (3000..4499) from the round-1 start -> ``data_refined2/`` -> round-2 networks; those
-   and 1500 more (4500..5999) from the round-2 start -> ``data_refined/``, on which the benchmark's
+   and 1500 more (4500..5999) from the round-2 start -> ``data_refined3/`` -> round-3 networks; those and
+   4000 mixed seeds (6000..9999) from the round-3 start -> ``data_refined/``, on which the benchmark's
    networks ``net.pt`` / ``duals.pt`` are trained (every stage is skipped when its output exists);
 3. the four setups on ``--count`` freshly sampled commands (seeds 1,000,000 + i, never the
    dataset) -> ``bench/`` (per-command rows), ``results.json`` and ``table.md`` here. The CPU model
@@ -24,7 +25,10 @@ import os
 import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+ROOT = Path(__file__).resolve().parents[2]
+# Repository-relative (main() runs from the root): the networks and their training reports record
+# the paths they were given, and a committed file names no machine's folders.
+HERE = Path("experiments") / "jump_warmstart"
 # The refinement rounds (tools/warmstart/refine.py): output directory, new obstacle-only seeds (first,
 # count) and the IPOPT options that differ from today's DUAL_WARM_START_OPTIONS. Rounds 1 and 2 ran
 # before the slacks' warm-start push went from 1e-9 to 1e-3 (tools/warmstart/evaluate.py), with
@@ -33,8 +37,12 @@ HERE = Path(__file__).resolve().parent
 # dataset and network is rebuilt when net.pt is missing.
 _SESSION5_PUSH = {"ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6,
                   "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
-ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH), ("data_refined2", 3000, 1500, _SESSION5_PUSH),
-          ("data_refined", 4500, 1500, None))
+# Each round: (output directory, first new seed, new seeds, IPOPT options, obstacle share of the new
+# seeds before the validity check). Round 4 adds mixed commands (about 1 in 6 valid ones has an
+# obstacle, as in the benchmark): the round-3 network fit its training rows 10x better than its
+# validation rows (MSE 0.0008 vs 0.0091), and only 503 of its 1306 rows were flat jumps.
+ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH, 1.0), ("data_refined2", 3000, 1500, _SESSION5_PUSH, 1.0),
+          ("data_refined3", 4500, 1500, None, 1.0), ("data_refined", 6000, 4000, None, 0.5))
 
 
 def main(argv=None) -> int:
@@ -50,6 +58,7 @@ def main(argv=None) -> int:
                     help="comma list; 'nearest' adds the nearest-dataset-solution baseline, 'network_primal' the "
                          "network start without the predicted multipliers")
     a = ap.parse_args(argv)
+    os.chdir(ROOT)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from tools.warmstart.dataset import generate
     from tools.warmstart.evaluate import evaluate
@@ -71,7 +80,7 @@ def main(argv=None) -> int:
 
     net, duals = HERE / "net.pt", HERE / "duals.pt"
     source = data
-    for r, (out, first, count, options) in enumerate(ROUNDS, start=1):
+    for r, (out, first, count, options, obstacle_fraction) in enumerate(ROUNDS, start=1):
         trained = HERE / (f"net_round{r}.pt" if r < len(ROUNDS) else "net.pt")
         if net.exists() or trained.exists():
             # the round was finished (a round's network is trained only then); its data may be gone
@@ -81,7 +90,7 @@ def main(argv=None) -> int:
         new = range(first, first + count) if count else None
         print(json.dumps(refine(str(source), str(HERE / f"net_round{r - 1}.pt"), str(HERE / out),
                                 str(HERE / f"duals_round{r - 1}.pt"), workers=a.workers, new_seeds=new,
-                                obstacle_fraction=1.0, ipopt_options=options)))
+                                obstacle_fraction=obstacle_fraction, ipopt_options=options)))
         source = HERE / out
     nets(source, net, duals)
     if a.redo:
@@ -95,5 +104,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(HERE.parents[1]))
+    sys.path.insert(0, str(ROOT))
     sys.exit(main())

@@ -46,6 +46,9 @@ IPOPT_OPTIONS = {
     # the parameters' multipliers are never read; computing them costs a gradient evaluation of the
     # whole NLP after every solve (~0.3 ms; the other outputs are bitwise the same without it)
     "calc_lam_p": False,
+    # MUMPS pivots for sparsity only; IPOPT raises the tolerance (up to mumps_pivtolmax) when a solve
+    # comes out inaccurate. Numerical pivoting was most of each factorization's time on this small KKT system.
+    "ipopt.mumps_pivtol": 0.0,
 }
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 VARIABLES = ("c", "v", "L", "rpy", "q", "f", "p", "qd")
