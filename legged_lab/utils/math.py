@@ -54,12 +54,11 @@ def quat_align(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     Opposite vectors have no unique shortest rotation; they get a half turn about an axis normal to ``a``."""
     dot = (a * b).sum(-1, keepdim=True)
     axis = torch.cross(a, b, dim=-1)
-    # A fallback axis normal to ``a`` for the half turn: a x e_x, or a x e_y when a is near e_x.
-    ex = torch.zeros_like(a)
-    ex[..., 0] = 1.0
-    ey = torch.zeros_like(a)
-    ey[..., 1] = 1.0
-    normal = torch.where(a[..., :1].abs() < 0.9, torch.cross(a, ex, dim=-1), torch.cross(a, ey, dim=-1))
+    # A fallback axis normal to ``a`` for the half turn: a x e_x, or a x e_y when a is near e_x
+    # (written out: no constant tensor is made from host data inside a captured step).
+    ax, ay, az = a.unbind(-1)
+    zero = torch.zeros_like(ax)
+    normal = torch.where(ax.abs().unsqueeze(-1) < 0.9, torch.stack([zero, az, -ay], -1), torch.stack([-az, zero, ax], -1))
     opposite = dot < -1.0 + 1e-6
     q = torch.where(opposite, torch.cat([torch.zeros_like(dot), normal], -1), torch.cat([1.0 + dot, axis], -1))
     return q / q.norm(dim=-1, keepdim=True)

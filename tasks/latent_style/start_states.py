@@ -71,6 +71,8 @@ class StartFrames:
             self.field[name] = frames[..., start : start + dims[name]]
             start += dims[name]
         self.n_gaits, self.n_frames = frames.shape[0], frames.shape[1]
+        self.down = torch.tensor([0.0, 0.0, -1.0], device=device)
+        """(3,) world gravity direction (made here, not in the reset: no host data in a captured step)."""
 
     def draw(self, gait: torch.Tensor) -> torch.Tensor:
         """(num_envs,) frame indices drawn uniformly (default generator: replayable in a CUDA graph)."""
@@ -93,12 +95,10 @@ def reset_to_style_data(env: LeggedEnv, mask: torch.Tensor) -> None:
     g, f = cmd.start_gait, cmd.start_frame
     b, v = env.base_qpos_adr, env.base_qvel_adr
     qpos, qvel = env.reset_qpos.clone(), env.reset_qvel.clone()
-    down = torch.zeros(env.num_envs, 3, device=env.device)
-    down[:, 2] = -1.0
     gravity_b = frames.get("projected_gravity", g, f)
     gravity_b = gravity_b / gravity_b.norm(dim=-1, keepdim=True)
     # The base orientation whose body-frame gravity is the frame's, turned to the heading reset_base drew.
-    tilt = quat_align(gravity_b, down)
+    tilt = quat_align(gravity_b, frames.down.expand_as(gravity_b))
     quat = quat_mul(quat_from_yaw(yaw_from_quat(qpos[:, b + 3 : b + 7])), tilt)
     qpos[:, b + 2] = frames.get("base_height", g, f)[:, 0]
     qpos[:, b + 3 : b + 7] = quat
