@@ -56,8 +56,7 @@ class StartFrames:
         label = np.concatenate(eps.labels, 0) if eps.labels is not None else np.full(len(x), -1)
         per_gait = []
         for name in gait_names:
-            idx = eps.label_names.index(name) if name in eps.label_names else -1
-            rows = np.flatnonzero(label == idx) if idx >= 0 else np.zeros(0, np.int64)
+            rows = np.flatnonzero(label == eps.label_names.index(name)) if name in eps.label_names else []
             if len(rows) == 0:
                 raise ConfigError(f"env.commands.start_data: {path} holds no frame of gait {name!r} "
                                   f"(its gaits: {eps.label_names}); the style model needs every one of {gait_names}")
