@@ -181,6 +181,12 @@ class Runner(OnPolicyRunner):
         log = self.logger.log
 
         def log_and_record(*args, **kwargs):
+            # The env's own learners train on the rollout just collected; their losses log with PPO's.
+            losses = kwargs.get("loss_dict")
+            for name, learner in env.learners.items():
+                stats = learner.update()
+                if losses is not None:
+                    losses.update({f"{name}/{k}": v for k, v in stats.items()})
             log(*args, **kwargs)
             it = kwargs.get("it", args[0] if args else 0)
             self.history.append({"iteration": it, "wall_time_s": time.time() - self._t0,
@@ -205,6 +211,9 @@ class Runner(OnPolicyRunner):
             torch.distributed.init_process_group(backend=backend, rank=rank, world_size=world)
 
     def save(self, path: str, infos: dict | None = None) -> None:
+        if self.legged_env.learners:
+            infos = {**(infos or {}),
+                     "env_learners": {k: v.state_dict() for k, v in self.legged_env.learners.items()}}
         super().save(path, infos)
         from legged_lab.io.policy_export import export_policy_onnx
 
@@ -212,6 +221,16 @@ class Runner(OnPolicyRunner):
         policy.to("cpu").eval()
         export_policy_onnx(policy, int(policy.input_size), os.path.join(os.path.dirname(path), "policy.onnx"),
                            policy_metadata(self.legged_env, self.task))
+
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None):
+        infos = super().load(path, load_cfg, strict, map_location)
+        saved = (infos or {}).get("env_learners", {})
+        for name, learner in self.legged_env.learners.items():
+            # A checkpoint from before the learner existed restarts it; play never trains it anyway.
+            if name in saved:
+                learner.load_state_dict(saved[name])
+        return infos
 
 
 def distributed_rank() -> tuple[int, int]:

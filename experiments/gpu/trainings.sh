@@ -8,15 +8,17 @@ set -uo pipefail
 : "${OUT:?set OUT}"
 WALL_S=${WALL_S:-400}
 export MUJOCO_GL=${MUJOCO_GL:-glfw}
-W=/tmp/trainings; rm -rf $W; mkdir -p $W/mimoc $W/latent $W/jump $W/dist
+W=/tmp/trainings; rm -rf $W; mkdir -p $W/mimoc $W/latent $W/latent_amp $W/jump $W/dist
 T0=$(date +%s)
-# ONLY picks which run (mimoc, jump, latent, dist); sharing the GPU seven ways starved them all
+# ONLY picks which run (mimoc, jump, latent, latent_amp, dist); sharing the GPU seven ways starved them all
 # (experiments/gpu/h100_2026-12-12_concurrent), so give each a call of its own: ONLY=mimoc RUNS=go1 ...
 ONLY=${ONLY:-mimoc jump latent dist}
 on() { [[ " $ONLY " == *" $1 "* ]]; }
 on mimoc && { BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 & }
 on jump && { BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 & }
 on latent && { LIMIT=$((WALL_S - 120)) OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 & }
+on latent_amp && { TASK=latent-style-go1-amp LIMIT=$((WALL_S - 120)) OUT=$W/latent_amp bash experiments/latent/gpu_run.sh \
+    > $W/latent_amp/stdout.txt 2>&1 & }
 on dist && ( timeout $((WALL_S - 30)) python3 -m torch.distributed.run --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
     distributed=true env.num_envs=1024 agent.max_iterations=40 seed=1 log_root=$W/dist/logs run_name=dist1 \
     > $W/dist/train.txt 2>&1; cp $W/dist/logs/velocity-go1/*/summary.json $W/dist/ 2>/dev/null ) &

@@ -2,6 +2,7 @@
 # latent-style-go1 on one GPU: train (time-limited), then score every gait with the contact classifier.
 #   OUT=/path bash experiments/latent/gpu_run.sh            # the GPU run (~400 s wall, shares the GPU)
 #   OUT=/tmp/t SMOKE=1 bash experiments/latent/gpu_run.sh   # CPU smoke test of the same commands
+#   TASK=latent-style-go1-amp OUT=/path bash ...            # the variant with the adversarial motion prior
 # Needs experiments/latent/style_go1.pt (committed; written by experiments/latent/run_models.py).
 # Writes FLAT into $OUT: latent_style_go1.pt (checkpoint), policy.onnx, summary.json, config.yaml,
 # train.log, policy_eval.json (gait_recognition_rate/<gait>, vel_error_mps, ...), eval.log, timing.json.
@@ -18,10 +19,11 @@ else
 fi
 LOGS=$(mktemp -d /tmp/latent_style_logs.XXXX)
 T0=$(date +%s)
-$PY -m legged_lab.train task=latent-style-go1 device=$DEV seed=0 env.num_envs=$ENVS agent.max_iterations=$ITERS \
+TASK=${TASK:-latent-style-go1}
+$PY -m legged_lab.train task=$TASK device=$DEV seed=0 env.num_envs=$ENVS agent.max_iterations=$ITERS \
     time_limit_s=$LIMIT eval_steps=0 log_root="$LOGS" run_name=gpu 2>&1 | tee "$OUT/train.log"
 T1=$(date +%s)
-RUN=$(ls -d "$LOGS"/latent-style-go1/*/ | head -n 1)
+RUN=$(ls -d "$LOGS"/$TASK/*/ | head -n 1)
 CKPT=$(ls "$RUN"model_*.pt | sed 's/.*model_\([0-9]*\)\.pt/\1 &/' | sort -n | tail -n 1 | cut -d' ' -f2)
 cp "$CKPT" "$OUT/latent_style_go1.pt"
 cp "$RUN"summary.json "$RUN"config.yaml "$OUT/"

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+from typing import Any
 
 import mujoco
 import mujoco_warp as mjw
@@ -259,6 +260,10 @@ class LeggedEnv:
         self._skip_idle_sim_reset = self.device.type == "cpu"
         """Skip MuJoCo Warp's reset when no world resets (see ``_reset_worlds``); CPU only."""
 
+        self.learners: dict[str, Any] = {}
+        """Parts of the task that learn beside the policy (e.g. a motion prior's discriminator): objects
+        with ``update() -> dict[str, float]`` (called by the runner after every PPO update, outside the
+        step), ``state_dict()`` and ``load_state_dict()`` (kept in the checkpoints)."""
         self.command = (cfg.command_class or VelocityCommand)(self, cfg.commands)
         self.update_state()
         self.events = EventManager(self, cfg.events)

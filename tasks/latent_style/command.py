@@ -23,15 +23,17 @@ Forcing (``forced_style``): "" = training mix (each episode is a planner world w
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
 import torch
 
 from legged_lab.config import ConfigError
 from legged_lab.envs.cfg import VelocityCommandCfg
 from legged_lab.mdp.commands import VelocityCommand
+from legged_lab.mdp.motion_prior import MotionPrior, MotionPriorCfg
 from tools.latent.style import StyleModel
 
 if TYPE_CHECKING:
@@ -64,6 +66,11 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     random gait), through the ``reset_to_style_data`` event; 0 = every episode from the usual reset."""
     start_data: str = DEFAULT_START_DATA
     """Motion data (file or folder, ``gait``-labelled) whose frames serve as start states."""
+    motion_prior: MotionPriorCfg = field(default_factory=MotionPriorCfg)
+    """Adversarial motion prior on the style model's features (``motion_prior.enabled``; its reward is
+    the ``motion_prior`` term): a discriminator, trained beside the policy, that pays motion like ``prior_data``."""
+    prior_data: str = DEFAULT_START_DATA
+    """Motion data (file or folder) whose snippets the motion prior takes as real; every gait in it counts alike."""
 
 
 def parse_schedule(spec: str, gait_names: list[str]) -> list[tuple[float, int]]:
@@ -138,11 +145,46 @@ class LatentStyleCommand:
         """(num_envs,) whether the world's current episode started in a data frame."""
         self.start_gait = torch.zeros(n, dtype=torch.long, device=dev)
         self.start_frame = torch.zeros(n, dtype=torch.long, device=dev)
+        self.motion_prior = None
+        if cfg.motion_prior.enabled:
+            self.motion_prior = self._build_motion_prior(cfg, env)
+            env.learners["motion_prior"] = self.motion_prior
         self.schedule_t = None if self.schedule is None else torch.tensor([t for t, _ in self.schedule], device=dev)
         self.schedule_g = None if self.schedule is None else torch.tensor([g for _, g in self.schedule], device=dev)
         # Until the first step plans, every world holds a library code of its gait (never an all-zero code).
         self.resample(torch.ones(n, dtype=torch.bool, device=dev))
         self._draw_library(torch.ones(n, dtype=torch.bool, device=dev))
+
+    def _build_motion_prior(self, cfg: LatentStyleCommandCfg, env: LeggedEnv) -> MotionPrior:
+        from tools.latent.data import DataError, load_episodes
+
+        frames = cfg.motion_prior.frames
+        if not Path(cfg.prior_data).exists():
+            raise ConfigError(f"env.commands.prior_data: {cfg.prior_data!r} not found (motion data files with the "
+                              f"style model's features {self.model.feature_names})")
+        try:
+            eps = load_episodes(cfg.prior_data, ",".join(self.model.feature_names), None, None)
+        except DataError as e:
+            raise ConfigError(f"env.commands.prior_data: {e}") from None
+        if sum(eps.feature_dims) != self.D:
+            raise ConfigError(f"env.commands.prior_data: {cfg.prior_data}: {sum(eps.feature_dims)} feature columns, "
+                              f"the style model has {self.D}")
+        if frames < 1 or frames > self.T:
+            raise ConfigError(f"env.commands.motion_prior.frames: expected 1..{self.T} (the style window), got {frames}")
+        # Snippets never cross an episode boundary of the data.
+        snippets = [x[i : i + frames] for x in eps.feats for i in range(len(x) - frames + 1)]
+        if len(snippets) < 2:
+            raise ConfigError(f"env.commands.prior_data: {cfg.prior_data} holds fewer than 2 snippets of {frames} steps")
+        data = torch.as_tensor(np.stack(snippets), dtype=torch.float32)
+
+        def current() -> tuple[torch.Tensor, torch.Tensor]:
+            return self.window_with_current()[:, -frames:], self.valid >= frames - 1
+
+        try:
+            return MotionPrior(cfg.motion_prior, data, self.model.mean, self.model.std, env.num_envs, env.device,
+                               current, seed=env.seed)
+        except ValueError as e:
+            raise ConfigError(f"env.commands.motion_prior: {e}") from None
 
     # --- features -----------------------------------------------------------------------------
     def features(self) -> torch.Tensor:
@@ -199,6 +241,10 @@ class LatentStyleCommand:
         self.window.copy_(torch.cat([self.window[:, 1:], feat[:, None]], 1))
         # A world reset in this step holds its terminal state in ``feat``: it starts counting afresh.
         self.valid.copy_(torch.where(env.reset_buf, torch.zeros_like(self.valid), (self.valid + 1).clamp_max(self.T)))
+        if self.motion_prior is not None:
+            # The snippet the reward just scored (the window's end, before this step's resets restarted it).
+            frames = self.motion_prior.cfg.frames
+            self.motion_prior.record(self.window[:, -frames:], self.valid >= frames)
         self.next_draw -= dt
         if self.schedule is not None:
             gait = self._scheduled_gait()

@@ -24,12 +24,23 @@ from legged_lab.envs.cfg import (
 )
 from legged_lab.mdp import observations as obs
 from legged_lab.mdp import rewards
+from legged_lab.mdp.motion_prior import motion_prior_reward
 from legged_lab.robots import RobotCfg
 from legged_lab.sim.scene import SceneCfg
 from tasks.latent_style import mdp
 from tasks.latent_style.command import LatentStyleCommand, LatentStyleCommandCfg
 from tasks.latent_style.start_states import reset_to_style_data
 from tasks.velocity.env_cfg import locomotion_events, locomotion_terminations, policy_observations
+
+
+def with_motion_prior(cfg: EnvCfg, weight: float = 2.0) -> EnvCfg:
+    """``cfg`` plus an adversarial motion prior on the style data (``legged_lab.mdp.motion_prior``): a
+    discriminator, trained beside the policy, pays steps that look like any gait of the data. The style
+    reward picks which gait; the prior rules out motion no gait of the data has (a shuffle, a crouch),
+    which the encoder alone cannot (``experiments/latent/style_reward_probe.py``)."""
+    cfg.commands.motion_prior.enabled = True
+    cfg.rewards["motion_prior"] = RewardTermCfg(motion_prior_reward, weight=weight)
+    return cfg
 
 
 def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> EnvCfg:

@@ -150,3 +150,33 @@ def test_start_data_errors_name_the_field(style_file, tmp_path):
         make(style_file, f"env.commands.start_data={tmp_path / 'missing'}", n=2)
     with pytest.raises(ValueError, match="env.commands.start_from_data: expected a share in"):
         make(style_file, "env.commands.start_from_data=1.5", n=2)
+
+
+def test_motion_prior_variant_trains_its_discriminator_and_keeps_it_in_checkpoints(style_file, tmp_path):
+    from legged_lab.train import main as train_main
+
+    args = ["task=latent-style-go1-amp", "device=cpu", "env.num_envs=4", "agent.max_iterations=2",
+            "agent.num_steps_per_env=8", "agent.save_interval=1", f"log_root={tmp_path}", "eval_steps=0", "seed=1",
+            f"env.commands.style_file={style_file}", "env.commands.motion_prior.batch_size=64"]
+    assert train_main(args) == 0
+    run = sorted((tmp_path / "latent-style-go1-amp").iterdir())[-1]
+    first = torch.load(run / "model_0.pt", weights_only=False)["infos"]["env_learners"]["motion_prior"]
+    last = torch.load(run / "model_1.pt", weights_only=False)["infos"]["env_learners"]["motion_prior"]
+    key = "0.weight"
+    assert not torch.equal(first["net"][key], last["net"][key])  # it trained between the two saves
+    # Resuming restores the discriminator with the policy.
+    cfg = load_run_cfg(args[:2] + ["env.num_envs=4", f"env.commands.style_file={style_file}"])
+    env = make_env(cfg)
+    from legged_lab.runner import Runner
+
+    runner = Runner(env, cfg.agent, None, "cpu", cfg.task)
+    runner.load(str(run / "model_1.pt"))
+    assert torch.equal(env.learners["motion_prior"].net[0].weight, last["net"][key])
+    assert "motion_prior" in env.rewards.episode_sums
+
+
+def test_motion_prior_errors_name_the_field(style_file, tmp_path):
+    with pytest.raises(ValueError, match="env.commands.prior_data: .*not found"):
+        make(style_file, "env.commands.motion_prior.enabled=true", f"env.commands.prior_data={tmp_path / 'none'}")
+    with pytest.raises(ValueError, match="env.commands.motion_prior.frames: expected 1..24"):
+        make(style_file, "env.commands.motion_prior.enabled=true", "env.commands.motion_prior.frames=30")

@@ -6,7 +6,7 @@ planner's prior is asked only about commands it saw with every gait.
 
 from assets import go1
 from tasks.latent_style.command import LatentStyleCommandCfg
-from tasks.latent_style.env_cfg import latent_style_agent_cfg, latent_style_env_cfg
+from tasks.latent_style.env_cfg import latent_style_agent_cfg, latent_style_env_cfg, with_motion_prior
 
 
 def env_cfg():
@@ -17,3 +17,11 @@ def env_cfg():
 
 def agent_cfg():
     return latent_style_agent_cfg("latent-style-go1")
+
+
+def env_cfg_amp():
+    return with_motion_prior(env_cfg())
+
+
+def agent_cfg_amp():
+    return latent_style_agent_cfg("latent-style-go1-amp")
