@@ -72,16 +72,17 @@ class MotionPrior:
         self.data = self.normalize(data.to(self.device))
         """(N, frames * D) normalized data snippets."""
         dim = self.data.shape[1]
-        layers, width = [], dim
-        for h in cfg.hidden:
-            layers += [nn.Linear(width, h), nn.ReLU()]
-            width = h
-        layers.append(nn.Linear(width, 1))
-        gen_state = torch.random.get_rng_state()
-        torch.manual_seed(seed)
-        self.net = nn.Sequential(*layers).to(self.device)
-        torch.random.set_rng_state(gen_state)
+        # Its own seed for the initial weights (the same on every rank), leaving the caller's stream as it was.
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            layers, width = [], dim
+            for h in cfg.hidden:
+                layers += [nn.Linear(width, h), nn.ReLU()]
+                width = h
+            layers.append(nn.Linear(width, 1))
+            self.net = nn.Sequential(*layers).to(self.device)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.learning_rate)
+        self._synced = False
         self.buffer = torch.zeros(cfg.buffer_steps, num_envs, dim, device=self.device)
         """(buffer_steps, num_envs, frames * D) the policy's recent normalized snippets."""
         self.buffer_valid = torch.zeros(cfg.buffer_steps, num_envs, dtype=torch.bool, device=self.device)
@@ -131,10 +132,19 @@ class MotionPrior:
 
         Runs once per PPO iteration, outside the step (one host sync to gather the valid snippets)."""
         policy_pool = self.buffer[self.buffer_valid]
-        if policy_pool.shape[0] == 0 or self.cfg.updates_per_iteration == 0:
-            return {}
-        sums: dict[str, torch.Tensor] = {}
         distributed = torch.distributed.is_available() and torch.distributed.is_initialized()
+        empty = torch.tensor(float(policy_pool.shape[0] == 0), device=self.device)
+        if distributed:
+            # Every rank must take the same number of steps (each one all-reduces): skip on all or none.
+            torch.distributed.all_reduce(empty, op=torch.distributed.ReduceOp.MAX)
+        if empty.item() > 0 or self.cfg.updates_per_iteration == 0:
+            return {}
+        if distributed and not self._synced:
+            # Ranks seed their envs apart (and this prior with them): start every rank from rank 0's weights.
+            for p in self.net.parameters():
+                torch.distributed.broadcast(p.data, src=0)
+            self._synced = True
+        sums: dict[str, torch.Tensor] = {}
         for _ in range(self.cfg.updates_per_iteration):
             loss, stats = self.loss(self._sample(self.data, self.cfg.batch_size),
                                     self._sample(policy_pool, self.cfg.batch_size))
