@@ -222,7 +222,6 @@ class Runner(OnPolicyRunner):
         export_policy_onnx(policy, int(policy.input_size), os.path.join(os.path.dirname(path), "policy.onnx"),
                            policy_metadata(self.legged_env, self.task))
 
-
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None):
         infos = super().load(path, load_cfg, strict, map_location)
         saved = (infos or {}).get("env_learners", {})

@@ -50,7 +50,7 @@ class MotionPriorCfg:
 
 
 class MotionPrior:
-    """Discriminator, data snippets and the policy's replay buffer; ``name`` keys it in ``env.learners``.
+    """Discriminator, data snippets and the policy's replay buffer; its owner puts it in ``env.learners``.
 
     ``data`` (N, frames, D): data snippets in raw feature units; ``mean``/``std`` (D,): the feature
     normalization both sides go through. ``num_envs`` worlds write into the replay buffer. ``current``

@@ -178,7 +178,8 @@ class LatentStyleCommand:
         data = torch.as_tensor(np.stack(snippets), dtype=torch.float32)
 
         def current() -> tuple[torch.Tensor, torch.Tensor]:
-            return self.window_with_current()[:, -frames:], self.valid >= frames - 1
+            # The last frames - 1 stored steps and now: the end of ``window_with_current`` alone.
+            return torch.cat([self.window[:, self.T - frames + 1 :], self.features()[:, None]], 1), self.valid >= frames - 1
 
         try:
             return MotionPrior(cfg.motion_prior, data, self.model.mean, self.model.std, env.num_envs, env.device,

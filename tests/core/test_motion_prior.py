@@ -73,17 +73,9 @@ def test_state_round_trip_and_errors():
         _prior(data[:1])
 
 
-def test_two_gloo_ranks_keep_one_discriminator(tmp_path):
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    worker = Path(__file__).with_name("motion_prior_worker.py")
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29541",
-           str(worker), str(tmp_path)]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    r0, r1 = (torch.load(tmp_path / f"prior_rank{r}.pt", weights_only=False) for r in (0, 1))
+def test_two_gloo_ranks_keep_one_discriminator(two_gloo_ranks):
+    out = two_gloo_ranks("motion_prior_worker.py", 29541)
+    r0, r1 = (torch.load(out / f"prior_rank{r}.pt", weights_only=False) for r in (0, 1))
     assert r0["stats"]["d_policy"] != r1["stats"]["d_policy"]  # the ranks trained on different snippets
     assert not torch.equal(r0["before"][0], r1["before"][0])  # seeded apart ...
     for a, b in zip(r0["after"], r1["after"]):

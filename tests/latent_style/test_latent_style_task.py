@@ -180,3 +180,14 @@ def test_motion_prior_errors_name_the_field(style_file, tmp_path):
         make(style_file, "env.commands.motion_prior.enabled=true", f"env.commands.prior_data={tmp_path / 'none'}")
     with pytest.raises(ValueError, match="env.commands.motion_prior.frames: expected 1..24"):
         make(style_file, "env.commands.motion_prior.enabled=true", "env.commands.motion_prior.frames=30")
+
+
+@pytest.mark.parametrize("frames", [1, 3])
+def test_motion_prior_scores_the_end_of_the_style_window(style_file, frames):
+    env = make(style_file, "env.commands.motion_prior.enabled=true", f"env.commands.motion_prior.frames={frames}", n=3)
+    cmd, prior = env.command, env.learners["motion_prior"]
+    for _ in range(4):
+        env.step(0.3 * torch.randn(3, 12))
+    snippet, valid = prior.current()
+    assert torch.equal(snippet, cmd.window_with_current()[:, -frames:])
+    assert valid.all()
