@@ -12,8 +12,10 @@ Times are per command, of everything a setup does to produce a plan (heuristic o
 evaluation, decoding, setting the problem's parameters, IPOPT), with the transcription and IPOPT's
 NLP built once beforehand (an untimed warm-up solve per worker). The table's time is the worker's
 process CPU time (single-threaded, so it is the wall time on an idle core); wall-clock times are
-kept beside it (``*_wall_*``), but on a shared, loaded machine they mostly measure the load. The
-setups run back to back on each command in the same worker, so they see the same load. The network setups
+kept beside it (``*_wall_*``), but on a shared, loaded machine they mostly measure the load. Each
+worker takes a block of commands (a chunk's share), and the setups plan the block one after the
+other, each back to back over the block; the simulated verdicts come after the timed part
+(``_block``). The network setups
 run IPOPT with ``WARM_START_OPTIONS``. A plan counts as a jump success when the optimizer converged (always, for
 ``direct``) and the MuJoCo tracking rollout (``tools.trajopt.simulate.rollout``) lands it. Expected
 time per successful jump = mean time / (optimization success rate x jump success rate among the
@@ -147,10 +149,8 @@ def network_plan(cmd):
     return _W["layout"].decode(vec, time_steps(_W["model"], cmd, _W["solver"].schedule))
 
 
-def _one(args) -> dict:
-    setup, seed = args
-    from tools.trajopt.simulate import rollout
-
+def _plan(setup: str, seed: int) -> dict:
+    """One setup's plan for one command, timed: everything the setup does, nothing after it."""
     from .sampling import command_for_seed
 
     cmd = command_for_seed(seed)
@@ -183,13 +183,36 @@ def _one(args) -> dict:
         ok, status, iters = True, "direct", 0
     else:
         traj, ok, status, iters = plan.trajectory, plan.success, plan.status, plan.iterations
+    return {"seed": seed, "seconds": seconds, "cpu_seconds": cpu_seconds, "opt_success": ok, "status": status,
+            "iterations": iters, "compiled": bool(solver.compiled and _W["solver_warm"].compiled),
+            "duals": setup == "network" and _W["duals"] is not None, "trajectory": traj}
+
+
+def _verify(row: dict) -> dict:
+    """The simulated verdict of a timed plan (``_plan``'s row, its trajectory dropped)."""
+    from tools.trajopt.simulate import rollout
+
+    from .sampling import command_for_seed
+
+    traj = row.pop("trajectory")
     jump_ok, reason = False, ""
-    if ok:
-        res, _ = rollout(model, traj, cmd)
+    if row["opt_success"]:
+        res, _ = rollout(_W["model"], traj, command_for_seed(row["seed"]))
         jump_ok, reason = res.success, "; ".join(res.reasons)
-    return {"seed": seed, "seconds": seconds, "cpu_seconds": cpu_seconds, "opt_success": ok, "jump_success": jump_ok, "status": status,
-            "iterations": iters, "reason": reason, "compiled": bool(solver.compiled and _W["solver_warm"].compiled),
-            "duals": setup == "network" and _W["duals"] is not None}
+    return {**row, "jump_success": jump_ok, "reason": reason}
+
+
+def _block(args) -> list[list[dict]]:
+    """Every setup on a block of commands in one worker: each setup plans the whole block back to
+    back (timed), as a planner serving a stream of commands would, and the rollouts that judge the
+    plans come after the timing. Interleaving the setups per command, with a rollout after every
+    solve, left each solve's code and data cold in the caches: on 40 flat + 20 obstacle validation
+    commands that added 25% to a flat network start (13.3 -> 16.6 ms) and 12% to a flat heuristic
+    one (60.7 -> 68.1 ms; experiments/jump_warmstart/README.md, session 11). The setups alternate
+    block by block, so they still see the same load. Returns one row list per setup."""
+    setups, seeds = args
+    timed = [[_plan(setup, seed) for seed in seeds] for setup in setups]
+    return [[_verify(row) for row in rows] for rows in timed]
 
 
 def time_direct(net_path: str, repeats: int = 2000, seed: int = 123) -> dict:
@@ -214,15 +237,9 @@ def _chunk_path(out_dir, setup, start):
     return os.path.join(out_dir, f"{setup}_{start:07d}.json")
 
 
-def _all(args) -> list[dict]:
-    """Every setup on one command, back to back in one worker: they see the same machine load."""
-    setups, seed = args
-    return [_one((setup, seed)) for setup in setups]
-
-
 def run_setups(net_path: str, out_dir: str, setups, seeds: list[int], workers: int = 2, progress: bool = True,
                data_dir: str | None = None, duals_path: str | None = None):
-    """Run ``setups`` on ``seeds``, interleaved per command; one result file per setup and chunk."""
+    """Run ``setups`` on ``seeds`` in blocks (``_block``); one result file per setup and chunk."""
     from tqdm import tqdm
 
     todo = [s for s in range(0, len(seeds), CHUNK)
@@ -235,10 +252,12 @@ def run_setups(net_path: str, out_dir: str, setups, seeds: list[int], workers: i
         for s in todo:
             chunk = seeds[s:s + CHUNK]
             rows: dict[str, list] = {st: [] for st in setups}
-            for per_setup in pool.map(_all, [(tuple(setups), x) for x in chunk]):
-                for st, row in zip(setups, per_setup):
-                    rows[st].append(row)
-                bar.update(1)
+            size = -(-len(chunk) // workers)  # one block per worker and chunk
+            blocks = [chunk[b:b + size] for b in range(0, len(chunk), size)]
+            for block, per_setup in zip(blocks, pool.map(_block, [(tuple(setups), b) for b in blocks])):
+                for st, block_rows in zip(setups, per_setup):
+                    rows[st] += block_rows
+                bar.update(len(block))
             for st in setups:
                 tmp = _chunk_path(out_dir, st, seeds[s]) + ".tmp"
                 with open(tmp, "w") as f:
