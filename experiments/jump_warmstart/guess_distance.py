@@ -10,8 +10,8 @@ with the same predicted multipliers: alpha 1 is the network's guess, alpha 0 the
 and the guess's squared error scales with alpha². The heuristic setup solves the same commands in
 the same process, so ``implied_speedup`` (mean times weighted as the benchmark's 417 flat / 83
 obstacle commands, success rates taken equal) compares like with like. Process CPU time in this
-process (warm caches: ~20% under the benchmark's times, which run after the other setups' solves on
-the same core). Writes ``guess_distance.json`` here.
+process; every re-solve repeats a command just solved, so its data are warmer in the caches than in
+the benchmark, which times blocks of different commands. Writes ``guess_distance.json`` here.
 """
 
 from __future__ import annotations

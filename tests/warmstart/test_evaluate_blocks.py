@@ -1,8 +1,6 @@
 """The benchmark's harness: setups plan a block of commands back to back, the rollouts come after."""
 
-import glob
 import json
-import os
 
 import numpy as np
 import pytest
@@ -52,15 +50,16 @@ def test_evaluate_writes_every_setup_and_resumes(tmp_path):
     # two flat commands whose heuristic plans land (benchmark rows of experiments/jump_warmstart/bench)
     results = ev.evaluate(str(net), str(bench), count=2, first=1_000_004, workers=1, setups=("heuristic", "direct"))
     assert [r["setup"] for r in results] == [ev.LABELS["heuristic"], ev.LABELS["direct"]]
+    rows = {}
     for setup in ("heuristic", "direct"):
-        (path,) = glob.glob(str(bench / f"{setup}_[0-9]*.json"))
-        rows = json.loads(open(path).read())
-        assert [r["seed"] for r in rows] == [1_000_004, 1_000_005]
-        for r in rows:
+        (path,) = bench.glob(f"{setup}_[0-9]*.json")
+        rows[setup] = json.loads(path.read_text())
+        assert [r["seed"] for r in rows[setup]] == [1_000_004, 1_000_005]
+        for r in rows[setup]:
             assert "trajectory" not in r and isinstance(r["jump_success"], bool) and r["cpu_seconds"] > 0
-    heuristic = json.loads(open(glob.glob(str(bench / "heuristic_[0-9]*.json"))[0]).read())
+    heuristic = rows["heuristic"]
     assert all(r["opt_success"] and r["jump_success"] for r in heuristic) and all(r["iterations"] > 0 for r in heuristic)
     assert results[0]["speedup"] == 1.0 and results[0]["expected_ms_per_success"] > 0
-    stamps = {p: os.path.getmtime(p) for p in glob.glob(str(bench / "*_[0-9]*.json"))}
+    stamps = {p: p.stat().st_mtime for p in bench.glob("*_[0-9]*.json")}
     ev.run_setups(str(net), str(bench), ("heuristic", "direct"), [1_000_004, 1_000_005], workers=1, progress=False)
-    assert {p: os.path.getmtime(p) for p in stamps} == stamps  # every chunk on disk: nothing solved again
+    assert {p: p.stat().st_mtime for p in stamps} == stamps  # every chunk on disk: nothing solved again
