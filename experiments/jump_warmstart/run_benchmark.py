@@ -11,7 +11,8 @@
    obstacle-only seeds (3000..4499) from the round-1 start -> ``data_refined2/`` -> round-2 networks; those
    and 1500 more (4500..5999) from the round-2 start -> ``data_refined3/`` -> round-3 networks; those and
    4000 mixed seeds (6000..9999) from the round-3 start -> ``data_refined/``, on which the benchmark's
-   networks ``net.pt`` / ``duals.pt`` are trained (every stage is skipped when its output exists);
+   networks ``net.pt`` / ``duals.pt`` are trained, one per command kind (every stage is skipped when
+   its output exists);
 3. the four setups on ``--count`` freshly sampled commands (seeds 1,000,000 + i, never the
    dataset) -> ``bench/`` (per-command rows), ``results.json`` and ``table.md`` here. The CPU model
    comes from /proc/cpuinfo; each worker is one process with one thread.
@@ -41,8 +42,11 @@ _SESSION5_PUSH = {"ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6
 # seeds before the validity check). Round 4 adds mixed commands (about 1 in 6 valid ones has an
 # obstacle, as in the benchmark): the round-3 network fit its training rows 10x better than its
 # validation rows (MSE 0.0008 vs 0.0091), and only 503 of its 1306 rows were flat jumps.
-ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH, 1.0), ("data_refined2", 3000, 1500, _SESSION5_PUSH, 1.0),
-          ("data_refined3", 4500, 1500, None, 1.0), ("data_refined", 6000, 4000, None, 0.5))
+# Fields: output, first new seed, new seeds, IPOPT options, obstacle share, re-solve the source's
+# commands, start networks per kind.
+ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH, 1.0, True, False),
+          ("data_refined2", 3000, 1500, _SESSION5_PUSH, 1.0, True, False),
+          ("data_refined3", 4500, 1500, None, 1.0, True, False), ("data_refined", 6000, 4000, None, 0.5, True, False))
 
 
 def main(argv=None) -> int:
@@ -72,27 +76,29 @@ def main(argv=None) -> int:
     from tools.warmstart.duals import train_from_dir as train_duals
     from tools.warmstart.refine import refine
 
-    def nets(data_dir, net, duals):
+    def nets(data_dir, net, duals, by_kind=False):
         if not net.exists():
-            print(json.dumps(train_from_dir(str(data_dir), str(net), epochs=a.epochs)))
+            print(json.dumps(train_from_dir(str(data_dir), str(net), epochs=a.epochs, by_kind=by_kind)))
         if not duals.exists():
-            print(json.dumps(train_duals(str(data_dir), str(duals))))
+            print(json.dumps(train_duals(str(data_dir), str(duals), by_kind=by_kind)))
 
     net, duals = HERE / "net.pt", HERE / "duals.pt"
     source = data
-    for r, (out, first, count, options, obstacle_fraction) in enumerate(ROUNDS, start=1):
+    for r, (out, first, count, options, obstacle_fraction, resolve, by_kind) in enumerate(ROUNDS, start=1):
         trained = HERE / (f"net_round{r}.pt" if r < len(ROUNDS) else "net.pt")
         if net.exists() or trained.exists():
             # the round was finished (a round's network is trained only then); its data may be gone
             source = HERE / out
             continue
-        nets(source, HERE / f"net_round{r - 1}.pt", HERE / f"duals_round{r - 1}.pt")
+        nets(source, HERE / f"net_round{r - 1}.pt", HERE / f"duals_round{r - 1}.pt", by_kind=by_kind)
         new = range(first, first + count) if count else None
         print(json.dumps(refine(str(source), str(HERE / f"net_round{r - 1}.pt"), str(HERE / out),
                                 str(HERE / f"duals_round{r - 1}.pt"), workers=a.workers, new_seeds=new,
-                                obstacle_fraction=obstacle_fraction, ipopt_options=options)))
+                                obstacle_fraction=obstacle_fraction, ipopt_options=options, resolve=resolve)))
         source = HERE / out
-    nets(source, net, duals)
+    # one network per command kind (tools.warmstart.network.KindSplitNet; README.md, session 12); rounds
+    # 1-4 started from one network for both kinds
+    nets(source, net, duals, by_kind=True)
     if a.redo:
         for f in (HERE / "bench").glob("*.json"):
             f.unlink()

@@ -5,7 +5,7 @@ import pytest
 
 from tools.trajopt.schedule import Schedule
 from tools.warmstart.encoding import FIELDS, Layout
-from tools.warmstart.network import Normalizer, WarmStartNet, train
+from tools.warmstart.network import KindSplitNet, Normalizer, WarmStartNet, is_obstacle, load_net, train, train_by_kind
 
 
 def _data(n=64, d_out=30, seed=0):
@@ -55,6 +55,34 @@ def test_load_rejects_other_files(tmp_path):
         WarmStartNet.load(str(bad))
 
 
+def test_kind_split_net_dispatches_and_round_trips(tmp_path):
+    """Each command goes to its kind's network, one at a time or in a batch, before and after save / load."""
+    x, y = _data(n=80)
+    x[::2, 2] = 0.0  # half the commands flat (obstacle height 0)
+    y[x[:, 2] > 0] += 20.0  # the jump in the solutions at height 0 that one network would have to bend around
+    net, hists = train_by_kind(x, y, epochs=20, batch=16, seed=0, meta={"robot": "mini_cheetah"})
+    assert set(hists) == {"flat", "obstacle"} and all(np.isfinite(h["best_val_mse"]) for h in hists.values())
+    obstacle = is_obstacle(x)
+    assert obstacle.sum() == 40
+    batch = net.predict(x)
+    for i in (0, 1, 2, 3):
+        kind = "obstacle" if obstacle[i] else "flat"
+        np.testing.assert_array_equal(net.predict(x[i]), net.nets[kind].predict(x[i]))
+        np.testing.assert_allclose(batch[i], net.predict(x[i]), rtol=1e-6, atol=1e-6)
+    path = tmp_path / "split.pt"
+    net.save(str(path))
+    loaded = load_net(str(path))
+    assert isinstance(loaded, KindSplitNet) and loaded.meta["robot"] == "mini_cheetah"
+    np.testing.assert_array_equal(loaded.predict(x), batch)
+    single, _ = train(x, y, epochs=2, seed=0)
+    single.save(str(tmp_path / "single.pt"))
+    assert isinstance(load_net(str(tmp_path / "single.pt")), WarmStartNet)
+    with pytest.raises(ValueError, match="one network per kind"):
+        KindSplitNet({"flat": single})
+    with pytest.raises(ValueError, match="each kind needs at least 2"):
+        train_by_kind(x[~obstacle], y[~obstacle], epochs=1)
+
+
 def test_layout_round_trip():
     sched = Schedule()
     lay = Layout(sched)
@@ -67,3 +95,21 @@ def test_layout_round_trip():
     np.testing.assert_array_equal(lay.encode(traj), vec)
     with pytest.raises(ValueError, match="expected"):
         lay.decode(vec[:-1], dt)
+
+
+def test_row_repeats_leave_rows_out():
+    """Rows with repeat 0 never enter training: corrupted rows left out no longer spoil the fit."""
+    x, y = _data(n=96)
+    y_bad = y.copy()
+    bad = np.arange(len(x)) % 4 == 0
+    bad[np.random.default_rng(0).permutation(len(x))[:10]] = False  # train()'s held-out rows (seed 0) stay clean
+    y_bad[bad] += 50.0  # an outlier offset on a quarter of the rows
+    clean = ~bad
+    errs = {}
+    for name, repeats in (("all", None), ("left_out", np.where(bad, 0, 1))):
+        net, hist = train(x, y_bad, epochs=150, batch=16, seed=0, row_repeats=repeats)
+        errs[name] = float(((net.predict(x[clean]) - y[clean]) ** 2).mean())
+        assert np.isfinite(hist["train_mse"]).all()
+    assert errs["left_out"] < 0.05 * errs["all"], errs
+    with pytest.raises(ValueError, match="row_repeats"):
+        train(x, y, epochs=1, row_repeats=np.ones(len(x) - 1))

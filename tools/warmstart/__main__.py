@@ -1,8 +1,8 @@
 """CLI of the warm-start tools.
 
     python -m tools.warmstart generate out=DIR [robot=mini_cheetah] [first=0] [count=600] [workers=2] [chunk=20] [obstacle_fraction=0.5]
-    python -m tools.warmstart train data=DIR out=NET.pt [epochs=2000] [lr=1e-3] [seed=0]
-    python -m tools.warmstart duals data=DIR out=DUALS.pt [epochs=600] [seed=0]
+    python -m tools.warmstart train data=DIR out=NET.pt [epochs=2000] [lr=1e-3] [seed=0] [by_kind=0]
+    python -m tools.warmstart duals data=DIR out=DUALS.pt [epochs=600] [seed=0] [by_kind=0]
     python -m tools.warmstart evaluate net=NET.pt out=DIR [count=500] [first=1000000] [workers=2] [duals=DUALS.pt]
            [setups=heuristic,network,tracking,direct[,nearest,network_primal]] [data=DIR (for nearest)]
     python -m tools.warmstart verify data=DIR [robot=mini_cheetah] [workers=2]
@@ -36,6 +36,13 @@ def _parse(argv: list[str]) -> dict[str, str]:
     return out
 
 
+def _flag(args: dict, key: str) -> bool:
+    value = args.get(key, "0").lower()
+    if value not in ("0", "1", "true", "false", "yes", "no"):
+        raise SystemExit(f"error: {key}={args[key]!r}; expected 0 or 1")
+    return value in ("1", "true", "yes")
+
+
 def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
     unknown = set(args) - known
     if unknown:
@@ -62,18 +69,18 @@ def main(argv: list[str] | None = None) -> int:
                           obstacle_fraction=float(args.get("obstacle_fraction", 0.5)))
         print(json.dumps(counts))
     elif cmd == "train":
-        _check(args, {"data", "out", "epochs", "lr", "seed"}, {"data", "out"}, cmd)
+        _check(args, {"data", "out", "epochs", "lr", "seed", "by_kind"}, {"data", "out"}, cmd)
         from .train import train_from_dir
 
-        hist = train_from_dir(args["data"], args["out"], epochs=int(args.get("epochs", 2000)),
-                              lr=float(args.get("lr", 1e-3)), seed=int(args.get("seed", 0)))
-        print(json.dumps({k: v for k, v in hist.items() if not isinstance(v, list)}))
+        print(json.dumps(train_from_dir(args["data"], args["out"], epochs=int(args.get("epochs", 2000)),
+                                        lr=float(args.get("lr", 1e-3)), seed=int(args.get("seed", 0)),
+                                        by_kind=_flag(args, "by_kind"))))
     elif cmd == "duals":
-        _check(args, {"data", "out", "epochs", "seed"}, {"data", "out"}, cmd)
+        _check(args, {"data", "out", "epochs", "seed", "by_kind"}, {"data", "out"}, cmd)
         from .duals import train_from_dir as train_duals
 
         print(json.dumps(train_duals(args["data"], args["out"], epochs=int(args.get("epochs", 600)),
-                                     seed=int(args.get("seed", 0)))))
+                                     seed=int(args.get("seed", 0)), by_kind=_flag(args, "by_kind"))))
     elif cmd == "verify":
         _check(args, {"data", "robot", "workers"}, {"data"}, cmd)
         from .dataset import reverify

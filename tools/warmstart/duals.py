@@ -48,19 +48,21 @@ def multipliers(data_dir: str, robot: str = "mini_cheetah", limit: int = 0) -> d
     return {"command": np.array(x, dtype=np.float64), "lam_g": np.array(lam), "seed": np.array(seeds)}
 
 
-def train_from_dir(data_dir: str, out_path: str, epochs: int = 600, seed: int = 0) -> dict:
-    from .network import train
+def train_from_dir(data_dir: str, out_path: str, epochs: int = 600, seed: int = 0, by_kind: bool = False) -> dict:
+    """``by_kind``: one multiplier network per command kind (``network.KindSplitNet``)."""
+    from .network import train, train_by_kind
+    from .train import summarize
 
     with open(Path(data_dir) / "meta.json") as f:
         robot = json.load(f)["robot"]
     t0 = time.perf_counter()
     bank = multipliers(data_dir, robot)
     solve_s = time.perf_counter() - t0
-    net, hist = train(bank["command"], bank["lam_g"], epochs=epochs, seed=seed,
+    net, hist = (train_by_kind if by_kind else train)(bank["command"], bank["lam_g"], epochs=epochs, seed=seed,
                       meta={"robot": robot, "kind": "constraint multipliers", "data": str(data_dir),
                             "n_constraints": int(bank["lam_g"].shape[1]), "seeds": bank["seed"].tolist()})
     net.save(out_path)
-    summary = {k: v for k, v in hist.items() if not isinstance(v, list)}
-    summary.update(rows=len(bank["command"]), resolve_seconds=solve_s, out=out_path, epochs=epochs, seed=seed)
+    summary = {**summarize(hist, curves=False), "rows": len(bank["command"]), "resolve_seconds": solve_s,
+               "out": out_path, "epochs": epochs, "seed": seed, "by_kind": by_kind}
     Path(out_path).with_suffix(".json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary

@@ -103,10 +103,10 @@ def _init(net_path: str, threads: int = 1, data_dir: str | None = None, duals_pa
     from tools.trajopt.solve import JumpSolver
 
     from .encoding import Layout
-    from .network import WarmStartNet
+    from .network import load_net
     from .sampling import command_for_seed
 
-    net = WarmStartNet.load(net_path)
+    net = load_net(net_path)
     model = load(net.meta.get("robot", "mini_cheetah"))
     # compiled NLP functions (the same NLP and iterates, faster evaluations; interpreted without a C compiler)
     solver = JumpSolver(model, compiled=True)
@@ -114,7 +114,7 @@ def _init(net_path: str, threads: int = 1, data_dir: str | None = None, duals_pa
     _W.update(net=net, model=model, solver=solver, solver_warm=warm, layout=Layout(solver.schedule, model.n_joints),
               duals=None)
     if duals_path:
-        duals = WarmStartNet.load(duals_path)
+        duals = load_net(duals_path)
         if duals.meta.get("n_constraints") != solver.problem.opti.ng:
             raise ValueError(f"{duals_path}: multipliers of {duals.meta.get('n_constraints')} constraints, the problem has "
                              f"{solver.problem.opti.ng}; retrain it (python -m tools.warmstart duals)")

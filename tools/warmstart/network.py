@@ -5,6 +5,13 @@ mean and standard deviation, which are saved in the checkpoint beside the weight
 ``load``), so a loaded network maps raw commands to raw trajectories exactly as the trained one.
 Training: MSE on the standardized outputs, Adam. ``WarmStartNet.predict`` evaluates one command
 with numpy (no torch dispatch), which is what the direct-output setup times.
+
+``KindSplitNet`` is one such MLP per command kind (flat: obstacle height 0; obstacle), picked by
+the command. One MLP for both kinds must bend around the jump in the solutions at height 0, and
+the hard obstacle rows cost the flat rows their accuracy: on the last refinement round's held-out
+flat rows its error fell 6.7x when three quarters of the obstacle rows were left out of training
+(``experiments/jump_warmstart/data_scaling.json``), and a flat-only network's warm starts took 1.15
+IPOPT iterations instead of 1.93 (40 validation commands; experiments/jump_warmstart/README.md).
 """
 
 from __future__ import annotations
@@ -16,7 +23,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from .sampling import NAMES
+
 HIDDEN = 256
+KINDS = ("flat", "obstacle")
+HEIGHT_INDEX = NAMES.index("height")  # the obstacle height's column of a (5,) command
 STD_FLOOR = 1e-6  # outputs that never vary (start pose, zero forces in flight) get unit scale
 
 
@@ -84,15 +95,21 @@ class WarmStartNet:
         out = self.y_norm.denormalize(z)
         return out[0] if np.ndim(cmd) == 1 else out
 
+    def checkpoint(self) -> dict:
+        return {"state_dict": self.mlp.state_dict(), "x_mean": self.x_norm.mean, "x_std": self.x_norm.std,
+                "x_const": self.x_norm.const, "y_const": self.y_norm.const,
+                "y_mean": self.y_norm.mean, "y_std": self.y_norm.std, "d_in": len(self.x_norm.mean),
+                "d_out": len(self.y_norm.mean), "meta": self.meta}
+
     def save(self, path: str) -> None:
-        torch.save({"state_dict": self.mlp.state_dict(), "x_mean": self.x_norm.mean, "x_std": self.x_norm.std,
-                    "x_const": self.x_norm.const, "y_const": self.y_norm.const,
-                    "y_mean": self.y_norm.mean, "y_std": self.y_norm.std, "d_in": len(self.x_norm.mean),
-                    "d_out": len(self.y_norm.mean), "meta": self.meta}, path)
+        torch.save(self.checkpoint(), path)
 
     @classmethod
     def load(cls, path: str) -> WarmStartNet:
-        ck = torch.load(path, map_location="cpu", weights_only=False)
+        return cls.from_checkpoint(torch.load(path, map_location="cpu", weights_only=False), path)
+
+    @classmethod
+    def from_checkpoint(cls, ck: dict, path: str) -> WarmStartNet:
         for key in ("state_dict", "x_mean", "x_std", "y_mean", "y_std", "d_in", "d_out"):
             if key not in ck:
                 raise ValueError(f"{path}: not a warm-start checkpoint (missing {key!r})")
@@ -103,20 +120,82 @@ class WarmStartNet:
                    Normalizer(ck["y_mean"], ck["y_std"], ck.get("y_const")), ck.get("meta"))
 
 
+def is_obstacle(x: np.ndarray) -> np.ndarray:
+    """(5,) or (B, 5) raw commands -> () or (B,) bool: the command has an obstacle (height > 0)."""
+    return np.asarray(x)[..., HEIGHT_INDEX] > 0
+
+
+class KindSplitNet:
+    """One ``WarmStartNet`` per command kind (``KINDS``), each used for its kind's commands only."""
+
+    def __init__(self, nets: dict[str, WarmStartNet], meta: dict | None = None):
+        if set(nets) != set(KINDS):
+            raise ValueError(f"KindSplitNet: need one network per kind {KINDS}, got {sorted(nets)}")
+        d_out = {k: len(n.y_norm.mean) for k, n in nets.items()}
+        if len(set(d_out.values())) != 1:
+            raise ValueError(f"KindSplitNet: the kinds' networks have different output sizes {d_out}")
+        self.nets, self.meta = nets, dict(meta or {})
+
+    def predict(self, cmd: np.ndarray) -> np.ndarray:
+        """(5,) or (B, 5) raw commands -> (d_out,) or (B, d_out) raw vectors, each from its kind's net."""
+        cmd = np.asarray(cmd, dtype=np.float64)
+        if cmd.ndim == 1:
+            return self.nets[KINDS[int(is_obstacle(cmd))]].predict(cmd)
+        obstacle = is_obstacle(cmd)
+        out = np.empty((len(cmd), len(self.nets["flat"].y_norm.mean)))
+        for kind, rows in (("flat", ~obstacle), ("obstacle", obstacle)):
+            if rows.any():
+                out[rows] = self.nets[kind].predict(cmd[rows])
+        return out
+
+    def save(self, path: str) -> None:
+        torch.save({"by_kind": {k: n.checkpoint() for k, n in self.nets.items()}, "meta": self.meta}, path)
+
+
+def load_net(path: str) -> WarmStartNet | KindSplitNet:
+    """A saved ``WarmStartNet`` or ``KindSplitNet``, whichever the file holds."""
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    if isinstance(ck, dict) and "by_kind" in ck:
+        missing = set(KINDS) - set(ck["by_kind"])
+        if missing:
+            raise ValueError(f"{path}: a per-kind warm-start checkpoint without the {sorted(missing)} network")
+        return KindSplitNet({k: WarmStartNet.from_checkpoint(ck["by_kind"][k], f"{path} [{k}]") for k in KINDS},
+                            ck.get("meta"))
+    if not isinstance(ck, dict):
+        raise ValueError(f"{path}: not a warm-start checkpoint (a {type(ck).__name__}, expected a dict)")
+    return WarmStartNet.from_checkpoint(ck, path)
+
+
+def train_by_kind(x: np.ndarray, y: np.ndarray, meta: dict | None = None, **kwargs):
+    """``train`` once per command kind on that kind's rows. Returns (KindSplitNet, {kind: history})."""
+    obstacle = is_obstacle(x)
+    nets, hists = {}, {}
+    for kind, rows in (("flat", ~obstacle), ("obstacle", obstacle)):
+        if rows.sum() < 2:
+            raise ValueError(f"train_by_kind: {int(rows.sum())} {kind} rows; each kind needs at least 2")
+        nets[kind], hists[kind] = train(x[rows], y[rows], meta={**(meta or {}), "kind_of_commands": kind}, **kwargs)
+    return KindSplitNet(nets, meta), hists
+
+
 def train(x: np.ndarray, y: np.ndarray, epochs: int = 2000, lr: float = 1e-3, batch: int = 128, seed: int = 0,
-          val_fraction: float = 0.1, weight_decay: float = 0.0, log_every: int = 0, meta: dict | None = None):
+          val_fraction: float = 0.1, weight_decay: float = 0.0, log_every: int = 0, meta: dict | None = None,
+          row_repeats: np.ndarray | None = None):
     """Fit the MLP on (n, 5) commands and (n, d) trajectories. Returns (net, history dict).
 
     A seeded ``val_fraction`` of the rows is held out; the returned weights are the ones with the
-    lowest validation MSE (standardized units).
+    lowest validation MSE (standardized units). ``row_repeats`` (n,) ints: how many times each
+    training row enters an epoch (oversampling rare, hard rows); the validation MSE stays unweighted.
     """
     if x.ndim != 2 or y.ndim != 2 or len(x) != len(y) or len(x) < 2:
         raise ValueError(f"train: need matching (n, d) arrays with n >= 2, got x {x.shape}, y {y.shape}")
+    if row_repeats is not None and (np.shape(row_repeats) != (len(x),) or np.any(np.asarray(row_repeats) < 0)):
+        raise ValueError(f"train: row_repeats must be ({len(x)},) counts >= 0, got shape {np.shape(row_repeats)}")
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     idx = rng.permutation(len(x))
     n_val = max(1, int(round(val_fraction * len(x)))) if len(x) >= 10 else 0
     val, tr = idx[:n_val], idx[n_val:]
+    epoch_rows = tr if row_repeats is None else np.repeat(tr, np.asarray(row_repeats, dtype=int)[tr])
     x_norm, y_norm = Normalizer.fit(x[tr]), Normalizer.fit(y[tr])
     xt = torch.as_tensor(x_norm.normalize(x), dtype=torch.float32)
     yt = torch.as_tensor(y_norm.normalize(y), dtype=torch.float32)
@@ -127,7 +206,7 @@ def train(x: np.ndarray, y: np.ndarray, epochs: int = 2000, lr: float = 1e-3, ba
     gen = torch.Generator().manual_seed(seed)
     for ep in range(epochs):
         mlp.train()
-        perm = torch.as_tensor(tr)[torch.randperm(len(tr), generator=gen)]
+        perm = torch.as_tensor(epoch_rows)[torch.randperm(len(epoch_rows), generator=gen)]
         total = 0.0
         for i in range(0, len(perm), batch):
             b = perm[i:i + batch]
@@ -136,7 +215,7 @@ def train(x: np.ndarray, y: np.ndarray, epochs: int = 2000, lr: float = 1e-3, ba
             loss.backward()
             opt.step()
             total += loss.item() * len(b)
-        hist["train_mse"].append(total / len(tr))
+        hist["train_mse"].append(total / len(epoch_rows))
         mlp.eval()
         with torch.no_grad():
             v = float(nn.functional.mse_loss(mlp(xt[val]), yt[val])) if n_val else hist["train_mse"][-1]

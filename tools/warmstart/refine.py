@@ -40,11 +40,11 @@ def _init(net_path: str, duals_path: str | None, ipopt_options: dict | None = No
 
     from .encoding import Layout
     from .evaluate import DUAL_WARM_START_OPTIONS, WARM_START_OPTIONS
-    from .network import WarmStartNet
+    from .network import load_net
 
-    net = WarmStartNet.load(net_path)
+    net = load_net(net_path)
     model = load(net.meta.get("robot", "mini_cheetah"))
-    duals = WarmStartNet.load(duals_path) if duals_path else None
+    duals = load_net(duals_path) if duals_path else None
     options = DUAL_WARM_START_OPTIONS if duals is not None else WARM_START_OPTIONS
     options = {**options, **(ipopt_options or {})}
     solver = JumpSolver(model, ipopt_options=options, compiled=True)
