@@ -36,8 +36,8 @@ def _parse(argv: list[str]) -> dict[str, str]:
     return out
 
 
-def _flag(args: dict, key: str) -> bool:
-    value = args.get(key, "0").lower()
+def _flag(args: dict, key: str, default: str = "0") -> bool:
+    value = args.get(key, default).lower()
     if value not in ("0", "1", "true", "false", "yes", "no"):
         raise SystemExit(f"error: {key}={args[key]!r}; expected 0 or 1")
     return value in ("1", "true", "yes")
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
                                 workers=int(args.get("workers", 2)), new_seeds=new,
                                 obstacle_fraction=float(args.get("obstacle_fraction", 0.5)),
                                 min_height=float(args.get("min_height", 0.0)),
-                                resolve=args.get("resolve", "1") not in ("0", "false", "no"))))
+                                resolve=_flag(args, "resolve", "1"))))
     elif cmd == "export":
         _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share"}, {"data", "out"}, cmd)
         from .export import export
