@@ -33,12 +33,11 @@ DROP_SEED = 1
 
 def _rows():
     from tools.warmstart import dataset
-    from tools.warmstart.sampling import from_array
+    from tools.warmstart.network import is_obstacle
 
     d = dataset.load(str(DATA))
     x, y = d["command"].astype(np.float64), d["traj"].astype(np.float64)
-    obstacle = np.array([from_array(c).has_obstacle for c in x])
-    return x, y, obstacle
+    return x, y, is_obstacle(x)
 
 
 def _train(args) -> dict:
@@ -54,7 +53,7 @@ def _train(args) -> dict:
     # one uniform draw per row: a share f keeps the rows below f, so smaller shares are subsets
     left_out = of_kind & (np.random.default_rng(DROP_SEED).random(len(x)) >= fraction)
     net, hist = train(x, y, epochs=epochs, row_repeats=np.where(left_out, 0, 1), meta={"robot": "mini_cheetah"})
-    val = np.random.default_rng(0).permutation(len(x))[:hist["n_val"]]  # train()'s held-out rows (seed 0)
+    val = np.array(hist["val_rows"])
     err = ((net.y_norm.normalize(net.predict(x[val])) - net.y_norm.normalize(y[val])) ** 2).mean(1)
     train_rows = np.ones(len(x), bool)
     train_rows[val] = False

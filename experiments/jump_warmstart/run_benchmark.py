@@ -42,11 +42,8 @@ _SESSION5_PUSH = {"ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6
 # seeds before the validity check). Round 4 adds mixed commands (about 1 in 6 valid ones has an
 # obstacle, as in the benchmark): the round-3 network fit its training rows 10x better than its
 # validation rows (MSE 0.0008 vs 0.0091), and only 503 of its 1306 rows were flat jumps.
-# Fields: output, first new seed, new seeds, IPOPT options, obstacle share, re-solve the source's
-# commands, start networks per kind.
-ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH, 1.0, True, False),
-          ("data_refined2", 3000, 1500, _SESSION5_PUSH, 1.0, True, False),
-          ("data_refined3", 4500, 1500, None, 1.0, True, False), ("data_refined", 6000, 4000, None, 0.5, True, False))
+ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH, 1.0), ("data_refined2", 3000, 1500, _SESSION5_PUSH, 1.0),
+          ("data_refined3", 4500, 1500, None, 1.0), ("data_refined", 6000, 4000, None, 0.5))
 
 
 def main(argv=None) -> int:
@@ -84,17 +81,17 @@ def main(argv=None) -> int:
 
     net, duals = HERE / "net.pt", HERE / "duals.pt"
     source = data
-    for r, (out, first, count, options, obstacle_fraction, resolve, by_kind) in enumerate(ROUNDS, start=1):
+    for r, (out, first, count, options, obstacle_fraction) in enumerate(ROUNDS, start=1):
         trained = HERE / (f"net_round{r}.pt" if r < len(ROUNDS) else "net.pt")
         if net.exists() or trained.exists():
             # the round was finished (a round's network is trained only then); its data may be gone
             source = HERE / out
             continue
-        nets(source, HERE / f"net_round{r - 1}.pt", HERE / f"duals_round{r - 1}.pt", by_kind=by_kind)
+        nets(source, HERE / f"net_round{r - 1}.pt", HERE / f"duals_round{r - 1}.pt")
         new = range(first, first + count) if count else None
         print(json.dumps(refine(str(source), str(HERE / f"net_round{r - 1}.pt"), str(HERE / out),
                                 str(HERE / f"duals_round{r - 1}.pt"), workers=a.workers, new_seeds=new,
-                                obstacle_fraction=obstacle_fraction, ipopt_options=options, resolve=resolve)))
+                                obstacle_fraction=obstacle_fraction, ipopt_options=options)))
         source = HERE / out
     # one network per command kind (tools.warmstart.network.KindSplitNet; README.md, session 12); rounds
     # 1-4 started from one network for both kinds

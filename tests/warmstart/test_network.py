@@ -110,6 +110,7 @@ def test_row_repeats_leave_rows_out():
         net, hist = train(x, y_bad, epochs=150, batch=16, seed=0, row_repeats=repeats)
         errs[name] = float(((net.predict(x[clean]) - y[clean]) ** 2).mean())
         assert np.isfinite(hist["train_mse"]).all()
+        assert sorted(hist["val_rows"]) == sorted(np.random.default_rng(0).permutation(len(x))[:10].tolist())
     assert errs["left_out"] < 0.05 * errs["all"], errs
     with pytest.raises(ValueError, match="row_repeats"):
         train(x, y, epochs=1, row_repeats=np.ones(len(x) - 1))

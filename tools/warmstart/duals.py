@@ -58,9 +58,10 @@ def train_from_dir(data_dir: str, out_path: str, epochs: int = 600, seed: int = 
     t0 = time.perf_counter()
     bank = multipliers(data_dir, robot)
     solve_s = time.perf_counter() - t0
-    net, hist = (train_by_kind if by_kind else train)(bank["command"], bank["lam_g"], epochs=epochs, seed=seed,
-                      meta={"robot": robot, "kind": "constraint multipliers", "data": str(data_dir),
-                            "n_constraints": int(bank["lam_g"].shape[1]), "seeds": bank["seed"].tolist()})
+    fit = train_by_kind if by_kind else train
+    net, hist = fit(bank["command"], bank["lam_g"], epochs=epochs, seed=seed,
+                    meta={"robot": robot, "kind": "constraint multipliers", "data": str(data_dir),
+                          "n_constraints": int(bank["lam_g"].shape[1]), "seeds": bank["seed"].tolist()})
     net.save(out_path)
     summary = {**summarize(hist, curves=False), "rows": len(bank["command"]), "resolve_seconds": solve_s,
                "out": out_path, "epochs": epochs, "seed": seed, "by_kind": by_kind}

@@ -10,8 +10,9 @@ with numpy (no torch dispatch), which is what the direct-output setup times.
 the command. One MLP for both kinds must bend around the jump in the solutions at height 0, and
 the hard obstacle rows cost the flat rows their accuracy: on the last refinement round's held-out
 flat rows its error fell 6.7x when three quarters of the obstacle rows were left out of training
-(``experiments/jump_warmstart/data_scaling.json``), and a flat-only network's warm starts took 1.15
-IPOPT iterations instead of 1.93 (40 validation commands; experiments/jump_warmstart/README.md).
+(``experiments/jump_warmstart/data_scaling.json``), and with one network per kind the benchmark's
+flat network starts took 1.14 IPOPT iterations instead of 1.99 (experiments/jump_warmstart/README.md,
+session 12).
 """
 
 from __future__ import annotations
@@ -183,7 +184,7 @@ def train(x: np.ndarray, y: np.ndarray, epochs: int = 2000, lr: float = 1e-3, ba
     """Fit the MLP on (n, 5) commands and (n, d) trajectories. Returns (net, history dict).
 
     A seeded ``val_fraction`` of the rows is held out; the returned weights are the ones with the
-    lowest validation MSE (standardized units). ``row_repeats`` (n,) ints: how many times each
+    lowest validation MSE (standardized units); ``val_rows`` in the history lists them. ``row_repeats`` (n,) ints: how many times each
     training row enters an epoch (oversampling rare, hard rows); the validation MSE stays unweighted.
     """
     if x.ndim != 2 or y.ndim != 2 or len(x) != len(y) or len(x) < 2:
@@ -226,5 +227,6 @@ def train(x: np.ndarray, y: np.ndarray, epochs: int = 2000, lr: float = 1e-3, ba
             print(f"epoch {ep:5d}  train {hist['train_mse'][-1]:.4f}  val {v:.4f}  ({time.perf_counter() - t0:.1f} s)")
     mlp.load_state_dict(best_state)
     mlp.eval()
-    hist.update(best_val_mse=best, n_train=len(tr), n_val=n_val, seconds=time.perf_counter() - t0)
+    hist.update(best_val_mse=best, n_train=len(tr), n_val=n_val, val_rows=val.tolist(),
+                seconds=time.perf_counter() - t0)
     return WarmStartNet(mlp, x_norm, y_norm, meta), hist
