@@ -49,9 +49,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--kind", choices=("obstacle", "flat"), default="obstacle")
     ap.add_argument("--setup", choices=("network", "heuristic"), default="network",
-                    help="network: as the benchmark's network setup; heuristic: the heuristic start, IPOPT_OPTIONS")
+                    help="network: as the benchmark's network setup; heuristic: the heuristic start")
     ap.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names of VARIANTS")
-    ap.add_argument("--out", default=None, help="default: ipopt_option_scan.json (network) / ipopt_option_scan_heuristic.json")
+    ap.add_argument("--out", default=None,
+                    help="default: ipopt_option_scan.json (network), ipopt_option_scan_heuristic.json (heuristic)")
     a = ap.parse_args(argv)
     names = list(dict.fromkeys(n.strip() for n in a.variants.split(",") if n.strip()))
     unknown = [n for n in names if n not in VARIANTS]
@@ -65,7 +66,8 @@ def main(argv=None) -> int:
     ev._init(str(HERE / "net.pt"), 1, None, str(HERE / "duals.pt"))
     cmds = [command_for_seed(s) for s in BENCHMARK_SEEDS]
     cmds = [c for c in cmds if c.has_obstacle == (a.kind == "obstacle")]
-    report = {"command": shlex.join(["python", "experiments/jump_warmstart/ipopt_option_scan.py", *(argv or sys.argv[1:])]),
+    script = "experiments/jump_warmstart/ipopt_option_scan.py"
+    report = {"command": shlex.join(["python", script, *(argv or sys.argv[1:])]),
               "kind": a.kind,
               "commands": f"the {len(cmds)} {a.kind} commands of the benchmark's seeds 1,000,000..1,000,499",
               "setup": ("network (network guess + multiplier network, DUAL_WARM_START_OPTIONS + the variant)"
@@ -81,12 +83,14 @@ def main(argv=None) -> int:
             iters, facts, solves, converged, seen = [], [], [], 0, 0
             for cmd in cmds:
                 if a.setup == "network":
-                    plan = solver.solve(cmd, guess=ev.network_plan(cmd), lam_g0=ev._W["duals"].predict(as_array(cmd)))
+                    plan = solver.solve(cmd, guess=ev.network_plan(cmd),
+                                        lam_g0=ev._W["duals"].predict(as_array(cmd)))
                 else:
                     plan = solver.solve(cmd)
-                text = log.read_text()  # CasADi keeps one IPOPT application, so the log grows solve by solve
-                f, s = count_calls(text[seen:])
-                seen = len(text)
+                with log.open() as fh:  # CasADi keeps one IPOPT application: the log grows solve by solve
+                    fh.seek(seen)
+                    f, s = count_calls(fh.read())
+                    seen = fh.tell()
                 iters.append(plan.iterations)
                 facts.append(f)
                 solves.append(s)
@@ -97,7 +101,8 @@ def main(argv=None) -> int:
             report["per_solve_means"][name] = row
             print(f"{name:40s} iterations {row['iterations']:6.2f}  factorizations {row['factorizations']:6.2f}  "
                   f"back-solves {row['back_solves']:6.2f}  converged {converged}/{len(cmds)}", flush=True)
-    out = a.out or str(HERE / ("ipopt_option_scan.json" if a.setup == "network" else "ipopt_option_scan_heuristic.json"))
+    default_name = "ipopt_option_scan.json" if a.setup == "network" else "ipopt_option_scan_heuristic.json"
+    out = a.out or str(HERE / default_name)
     Path(out).write_text(json.dumps(report, indent=2) + "\n")
     return 0
 

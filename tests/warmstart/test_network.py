@@ -5,7 +5,15 @@ import pytest
 
 from tools.trajopt.schedule import Schedule
 from tools.warmstart.encoding import FIELDS, Layout
-from tools.warmstart.network import KindSplitNet, Normalizer, WarmStartNet, is_obstacle, load_net, train, train_by_kind
+from tools.warmstart.network import (
+    KindSplitNet,
+    Normalizer,
+    WarmStartNet,
+    is_obstacle,
+    load_net,
+    train,
+    train_by_kind,
+)
 
 
 def _data(n=64, d_out=30, seed=0):

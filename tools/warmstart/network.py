@@ -126,6 +126,12 @@ def is_obstacle(x: np.ndarray) -> np.ndarray:
     return np.asarray(x)[..., HEIGHT_INDEX] > 0
 
 
+def kind_rows(x: np.ndarray) -> dict[str, np.ndarray]:
+    """(B, 5) raw commands -> {kind: (B,) bool}, the rows of each of ``KINDS``."""
+    obstacle = is_obstacle(x)
+    return {"flat": ~obstacle, "obstacle": obstacle}
+
+
 class KindSplitNet:
     """One ``WarmStartNet`` per command kind (``KINDS``), each used for its kind's commands only."""
 
@@ -142,9 +148,8 @@ class KindSplitNet:
         cmd = np.asarray(cmd, dtype=np.float64)
         if cmd.ndim == 1:
             return self.nets[KINDS[int(is_obstacle(cmd))]].predict(cmd)
-        obstacle = is_obstacle(cmd)
         out = np.empty((len(cmd), len(self.nets["flat"].y_norm.mean)))
-        for kind, rows in (("flat", ~obstacle), ("obstacle", obstacle)):
+        for kind, rows in kind_rows(cmd).items():
             if rows.any():
                 out[rows] = self.nets[kind].predict(cmd[rows])
         return out
@@ -169,9 +174,8 @@ def load_net(path: str) -> WarmStartNet | KindSplitNet:
 
 def train_by_kind(x: np.ndarray, y: np.ndarray, meta: dict | None = None, **kwargs):
     """``train`` once per command kind on that kind's rows. Returns (KindSplitNet, {kind: history})."""
-    obstacle = is_obstacle(x)
     nets, hists = {}, {}
-    for kind, rows in (("flat", ~obstacle), ("obstacle", obstacle)):
+    for kind, rows in kind_rows(x).items():
         if rows.sum() < 2:
             raise ValueError(f"train_by_kind: {int(rows.sum())} {kind} rows; each kind needs at least 2")
         nets[kind], hists[kind] = train(x[rows], y[rows], meta={**(meta or {}), "kind_of_commands": kind}, **kwargs)
@@ -184,8 +188,9 @@ def train(x: np.ndarray, y: np.ndarray, epochs: int = 2000, lr: float = 1e-3, ba
     """Fit the MLP on (n, 5) commands and (n, d) trajectories. Returns (net, history dict).
 
     A seeded ``val_fraction`` of the rows is held out; the returned weights are the ones with the
-    lowest validation MSE (standardized units); ``val_rows`` in the history lists them. ``row_repeats`` (n,) ints: how many times each
-    training row enters an epoch (oversampling rare, hard rows); the validation MSE stays unweighted.
+    lowest validation MSE (standardized units); ``val_rows`` in the history lists the held-out rows.
+    ``row_repeats`` (n,) ints: how many times each training row enters an epoch (0 leaves it out,
+    more oversamples it); the validation MSE stays unweighted.
     """
     if x.ndim != 2 or y.ndim != 2 or len(x) != len(y) or len(x) < 2:
         raise ValueError(f"train: need matching (n, d) arrays with n >= 2, got x {x.shape}, y {y.shape}")
