@@ -7,7 +7,7 @@ one process with one thread, process CPU time, best of ``--repeats`` passes: the
 setup (as ``tools.warmstart.evaluate`` runs it), its pieces (heuristic reference, network and
 multiplier network, the Python work in ``JumpSolver.solve`` around the IPOPT call, the IPOPT call)
 and IPOPT's own per-call floor (the same call with ``max_iter`` 0: CasADi's and IPOPT's set-up, the
-first function evaluations, no factorization). Writes ``fixed_cost.json`` here.
+first function evaluations, no factorization). Writes ``--out`` (``fixed_cost.json`` here).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--commands", type=int, default=40)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", default=str(HERE / "fixed_cost.json"), help="JSON written (default: fixed_cost.json here)")
     a = ap.parse_args(argv)
     os.environ["OMP_NUM_THREADS"] = "1"
     import casadi as ca
@@ -95,7 +96,7 @@ def main(argv=None) -> int:
                 call0(i)
             times.append((time.process_time() - c0) / len(args) * 1e3)
         out["ipopt_call_max_iter_0_ms"] = min(times)
-    (HERE / "fixed_cost.json").write_text(json.dumps(out, indent=2))
+    Path(a.out).write_text(json.dumps(out, indent=2))
     print(json.dumps(out, indent=2))
     return 0
 

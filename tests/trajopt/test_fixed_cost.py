@@ -1,11 +1,12 @@
-"""The per-solve shortcuts give bitwise the same numbers as the calls they replace: buffered CasADi
-evaluations (``buffered.Buffered``), the solve through the NLP solver's buffer, and the heuristic's
-leg IK with LAPACK's solve called directly."""
+"""The per-solve shortcuts give the same numbers as the code they replace: buffered CasADi
+evaluations and the solve through the NLP solver's buffer (bitwise), and the heuristic's node
+chain of leg IK as one compiled CasADi function (to round-off)."""
 
 import casadi as ca
 import numpy as np
 import pytest
 
+from tools.trajopt import compiled as compiled_mod
 from tools.trajopt import heuristic
 from tools.trajopt.buffered import Buffered
 from tools.trajopt.command import JumpCommand
@@ -32,7 +33,7 @@ def test_buffered_matches_call():
 
 
 def _old_leg_ik(model, q0, feet_b, iters=20):
-    """The IK as written before (np.linalg.solve, np.clip), for the comparison."""
+    """The IK as a plain loop (np.linalg.solve, np.clip, a break), the oracle of the node chain."""
     q = q0.copy()
     damping = 1e-4 * np.eye(3)
     for _ in range(iters):
@@ -47,13 +48,47 @@ def _old_leg_ik(model, q0, feet_b, iters=20):
     return q
 
 
-def test_leg_ik_bitwise_as_before(cheetah):
-    rng = np.random.default_rng(11)
-    feet0 = np.array(cheetah.feet_fn(cheetah.q_default))
-    for _ in range(20):
-        target = feet0 + rng.normal(scale=0.04, size=feet0.shape)
-        q0 = cheetah.q_default + rng.normal(scale=0.1, size=12)
-        np.testing.assert_array_equal(heuristic._leg_ik(cheetah, q0, target), _old_leg_ik(cheetah, q0, target))
+def _old_feet_chain(model, schedule, c, rpy, feet_start, feet_end):
+    """The feet references and joint / foot guesses as the node loop written before the chain."""
+    contact, n = schedule.contact(), schedule.n_intervals
+    feet_b_def = np.array(model.feet_fn(model.q_default))
+    touched, q_prev = np.zeros(4, bool), model.q_default.copy()
+    com_prev = np.array(model.com_fn(q_prev)).ravel()
+    p_ref, q_guess, p_guess = (np.zeros((12, n + 1)) for _ in range(3))
+    for k in range(n + 1):
+        rot = heuristic.rot_rpy(rpy[:, k])
+        base = c[:, k] - rot @ com_prev
+        for i in range(4):
+            touched[i] |= bool(contact[k, i] and k >= schedule.first_node("flight"))
+            p_ref[3 * i:3 * i + 3, k] = ((feet_end if touched[i] else feet_start)[:, i] if contact[k, i]
+                                         else base + rot @ feet_b_def[:, i])
+        q = model.q_default.copy() if k in (0, n) else _old_leg_ik(
+            model, q_prev, rot.T @ (p_ref.reshape(4, 3, -1)[:, :, k].T - base[:, None]))
+        com_prev = np.array(model.com_fn(q)).ravel()
+        base = c[:, k] - rot @ com_prev
+        q_guess[:, k], q_prev = q, q
+        p_guess[:, k] = (base[:, None] + rot @ np.array(model.feet_fn(q))).T.ravel()
+    return p_ref, q_guess, p_guess
+
+
+@pytest.mark.parametrize("rear_last", [False, True])
+def test_feet_chain_matches_the_node_loop(cheetah, rear_last):
+    """The compiled node chain (IK with its early stop as conditionals) gives the loop's numbers to
+    round-off, and so does the interpreted chain (what runs without a C compiler)."""
+    sched = heuristic.Schedule(rear_last=rear_last)
+    interpreted = Buffered(heuristic._feet_chain_function(cheetah, sched))
+    cmds = CMDS + [JumpCommand(0.42, 0.3, 0.08, 0.9, 0.3)]  # a yawed high jump: IK far from the default
+    for cmd in cmds:
+        h = initialize(cheetah, cmd, sched)
+        want = _old_feet_chain(cheetah, sched, h.guess.c, h.guess.rpy, h.feet_start, h.feet_end)
+        for got, w in zip((h.reference.p, h.guess.q, h.guess.p), want):
+            np.testing.assert_allclose(got, w, rtol=0, atol=1e-12)
+        outs = interpreted(h.guess.c, h.guess.rpy, h.feet_start, h.feet_end)
+        for got, w in zip(outs, want):
+            np.testing.assert_allclose(got.reshape(12, -1, order="F"), w, rtol=0, atol=1e-12)
+    # with a C compiler the heuristic runs the compiled library, else the interpreted chain
+    compiled = compiled_mod.enabled() and compiled_mod.compiler() is not None
+    assert heuristic._feet_chain(cheetah, sched).fn.class_name() == ("External" if compiled else "MXFunction")
 
 
 def test_default_pose_cache(cheetah):

@@ -51,19 +51,3 @@ def test_command_validation():
         JumpCommand(height=0.5).validate()
     with pytest.raises(ValueError, match="hind feet"):
         JumpCommand(distance=0.35, height=0.05, jump=0.5).validate()
-
-
-def test_buffer_evaluator_matches_the_casadi_call(cheetah):
-    """The heuristic's buffered evaluations give bitwise a casadi call's numbers, dense and sparse
-    outputs alike (the leg Jacobian has structural zeros)."""
-    from tools.trajopt.heuristic import _evaluator
-
-    rng = np.random.default_rng(0)
-    for name in ("feet_jac_fn", "com_fn", "feet_fn"):
-        ev = _evaluator(cheetah, name)
-        for _ in range(3):
-            q = cheetah.q_default + rng.normal(0, 0.2, 12)
-            want = getattr(cheetah, name)(q)
-            want = want if isinstance(want, (list, tuple)) else [want]
-            for got, w in zip(ev(q), want):
-                np.testing.assert_array_equal(got, np.array(w))

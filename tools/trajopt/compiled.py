@@ -12,6 +12,7 @@ faster. Compiling the 13 MB of C takes about a minute, so the library is cached 
 hash of the C source (``cache_dir``), behind a file lock so that parallel workers compile it once.
 Without a C compiler (or with ``TRAJOPT_COMPILE=0``), or when compiling fails, ``compiled_nlpsol``
 returns None and the caller keeps the interpreted solver: the same NLP, the same optimum.
+``compiled_function`` does the same for any CasADi function (the heuristic's IK chain).
 """
 
 from __future__ import annotations
@@ -128,6 +129,26 @@ def compile_library(solver: ca.Function, name: str, folder: Path | None = None, 
 
     Returns its path, or None without a compiler, when compiling fails, or (``build=False``) when
     it is not cached yet."""
+    return _cached_build(name, lambda c_file: solver.generate_dependencies(c_file), folder, flags, build)
+
+
+def compiled_function(fn: ca.Function, folder: Path | None = None) -> ca.Function | None:
+    """``fn`` as compiled C (the same numbers to round-off, fewer instructions per evaluation), loaded
+    from the cache (compiled on first use), or None: no compiler, compiling turned off, or a failure."""
+    if not enabled() or compiler() is None:
+        return None
+    name = fn.name()
+    try:
+        lib = _cached_build(name, lambda c_file: fn.generate(c_file), folder)
+        return None if lib is None else ca.external(name, str(lib))
+    except RuntimeError:
+        return None
+
+
+def _cached_build(name: str, write_source, folder: Path | None = None, flags=None, build: bool = True) -> Path | None:
+    """Compile the C file ``write_source(f"{name}.c")`` writes (into the working directory, as CasADi's
+    generators do) to ``folder/{name}_{hash}.so``; the hash covers the source, compiler, flags and
+    CasADi version, so a changed function gets a new library."""
     cc, flags = compiler(), FLAGS if flags is None else flags
     if cc is None:
         return None
@@ -136,8 +157,8 @@ def compile_library(solver: ca.Function, name: str, folder: Path | None = None, 
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         here = os.getcwd()
         try:
-            os.chdir(tmp)  # generate_dependencies writes into the working directory
-            solver.generate_dependencies(f"{name}.c")
+            os.chdir(tmp)  # CasADi's code generators write into the working directory
+            write_source(f"{name}.c")
         finally:
             os.chdir(here)
         src = Path(tmp) / f"{name}.c"

@@ -10,7 +10,10 @@
   pitch 0.
 * Feet: the default footprint at the start and at the landing pose while in contact, the default
   foot positions under the moving body in flight; joints: leg inverse kinematics of those feet
-  (damped Newton on the CasADi kinematics), exactly the default pose at the first and last node.
+  (damped Newton on the CasADi kinematics, each node started from the previous node's joints),
+  exactly the default pose at the first and last node. The node chain is one CasADi function,
+  compiled once per machine (``compiled.compiled_function``): the Python loop it replaced was most of
+  the heuristic's time, and every optimizing setup pays the heuristic (the cost's reference).
 * Forces: m (a + g) shared among the feet in contact.
 
 The guess satisfies the start and landing conditions exactly (tested).
@@ -20,10 +23,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
-from numpy.linalg import _umath_linalg
 
+from .buffered import Buffered
 from .command import JumpCommand
+from .compiled import compiled_function
 from .model import GRAVITY, TrajoptModel
 from .schedule import Schedule
 
@@ -135,66 +140,98 @@ def _hermite(p0, v0, p1, v1, T, t):
     return pos, d00 * p0 + d10 * v0 + d01 * p1 + d11 * v1
 
 
-class _Evaluator:
-    """A CasADi function of one vector, evaluated through its buffer (``Function.buffer``): the same
-    numbers as a call, without the ~30 us of argument and result conversion per call (1 us instead);
-    the heuristic makes some 150 such calls per command. Outputs are dense arrays, overwritten by
-    the next call."""
-
-    def __init__(self, fn):
-        self._buf, self._run = fn.buffer()
-        self._arg = np.zeros(fn.size1_in(0) * fn.size2_in(0))
-        self._buf.set_arg(0, memoryview(self._arg))
-        self._nz, self._out, self._idx = [], [], []
-        for i in range(fn.n_out()):
-            sp = fn.sparsity_out(i)
-            nz = np.zeros(sp.nnz())
-            self._buf.set_res(i, memoryview(nz))
-            self._nz.append(nz)
-            # a dense output is a column-major view of its nonzeros (no copy per call)
-            self._out.append(nz.reshape(sp.shape, order="F") if sp.is_dense() else np.zeros(sp.shape))
-            rows, cols = sp.get_triplet()  # the nonzeros' order
-            self._idx.append(None if sp.is_dense() else (np.asarray(rows), np.asarray(cols)))
-
-    def __call__(self, x):
-        self._arg[:] = x
-        self._run()
-        for nz, out, idx in zip(self._nz, self._out, self._idx):
-            if idx is not None:
-                out[idx] = nz
-        return self._out
+_DAMPING = 1e-4  # of the leg IK's normal equations, J^T J + _DAMPING I
+IK_ITERATIONS = 20  # most damped Newton steps per node
+IK_TOL = 1e-5  # m, largest foot error at which the IK stops
 
 
-def _evaluator(model: TrajoptModel, name: str) -> _Evaluator:
-    cache = model.__dict__.setdefault("_evaluators", {})
-    if name not in cache:
-        cache[name] = _Evaluator(getattr(model, name))
-    return cache[name]
+def _ik_function(model: TrajoptModel) -> ca.Function:
+    """(q0 (12,), feet_b (3, 4) in the base frame) -> joints placing the feet there: damped Newton
+    from ``q0``, clipped to the joint box, stopping once every foot is within ``IK_TOL``.
+
+    The stop is a chain of conditionals (step m runs only when step m - 1 left an error), so a node
+    costs the steps it needs, as a Python loop with a break would, in compiled code."""
+    q, target = ca.SX.sym("q", model.n_joints), ca.SX.sym("feet_b", 3, 4)
+    feet, jac = model.feet_jac_fn(q)
+    err = target - feet
+    check = ca.Function("ik_check", [q, target], [ca.mmax(ca.fabs(err)) >= IK_TOL, err, jac])
+    e, j = ca.SX.sym("err", 3, 4), ca.SX.sym("jac", 3, 12)
+    steps = []
+    for leg in range(4):  # the legs are independent: four 3x3 normal equations
+        jl = j[:, 3 * leg: 3 * leg + 3]
+        steps.append(ca.solve(jl.T @ jl + _DAMPING * ca.DM.eye(3), jl.T @ e[:, leg]))
+    q_next = ca.fmin(ca.fmax(q + ca.vertcat(*steps), model.q_lower), model.q_upper)
+    update = ca.Function("ik_update", [q, e, j], [q_next])
+    qm, tm, em, jm = ca.MX.sym("q", model.n_joints), ca.MX.sym("feet_b", 3, 4), ca.MX.sym("err", 3, 4), ca.MX.sym("jac", 3, 12)
+    rest = ca.Function(f"ik_{IK_ITERATIONS}", [qm, tm], [qm])  # after the last step: no check
+    for m in range(IK_ITERATIONS - 1, -1, -1):
+        stop = ca.Function(f"ik_stop_{m}", [qm, tm, em, jm], [qm])
+        step = ca.Function(f"ik_step_{m}", [qm, tm, em, jm], [rest(update(qm, em, jm), tm)])
+        branch = ca.Function.conditional(f"ik_branch_{m}", [stop, step], stop)
+        go, err_m, jac_m = check(qm, tm)
+        rest = ca.Function(f"ik_{m}", [qm, tm], [branch(go, qm, tm, err_m, jac_m)])
+    return rest
 
 
-_DAMPING = 1e-4 * np.eye(3)
+def _rot_rpy_sym(rpy):
+    r, p, y = rpy[0], rpy[1], rpy[2]
+    cr, sr, cp, sp, cy, sy = ca.cos(r), ca.sin(r), ca.cos(p), ca.sin(p), ca.cos(y), ca.sin(y)
+    rx = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, cr, -sr), ca.horzcat(0, sr, cr))
+    ry = ca.vertcat(ca.horzcat(cp, 0, sp), ca.horzcat(0, 1, 0), ca.horzcat(-sp, 0, cp))
+    rz = ca.vertcat(ca.horzcat(cy, -sy, 0), ca.horzcat(sy, cy, 0), ca.horzcat(0, 0, 1))
+    return rz @ ry @ rx
 
 
-def _leg_ik(model: TrajoptModel, q0: np.ndarray, feet_b: np.ndarray, iters: int = 20) -> np.ndarray:
-    """Joints placing the feet at ``feet_b`` (3, 4) in the base frame, damped Newton, clipped to the box."""
-    q = q0.copy()
-    damping = _DAMPING
-    lo, hi = model.q_lower, model.q_upper
-    feet_jac = _evaluator(model, "feet_jac_fn")
-    for _ in range(iters):
-        # feet and Jacobian in one casadi evaluation, the four legs' 3x3 solves in one batched call:
-        # this loop is most of the heuristic's time
-        feet, jac = feet_jac(q)
-        err = feet_b - feet
-        if np.abs(err).max() < 1e-5:
-            break
-        j = jac.reshape(3, 4, 3).transpose(1, 0, 2)  # (leg, 3, 3)
-        jt = j.transpose(0, 2, 1)
-        # np.linalg.solve's own gufunc (LAPACK gesv; the matrix is positive definite), without its
-        # checks; np.clip as minimum(maximum()): the same numbers, a third of the time
-        q += _umath_linalg.solve(jt @ j + damping, jt @ err.T[:, :, None], signature="dd->d")[..., 0].ravel()
-        q = np.minimum(np.maximum(q, lo), hi)
-    return q
+def _feet_chain_function(model: TrajoptModel, schedule: Schedule) -> ca.Function:
+    """(c (3, N+1), rpy (3, N+1), feet_start (3, 4), feet_end (3, 4)) -> (p_ref, q_guess, p_guess),
+    each (12, N+1): the feet references and the joint / foot guesses, node by node.
+
+    Feet in contact stay on their start footprint until the flight and on the landing footprint
+    after it; feet in the air sit at the default pose's place under the moving body. Each node's
+    joints come from the IK started at the previous node's, and the body's position from the CoM
+    offset of the previous node's joints (the same chain as a loop over nodes, one call)."""
+    contact, n = schedule.contact(), schedule.n_intervals
+    first_flight = schedule.first_node("flight")
+    feet_b_default = ca.DM(_default_pose(model)[0])
+    ik = _ik_function(model)
+    c, rpy = ca.MX.sym("c", 3, n + 1), ca.MX.sym("rpy", 3, n + 1)
+    feet_start, feet_end = ca.MX.sym("feet_start", 3, 4), ca.MX.sym("feet_end", 3, 4)
+    q_default = ca.DM(model.q_default)
+    q_prev, com_prev = q_default, model.com_fn(q_default)
+    touched_down = [False] * 4
+    p_ref, q_guess, p_guess = [], [], []
+    for k in range(n + 1):
+        rot = _rot_rpy_sym(rpy[:, k])
+        base = c[:, k] - rot @ com_prev
+        targets = []
+        for i in range(4):
+            touched_down[i] = touched_down[i] or bool(contact[k, i] and k >= first_flight)
+            if contact[k, i]:
+                targets.append(feet_end[:, i] if touched_down[i] else feet_start[:, i])
+            else:
+                targets.append(base + rot @ feet_b_default[:, i])
+        targets = ca.horzcat(*targets)
+        p_ref.append(ca.vec(targets))
+        q = q_default if k in (0, n) else ik(q_prev, rot.T @ (targets - ca.repmat(base, 1, 4)))
+        com_prev = model.com_fn(q)  # also the next node's starting CoM offset
+        base = c[:, k] - rot @ com_prev
+        q_guess.append(q)
+        p_guess.append(ca.vec(ca.repmat(base, 1, 4) + rot @ model.feet_fn(q)))
+        q_prev = q
+    return ca.Function("heuristic_feet_chain", [c, rpy, feet_start, feet_end],
+                       [ca.horzcat(*p_ref), ca.horzcat(*q_guess), ca.horzcat(*p_guess)])
+
+
+def _feet_chain(model: TrajoptModel, schedule: Schedule) -> Buffered:
+    """``_feet_chain_function`` compiled (cached library; interpreted without a C compiler) and
+    buffered, cached per model, schedule and default pose: ~0.13 ms a command compiled, against
+    ~6 ms for the same loop in Python on the 2-core machine of experiments/jump_warmstart (session 14)."""
+    key = (schedule, model.q_default.tobytes(), model.q_lower.tobytes(), model.q_upper.tobytes())
+    cache = model.__dict__.setdefault("_feet_chains", {})
+    if key not in cache:
+        fn = _feet_chain_function(model, schedule)
+        cache[key] = Buffered(compiled_function(fn) or fn)
+    return cache[key]
 
 
 def initialize(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule) -> Heuristic:
@@ -216,67 +253,37 @@ def initialize(model: TrajoptModel, cmd: JumpCommand, schedule: Schedule) -> Heu
     c_td = np.array([c_end[0] - vx * t_land / 2, 0.0, z_to])
     v_td = np.array([vx, 0.0, -vz])
 
-    c = np.zeros((3, n + 1))
-    v = np.zeros((3, n + 1))
-    for k, tk in enumerate(t):
-        if tk <= t_push:
-            c[:, k], v[:, k] = _hermite(c_start, np.zeros(3), c_to, v_to, t_push, tk)
-        elif tk <= t_td:
-            s = tk - t_push
-            c[:, k] = c_to + v_to * s + np.array([0, 0, -0.5 * GRAVITY * s**2])
-            v[:, k] = v_to + np.array([0, 0, -GRAVITY * s])
-        else:
-            c[:, k], v[:, k] = _hermite(c_td, v_td, c_end, np.zeros(3), t_land, min(tk - t_td, t_land))
+    # every node at once: the nodes' phases are by time (push, ballistic flight, landing)
+    c = np.empty((3, n + 1))
+    v = np.empty((3, n + 1))
+    push = t <= t_push
+    flight = ~push & (t <= t_td)
+    land = ~(push | flight)
+    zero = np.zeros((3, 1))
+    c[:, push], v[:, push] = _hermite(c_start[:, None], zero, c_to[:, None], v_to[:, None], t_push, t[push])
+    s = t[flight] - t_push
+    fall = np.array([0.0, 0.0, GRAVITY])[:, None]
+    c[:, flight] = c_to[:, None] + v_to[:, None] * s - 0.5 * fall * s**2
+    v[:, flight] = v_to[:, None] - fall * s
+    c[:, land], v[:, land] = _hermite(c_td[:, None], v_td[:, None], c_end[:, None], zero, t_land,
+                                      np.minimum(t[land] - t_td, t_land))
     c[:, -1], v[:, -1] = c_end, 0.0
 
     s = np.clip(t / t_td, 0, 1)
     yaw = cmd.yaw + (cmd.final_yaw - cmd.yaw) * (3 * s**2 - 2 * s**3)
     rpy = np.vstack([np.zeros(n + 1), np.zeros(n + 1), yaw])
 
-    # forces: m (a + g) over the feet in contact
-    f = np.zeros((12, n))
-    for k in range(n):
-        nc = contact[k].sum()
-        if nc:
-            a = (v[:, k + 1] - v[:, k]) / dt[k]
-            share = model.mass * (a + np.array([0, 0, GRAVITY])) / nc
-            share[2] = max(share[2], 0.0)
-            for i in np.flatnonzero(contact[k]):
-                f[3 * i: 3 * i + 3, k] = share
+    # forces: m (a + g) shared among the feet in contact, none pulling (fz >= 0)
+    in_contact = contact[:n]  # (N, 4)
+    share = model.mass * (np.diff(v, axis=1) / dt + fall) / np.maximum(in_contact.sum(1), 1)  # (3, N)
+    share[2] = np.maximum(share[2], 0.0)
+    f = (in_contact.T[:, None, :] * share[None]).reshape(12, n)  # foot i: rows 3i..3i+2
 
-    # feet references and joint guesses
-    feet_b_def = _default_pose(model)[0]
-    touched_down = np.zeros(4, bool)
-    p_ref = np.zeros((12, n + 1))
-    q_guess = np.zeros((12, n + 1))
-    p_guess = np.zeros((12, n + 1))
-    q_prev = model.q_default.copy()
-    com_fn, feet_fn = _evaluator(model, "com_fn"), _evaluator(model, "feet_fn")
-    com_prev = com_fn(q_prev)[0].ravel().copy()
-    first_flight, contact_l = schedule.first_node("flight"), contact.tolist()
-    for k in range(n + 1):
-        contact_k = contact_l[k]
-        rot = rot_rpy(rpy[:, k])
-        base = c[:, k] - rot @ com_prev
-        airborne_before = k >= first_flight
-        for i in range(4):
-            if contact_k[i] and airborne_before:
-                touched_down[i] = True
-            if contact_k[i]:
-                target = feet_end[:, i] if touched_down[i] else feet_start[:, i]
-            else:
-                target = base + rot @ feet_b_def[:, i]
-            p_ref[3 * i: 3 * i + 3, k] = target
-        if k == 0 or k == n:
-            q = model.q_default.copy()
-        else:
-            desired_b = rot.T @ (p_ref.reshape(4, 3, -1)[:, :, k].T - base[:, None])
-            q = _leg_ik(model, q_prev, desired_b)
-        com_prev = com_fn(q)[0].ravel().copy()  # also the next node's starting CoM offset
-        base = c[:, k] - rot @ com_prev
-        q_guess[:, k] = q
-        p_guess[:, k] = (base[:, None] + rot @ feet_fn(q)[0]).T.ravel()
-        q_prev = q
+    # feet references and joint guesses (the node chain, compiled)
+    chain = _feet_chain(model, schedule)
+    for i, value in enumerate((c, rpy, feet_start, feet_end)):
+        chain.set(i, value)
+    p_ref, q_guess, p_guess = (out.reshape(12, n + 1, order="F").copy() for out in chain.run())
 
     qd_guess = np.diff(q_guess, axis=1) / dt
     q_ref = np.repeat(model.q_default[:, None], n + 1, axis=1)
