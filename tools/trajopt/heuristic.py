@@ -29,7 +29,7 @@ import numpy as np
 from .buffered import Buffered
 from .command import JumpCommand
 from .compiled import compiled_function
-from .model import GRAVITY, TrajoptModel
+from .model import GRAVITY, TrajoptModel, euler_zyx_to_matrix
 from .schedule import Schedule
 
 TUCK_DEPTH = 0.20  # m, lowest leg point below the CoM with the legs tucked in flight
@@ -173,15 +173,6 @@ def _ik_function(model: TrajoptModel) -> ca.Function:
     return rest
 
 
-def _rot_rpy_sym(rpy):
-    r, p, y = rpy[0], rpy[1], rpy[2]
-    cr, sr, cp, sp, cy, sy = ca.cos(r), ca.sin(r), ca.cos(p), ca.sin(p), ca.cos(y), ca.sin(y)
-    rx = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, cr, -sr), ca.horzcat(0, sr, cr))
-    ry = ca.vertcat(ca.horzcat(cp, 0, sp), ca.horzcat(0, 1, 0), ca.horzcat(-sp, 0, cp))
-    rz = ca.vertcat(ca.horzcat(cy, -sy, 0), ca.horzcat(sy, cy, 0), ca.horzcat(0, 0, 1))
-    return rz @ ry @ rx
-
-
 def _feet_chain_function(model: TrajoptModel, schedule: Schedule) -> ca.Function:
     """(c (3, N+1), rpy (3, N+1), feet_start (3, 4), feet_end (3, 4)) -> (p_ref, q_guess, p_guess),
     each (12, N+1): the feet references and the joint / foot guesses, node by node.
@@ -201,7 +192,7 @@ def _feet_chain_function(model: TrajoptModel, schedule: Schedule) -> ca.Function
     touched_down = [False] * 4
     p_ref, q_guess, p_guess = [], [], []
     for k in range(n + 1):
-        rot = _rot_rpy_sym(rpy[:, k])
+        rot = euler_zyx_to_matrix(rpy[:, k])
         base = c[:, k] - rot @ com_prev
         targets = []
         for i in range(4):
@@ -224,8 +215,8 @@ def _feet_chain_function(model: TrajoptModel, schedule: Schedule) -> ca.Function
 
 def _feet_chain(model: TrajoptModel, schedule: Schedule) -> Buffered:
     """``_feet_chain_function`` compiled (cached library; interpreted without a C compiler) and
-    buffered, cached per model, schedule and default pose: ~0.13 ms a command compiled, against
-    ~6 ms for the same loop in Python on the 2-core machine of experiments/jump_warmstart (session 14)."""
+    buffered, cached per model, schedule and joint box (with it ``initialize`` went from 6.9-7.9 to
+    0.9-1.5 ms on the 2-core CPU of experiments/jump_warmstart/fixed_cost_session14.json)."""
     key = (schedule, model.q_default.tobytes(), model.q_lower.tobytes(), model.q_upper.tobytes())
     cache = model.__dict__.setdefault("_feet_chains", {})
     if key not in cache:
