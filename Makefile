@@ -4,6 +4,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 DEMO_DIR := out/demo
+# pytest-xdist workers for `make test` (auto: one per core; TEST_WORKERS=0 runs the suite in one process)
+TEST_WORKERS ?= auto
 
 .PHONY: setup demo test bench lint clean
 
@@ -29,7 +31,7 @@ demo: setup
 	@echo "demo outputs: $(DEMO_DIR)/ (logs, policy.onnx, velocity-go1.mp4, velocity-go1.mcap)"
 
 test: setup
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n $(TEST_WORKERS) tests
 
 bench: setup
 	$(PY) -m legged_lab.bench task=velocity-go1 device=cpu env.num_envs=64 bench_steps=20 repeats=3 agent.num_steps_per_env=8

@@ -1,4 +1,5 @@
-"""Suite-wide settings: headless rendering, CUDA-only tests skipped on CPU machines."""
+"""Suite-wide settings: headless rendering, torch threads shared out among xdist workers, CUDA-only
+tests skipped on CPU machines."""
 
 import os
 
@@ -6,6 +7,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest  # noqa: E402
 import torch  # noqa: E402
+
+# Under pytest-xdist every worker would otherwise start one torch thread per core (N workers x N
+# threads on a large machine). At least two each: on 2 cores, one thread per worker was no faster
+# (16.2 min for the suite, against 11.7 and 15.3 min with two).
+_workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+if _workers > 1:
+    torch.set_num_threads(max(2, (os.cpu_count() or 1) // _workers))
 
 
 def pytest_collection_modifyitems(config, items):
