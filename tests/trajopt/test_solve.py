@@ -87,8 +87,16 @@ def test_collision_and_friction_hold(obstacle_plan, cheetah):
 
 
 def test_rebuild_not_needed(solver, easy_plan, obstacle_plan):
-    # both commands were solved on the one transcription built by the fixture
-    assert solver.problem is not None and easy_plan.build_time >= 0.0 and obstacle_plan.build_time == 0.0
+    # Both commands were solved on the one transcription the fixture built, so the build is reported
+    # by at most one plan (whichever this worker solved first: pytest-xdist does not keep file order)
+    # and is the solver's own build time, never a second build.
+    assert solver.problem is not None and solver.build_time > 0.0
+    times = [easy_plan.build_time, obstacle_plan.build_time]
+    assert sum(t > 0.0 for t in times) <= 1, times
+    assert all(t in (0.0, solver.build_time) for t in times), (times, solver.build_time)
+    problem = solver.problem
+    again = solver.solve(easy_plan.command)
+    assert again.build_time == 0.0 and solver.problem is problem
 
 
 def test_solution_unpacks_onto_the_variables(solver, easy_plan):
