@@ -191,10 +191,22 @@ class Runner(OnPolicyRunner):
             it = kwargs.get("it", args[0] if args else 0)
             self.history.append({"iteration": it, "wall_time_s": time.time() - self._t0,
                                  "lin_vel_error_mps": float(env.tracking_error_window().item())})
-            if time_limit_s is not None and time.time() - self._t0 > time_limit_s:
+            if time_limit_s is not None and self._time_is_up(time.time() - self._t0 > time_limit_s):
                 raise TimeLimitReached(it)
 
         self.logger.log = log_and_record
+
+    def _time_is_up(self, here: bool) -> bool:
+        """Whether training stops now: on one rank its own clock, over torchrun ranks any rank's.
+
+        Each rank's clock runs differently (rank 0 also logs and saves), and a rank that stops alone
+        leaves the others blocked in the next gradient all-reduce, so the ranks agree first (one
+        small all-reduce per iteration, outside the step)."""
+        if not (self._distributed and torch.distributed.is_initialized()):
+            return here
+        flag = torch.tensor([float(here)], device=self.device)
+        torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
+        return bool(flag.item() > 0)
 
     def _configure_multi_gpu(self) -> None:
         """Data-parallel over torchrun ranks: NCCL on GPUs, gloo on CPU (rsl-rl itself knows only NCCL)."""
@@ -235,6 +247,16 @@ class Runner(OnPolicyRunner):
 def distributed_rank() -> tuple[int, int]:
     """(global rank, world size) from torchrun's environment; (0, 1) outside torchrun."""
     return int(os.getenv("RANK", "0")), int(os.getenv("WORLD_SIZE", "1"))
+
+
+def close_distributed() -> None:
+    """Leave the torchrun process group, if one is open, once every rank has reached this point.
+
+    Without the barrier a rank that finishes first tears its connections down while a peer still
+    talks to it, and gloo can abort the peer at exit (SIGABRT) although training succeeded."""
+    if torch.distributed.is_available() and torch.distributed.is_initialized():
+        torch.distributed.barrier()
+        torch.distributed.destroy_process_group()
 
 
 def load_checkpoint(runner: Runner, path: str, device: str, key: str) -> None:

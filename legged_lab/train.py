@@ -19,6 +19,7 @@ from legged_lab.runner import (
     RunCfg,
     Runner,
     TimeLimitReached,
+    close_distributed,
     distributed_rank,
     evaluate_tracking,
     load_checkpoint,
@@ -52,8 +53,9 @@ def train(cfg: RunCfg) -> dict:
         runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=not cfg.resume)
     except TimeLimitReached as stop:
         runner.current_learning_iteration = stop.args[0]
-        runner.save(str(log_dir / f"model_{stop.args[0]}.pt"))
-        print(f"time limit of {cfg.time_limit_s} s reached at iteration {stop.args[0]}")
+        if rank == 0:
+            runner.save(str(log_dir / f"model_{stop.args[0]}.pt"))
+            print(f"time limit of {cfg.time_limit_s} s reached at iteration {stop.args[0]}")
     wall = time.time() - t0
     iterations = runner.current_learning_iteration - start_it + 1
     steps = iterations * cfg.agent.num_steps_per_env * env.num_envs * world
@@ -83,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    close_distributed()
     return 0
 
 

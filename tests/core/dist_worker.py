@@ -5,7 +5,7 @@ import sys
 
 import torch
 
-from legged_lab.runner import Runner, load_run_cfg, make_env
+from legged_lab.runner import Runner, close_distributed, load_run_cfg, make_env
 
 
 def main(out_dir: str) -> None:
@@ -19,7 +19,7 @@ def main(out_dir: str) -> None:
     after = runner.alg.get_policy().state_dict()
     torch.save({"rank": rank, "seed": env.seed, "before": before, "after": after,
                 "obs": env.obs["policy"].clone()}, os.path.join(out_dir, f"rank{rank}.pt"))
-    torch.distributed.destroy_process_group()
+    close_distributed()
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ import sys
 import torch
 
 from legged_lab.mdp.motion_prior import MotionPrior, MotionPriorCfg
+from legged_lab.runner import close_distributed
 
 
 def main(out_dir: str) -> None:
@@ -24,7 +25,7 @@ def main(out_dir: str) -> None:
     stats = prior.update()
     torch.save({"before": before, "after": [p.detach().clone() for p in prior.net.parameters()], "stats": stats},
                os.path.join(out_dir, f"prior_rank{rank}.pt"))
-    torch.distributed.destroy_process_group()
+    close_distributed()
 
 
 if __name__ == "__main__":
