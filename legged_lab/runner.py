@@ -255,7 +255,11 @@ def close_distributed() -> None:
     Without the barrier a rank that finishes first tears its connections down while a peer still
     talks to it, and gloo can abort the peer at exit (SIGABRT) although training succeeded."""
     if torch.distributed.is_available() and torch.distributed.is_initialized():
-        torch.distributed.barrier()
+        if torch.distributed.get_backend() == "nccl":
+            # NCCL otherwise guesses the barrier's GPU; make_env pinned this rank to its own.
+            torch.distributed.barrier(device_ids=[torch.cuda.current_device()])
+        else:
+            torch.distributed.barrier()
         torch.distributed.destroy_process_group()
 
 
