@@ -8,6 +8,7 @@ Writes TensorBoard logs, checkpoints, ``policy.onnx`` and ``summary.json`` under
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -30,8 +31,15 @@ from legged_lab.runner import (
     write_json,
 )
 
+# What torchrun (or another env:// launcher) sets for every rank; without them the rendezvous fails deep inside.
+_LAUNCHER_VARS = ("RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT")
+
 
 def train(cfg: RunCfg) -> dict:
+    if cfg.distributed and (missing := [v for v in _LAUNCHER_VARS if v not in os.environ]):
+        raise ConfigError(f"distributed=true: expected a torchrun launch (torchrun --nproc_per_node=N -m "
+                          f"legged_lab.train ...), but the launcher's variables {', '.join(missing)} are not set; "
+                          f"drop distributed=true to train in one process")
     rank, world = distributed_rank() if cfg.distributed else (0, 1)
     log_dir = run_dir(cfg)
     env = make_env(cfg)

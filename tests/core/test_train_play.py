@@ -52,6 +52,15 @@ def test_train_rejects_bad_override(capsys):
     assert "unknown key 'num_envz'" in capsys.readouterr().err
 
 
+def test_train_distributed_outside_torchrun_says_how_to_launch(capsys, monkeypatch, tmp_path):
+    for var in ("RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT"):
+        monkeypatch.delenv(var, raising=False)
+    assert train_main(["task=velocity-go1", "device=cpu", "distributed=true", f"log_root={tmp_path}"]) == 2
+    err = capsys.readouterr().err
+    assert "distributed=true" in err and "torchrun --nproc_per_node=N" in err and "MASTER_ADDR" in err
+    assert not (tmp_path / "velocity-go1").exists()  # stopped before it built or wrote anything
+
+
 def test_play_records_mcap_that_reads_back(tmp_path):
     out = tmp_path / "roll.mcap"
     result = play(load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2", "policy=random", "steps=10",
