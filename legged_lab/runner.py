@@ -22,6 +22,7 @@ from legged_lab.config import ConfigError, apply_overrides, parse_overrides, to_
 from legged_lab.envs.cfg import EnvCfg, choice_error
 from legged_lab.envs.env import LeggedEnv
 from legged_lab.envs.vecenv import RslRlVecEnv
+from legged_lab.sim.simulation import resolve_device
 
 # Per-policy-step command change (m/s, rad/s) above which evaluate_tracking counts a new command.
 _COMMAND_JUMP = 0.05
@@ -71,8 +72,20 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
         raise ConfigError(str(e.args[0])) from None
     cfg = RunCfg(task=spec.name, env=spec.env_cfg(), agent=spec.agent_cfg())
     apply_overrides(cfg, [(k, v) for k, v in overrides if k != "task"], ALIASES)
-    if cfg.env.num_envs < 1:
-        raise ConfigError(f"env.num_envs: expected a positive integer, got {cfg.env.num_envs}")
+    positive = {"env.num_envs": cfg.env.num_envs, "steps": cfg.steps, "agent.max_iterations": cfg.agent.max_iterations,
+                "agent.num_steps_per_env": cfg.agent.num_steps_per_env, "agent.save_interval": cfg.agent.save_interval}
+    for key, value in positive.items():
+        if value < 1:
+            raise ConfigError(f"{key}: expected a positive integer, got {value}")
+    if cfg.eval_steps < 0:
+        raise ConfigError(f"eval_steps: expected 0 (no evaluation) or a positive integer, got {cfg.eval_steps}")
+    if cfg.time_limit_s is not None and not cfg.time_limit_s > 0:
+        raise ConfigError(f"time_limit_s: expected a positive number of seconds or null (no limit), "
+                          f"got {cfg.time_limit_s}")
+    try:
+        resolve_device(cfg.device)
+    except ValueError as e:  # raised from the simulation otherwise, as a traceback
+        raise ConfigError(str(e)) from None
     if (error := choice_error(cfg.env)) is not None:
         raise ConfigError(error)
     if cfg.policy not in ("checkpoint", "zero", "random"):

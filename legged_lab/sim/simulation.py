@@ -29,12 +29,17 @@ def resolve_device(device: str | None) -> str:
     """"cuda" when there is a GPU, else "cpu"; an explicit "cuda" without a GPU is an error."""
     if device in (None, "", "auto"):
         return "cuda:0" if torch.cuda.is_available() else "cpu"
-    if device.startswith("cuda") and not torch.cuda.is_available():
+    if device not in ("cpu", "cuda") and not (device.startswith("cuda:") and device[5:].isdigit()):
+        raise ValueError(f"device: expected 'cpu', 'cuda' or 'cuda:N', got {device!r}")
+    if device == "cpu":
+        return device
+    if not torch.cuda.is_available():
         raise ValueError(f"device: {device!r} requested but no CUDA GPU is available; use device=cpu")
     if device == "cuda":
         return "cuda:0"
-    if device != "cpu" and not device.startswith("cuda:"):
-        raise ValueError(f"device: expected 'cpu', 'cuda' or 'cuda:N', got {device!r}")
+    if int(device[5:]) >= torch.cuda.device_count():
+        raise ValueError(f"device: {device!r} requested but this machine has {torch.cuda.device_count()} CUDA GPU(s), "
+                         f"cuda:0 to cuda:{torch.cuda.device_count() - 1}")
     return device
 
 

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import onnx
+import pytest
 import torch
 
 from legged_lab.io.recording import read_recording
@@ -50,6 +51,25 @@ def test_train_then_resume(tmp_path):
 def test_train_rejects_bad_override(capsys):
     assert train_main(["task=velocity-go1", "env.num_envz=4"]) == 2
     assert "unknown key 'num_envz'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("time_limit_s=-1", "time_limit_s: expected a positive number of seconds or null"),
+    ("eval_steps=-5", "eval_steps: expected 0 (no evaluation) or a positive integer, got -5"),
+    ("agent.max_iterations=0", "agent.max_iterations: expected a positive integer, got 0"),
+    ("steps=-3", "steps: expected a positive integer, got -3"),
+    ("device=gpu", "device: expected 'cpu', 'cuda' or 'cuda:N', got 'gpu'"),
+    ("device=cuda:x", "device: expected 'cpu', 'cuda' or 'cuda:N', got 'cuda:x'"),
+])
+def test_train_rejects_out_of_range_settings(capsys, override, message):
+    assert train_main(["task=velocity-go1", override]) == 2
+    assert f"error: {message}" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the message a machine without a GPU gives")
+def test_train_on_cuda_without_a_gpu_says_so(capsys):
+    assert train_main(["task=velocity-go1", "device=cuda"]) == 2
+    assert "error: device: 'cuda' requested but no CUDA GPU is available; use device=cpu" in capsys.readouterr().err
 
 
 def test_train_distributed_outside_torchrun_says_how_to_launch(capsys, monkeypatch, tmp_path):

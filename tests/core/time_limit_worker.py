@@ -11,7 +11,7 @@ from legged_lab.train import train
 def main(out_dir: str) -> None:
     rank = int(os.environ["RANK"])
     # Rank 0 is out of time after its first iteration, rank 1 never: the ranks must still stop together.
-    limit = 0.0 if rank == 0 else 1e6
+    limit = 1e-6 if rank == 0 else 1e6
     cfg = load_run_cfg(["task=velocity-go1", "device=cpu", "distributed=true", "env.num_envs=2",
                         "agent.num_steps_per_env=4", "agent.max_iterations=4", "seed=3", "eval_steps=0",
                         f"time_limit_s={limit}", f"log_root={out_dir}/logs", "run_name=limit"])
