@@ -6,6 +6,6 @@
 set -euo pipefail
 PY=${PYTHON:-.venv/bin/python}
 for robot in go1 mini_cheetah; do
-  OMP_NUM_THREADS=1 $PY -m tools.reference robot=$robot gait=trot duration=90 seed=0 precision=32 wbc=force quiet=1 \
+  OMP_NUM_THREADS=1 $PY -m tools.reference robot=$robot gait=trot duration=90 seed=0 precision=32 wbc=force quiet=1 overwrite=1 \
     out=experiments/mimoc/data/${robot}_trot > experiments/mimoc/data/${robot}_trot_baseline.json
 done

@@ -135,3 +135,37 @@ def test_sweep_off_gives_seeded_random_commands_only(capsys):
     assert np.all(np.abs(a[1:] - b[1:]).max(-1) > 0)  # other seed, other commands
     assert main(["robot=go1", "sweep=2", "quiet=1"]) == 2
     assert "sweep: expected 1" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("arg", "message"), [
+    ("duration=-1", "duration: expected a number > 0 (s), got '-1'"),
+    ("duration=nan", "duration: expected a number > 0 (s), got 'nan'"),
+    ("seed=1.5", "seed: expected an integer, got '1.5'"),
+    ("vx=1", "vx: expected 2 comma-separated numbers LOW,HIGH, got '1'"),
+    ("command=0.5,0", "command: expected 3 comma-separated numbers vx,vy,yaw_rate, got '0.5,0'"),
+    ("hold=-1", "hold: expected a number >= 0 (s), got '-1'"),
+    ("horizon=0", "horizon: expected an integer > 0 (MPC steps), got '0'"),
+    ("precision=16", "precision: expected 64 or 32, got '16'"),
+])
+def test_cli_names_the_bad_key_before_running(arg, message, capsys, tmp_path):
+    assert main(["robot=go1", "gait=trot", arg, f"out={tmp_path / 'ref'}", "quiet=1"]) == 2
+    assert f"error: {message}" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # stopped before the rollout wrote anything
+
+
+def test_cli_keeps_an_existing_dataset_unless_told(generated, capsys):
+    before = {p: p.read_bytes() for p in dataset.paths(generated)}
+    assert main(["robot=go1", "gait=trot", "duration=0.1", f"out={generated}", "quiet=1"]) == 2
+    assert "already exist; give another out= or overwrite=1" in capsys.readouterr().err
+    assert all(p.read_bytes() == data for p, data in before.items())
+
+
+def test_cli_overwrite_replaces_a_dataset(tmp_path):
+    out = tmp_path / "short"
+    assert main(["robot=go1", "gait=trot", "duration=0.2", f"out={out}", "quiet=1"]) == 0
+    meta = dataset.load(out)[1]
+    assert meta["num_steps"] == 20
+    # 0.2 s is inside the 0.5 s settle time: no tracking error to report, and it says so rather than NaN.
+    assert meta["baseline"]["tracked_steps"] == 0 and meta["baseline"]["vx_rms_error"] is None
+    assert main(["robot=go1", "gait=trot", "duration=0.3", f"out={out}", "quiet=1", "overwrite=1"]) == 0
+    assert dataset.load(out)[1]["num_steps"] == 30

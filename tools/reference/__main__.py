@@ -9,7 +9,8 @@ schedule), command=vx,vy,wz (a fixed command instead of the sweep), sweep (1 | 0
 sweep, so that the commands after the first stand are all seeded random ones: a held-out set that
 does not repeat the sweep every seed shares), vx / vy / yaw_rate = lo,hi
 (command ranges), period and duty (gait), horizon and mpc_dt (MPC), quiet (no progress bar),
-precision (64 | 32: float bits in the file; 32 halves it, 64 replays bitwise), wbc (force |
+precision (64 | 32: float bits in the file; 32 halves it, 64 replays bitwise), overwrite (1
+replaces an existing dataset at out; without it an existing one is an error), wbc (force |
 id: the whole-body step, torque-feasible force allocation or the Pinocchio inverse-dynamics QP;
 default per robot and gait, WBC_DEFAULT).
 """
@@ -17,8 +18,10 @@ default per robot and gait, WBC_DEFAULT).
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
+from pathlib import Path
 
 
 def parse(argv: list[str]) -> dict[str, str]:
@@ -32,7 +35,7 @@ def parse(argv: list[str]) -> dict[str, str]:
 
 
 KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "sweep", "vx", "vy", "yaw_rate", "period", "duty",
-        "horizon", "mpc_dt", "quiet", "precision", "wbc"}
+        "horizon", "mpc_dt", "quiet", "precision", "wbc", "overwrite"}
 
 
 # Whole-body step per robot and gait where the inverse-dynamics QP measured better over the 20 s
@@ -41,8 +44,31 @@ KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "
 WBC_DEFAULT = {("go1", "trot"): "id", ("go1", "pace"): "id", ("go1", "bound"): "id", ("mini_cheetah", "pace"): "id"}
 
 
-def pair(s: str) -> tuple[float, ...]:
-    return tuple(float(x) for x in s.split(","))
+def pair(args: dict[str, str], key: str, size: int = 2, meaning: str = "LOW,HIGH") -> tuple[float, ...]:
+    """``key=a,b[,c]`` as floats, or a message that names the key and the expected form."""
+    try:
+        values = tuple(float(x) for x in args[key].split(","))
+    except ValueError:
+        values = ()
+    if len(values) != size or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{key}: expected {size} comma-separated numbers {meaning}, got {args[key]!r}")
+    return values
+
+
+def number(args: dict[str, str], key: str, default: float, unit: str = "", integer: bool = False,
+           lowest: float | None = None, above: bool = True) -> float:
+    """``key=value`` as a finite float (or int), at least or above ``lowest``; the message names the key."""
+    raw = args.get(key, str(default))
+    kind = "an integer" if integer else "a number"
+    where = "" if lowest is None else f" {'>' if above else '>='} {lowest:g}"
+    try:
+        value = int(raw) if integer else float(raw)
+    except ValueError:
+        value = None
+    if value is None or not math.isfinite(value) or (
+            lowest is not None and (value <= lowest if above else value < lowest)):
+        raise ValueError(f"{key}: expected {kind}{where}{f' ({unit})' if unit else ''}, got {raw!r}")
+    return value
 
 
 def main(argv=None) -> int:
@@ -78,30 +104,38 @@ def run(argv=None) -> int:
     if robot_name not in ROBOT_RANGES:
         raise ValueError(f"robot: the reference controller is set up for {sorted(ROBOT_RANGES)}, got {robot_name!r}")
     robot = get_robot(robot_name)
-    gait = get_gait(args.get("gait", "trot"), float(args["period"]) if "period" in args else None,
-                    float(args["duty"]) if "duty" in args else None)
-    duration = float(args.get("duration", 20.0))
-    seed = int(args.get("seed", 0))
+    gait = get_gait(args.get("gait", "trot"), number(args, "period", 0, "s", lowest=0) if "period" in args else None,
+                    number(args, "duty", 0, lowest=0) if "duty" in args else None)
+    duration = number(args, "duration", 20.0, "s", lowest=0)
+    seed = number(args, "seed", 0, integer=True)
     ranges = ROBOT_RANGES.get(robot_name, CommandRanges())
     for key in ("vx", "vy", "yaw_rate"):
         if key in args:
-            ranges = replace(ranges, **{key: pair(args[key])})
+            ranges = replace(ranges, **{key: pair(args, key)})
     mpc = MPCCfg()
     if "horizon" in args:
-        mpc.horizon = int(args["horizon"])
+        mpc.horizon = number(args, "horizon", 0, "MPC steps", integer=True, lowest=0)
     if "mpc_dt" in args:
-        mpc.dt = float(args["mpc_dt"])
+        mpc.dt = number(args, "mpc_dt", 0, "s", lowest=0)
     ctrl = ControllerCfg(mpc=mpc)
     ctrl.wbc.mode = args.get("wbc", WBC_DEFAULT.get((robot_name, gait.name), ctrl.wbc.mode))
     if ctrl.wbc.mode not in ("force", "id"):
         raise ValueError(f"wbc: expected force or id, got {ctrl.wbc.mode!r}")
-    fixed = pair(args["command"]) if "command" in args else None
+    fixed = pair(args, "command", 3, "vx,vy,yaw_rate") if "command" in args else None
     sweep = args.get("sweep", "1")
     if sweep not in ("0", "1"):
         raise ValueError(f"sweep: expected 1 (axis sweep first) or 0 (random commands only), got {sweep!r}")
-    commands = CommandSchedule(ranges, duration, hold=float(args.get("hold", 2.0)), ramp=float(args.get("ramp", 1.0)),
+    precision = args.get("precision", "64")
+    if precision not in ("64", "32"):
+        raise ValueError(f"precision: expected 64 or 32, got {precision!r}")
+    commands = CommandSchedule(ranges, duration, hold=number(args, "hold", 2.0, "s", lowest=0, above=False),
+                               ramp=number(args, "ramp", 1.0, "s", lowest=0, above=False),
                                seed=seed, sweep=sweep == "1", fixed=fixed)
     out = args.get("out", f"out/reference/{robot_name}_{gait.name}_seed{seed}")
+    existing = [str(f) for f in dataset.paths(out) if Path(f).exists()]
+    if existing and args.get("overwrite", "0") != "1":
+        # Checked before the rollout, which takes minutes: a dataset someone made is never replaced unasked.
+        raise ValueError(f"out: {', '.join(existing)} already exist; give another out= or overwrite=1")
     rcfg = RolloutCfg(duration=duration)
     rollout = Rollout(robot, gait, ctrl, rcfg)
     n = int(round(duration / rollout.control_dt))
@@ -130,9 +164,6 @@ def run(argv=None) -> int:
         "baseline": report,
         "solver": "OSQP (condensed QP)",
     }
-    precision = args.get("precision", "64")
-    if precision not in ("64", "32"):
-        raise ValueError(f"precision: expected 64 or 32, got {precision!r}")
     npz, meta_path = dataset.save(out, log, meta, float_dtype=f"float{precision}")
     print(json.dumps(report, indent=2))
     print(f"wrote {npz} and {meta_path}", file=sys.stderr)

@@ -133,12 +133,18 @@ def baseline_report(log: dict[str, np.ndarray], settle: float = 0.5, torque_limi
     err = log["base_lin_vel_b"][:, :2] - log["command"][:, :2]
     err_yaw = log["base_ang_vel_b"][:, 2] - log["command"][:, 2]
     tau = log["joint_torque"]
+
+    def rms(x: np.ndarray) -> float | None:
+        # None (JSON null), not NaN, when no step is past the settle time (a log shorter than it).
+        return float(np.sqrt(np.mean(x**2))) if x.size else None
+
     rep = {
         "duration_s": round(float(t[-1] + (t[1] - t[0])) if len(t) > 1 else 0.0, 6),
         "falls": int(ep[-1]),
-        "vx_rms_error": float(np.sqrt(np.mean(err[keep, 0] ** 2))),
-        "vy_rms_error": float(np.sqrt(np.mean(err[keep, 1] ** 2))),
-        "yaw_rate_rms_error": float(np.sqrt(np.mean(err_yaw[keep] ** 2))),
+        "tracked_steps": int(keep.sum()),
+        "vx_rms_error": rms(err[keep, 0]),
+        "vy_rms_error": rms(err[keep, 1]),
+        "yaw_rate_rms_error": rms(err_yaw[keep]),
         "torque_rms": float(np.sqrt(np.mean(tau**2))),
         "torque_peak": float(np.abs(tau).max()),
         "torque_rms_per_joint": np.sqrt(np.mean(tau**2, axis=0)).round(3).tolist(),
