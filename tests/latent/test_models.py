@@ -46,12 +46,16 @@ def test_cvae_inference_codes_are_one_hot_and_tau_anneals(tiny):
 
 
 def test_vq_straight_through_passes_gradients_to_encoder(tiny):
+    torch.manual_seed(0)
     cfg = make_config({**tiny, "model": "vqvae"})
     m: VQVAE = build_model(cfg, 8, 5)
     x = torch.randn(16, 8, 5)
     z_e = m.encode(x).detach().requires_grad_()
     z_q, idx, e = m.quantize(z_e)
-    assert torch.allclose(z_q, e)  # forward value is the code
+    # Forward value is the code, up to the float32 rounding of z_e + (e - z_e): an absolute tolerance, since
+    # a relative one fails wherever a code entry is near zero.
+    rounding = 4 * torch.finfo(z_e.dtype).eps * (z_e.detach().abs().max() + e.detach().abs().max())
+    torch.testing.assert_close(z_q, e, rtol=0.0, atol=float(rounding))
     w = torch.randn_like(z_q)
     (z_q * w).sum().backward()
     assert torch.allclose(z_e.grad, w)  # identity gradient through the quantizer
