@@ -65,6 +65,18 @@ def test_cli_train_two_steps_and_eval(tmp_path):
     assert _finite(m) and "plan_err_best_of_k" in m
     assert run("train", "model=nope", "data=toy").returncode == 2
 
+    # A second training into the same folder stops before it touches the first model, unless overwrite=1.
+    from tools.latent.__main__ import main
+
+    saved = (ck / "model.pt").read_bytes()
+    args = ["train", "model=cvae_prior", f"data={data}", f"out={ck}", "steps=1", "hidden=32", "window=8",
+            "batch_size=16", "threads=1", "device=cpu", "command_key=command", "progress=0"]
+    assert main(args) == 2
+    assert (ck / "model.pt").read_bytes() == saved
+    assert main([*args, "overwrite=1"]) == 0
+    assert (ck / "model.pt").read_bytes() != saved
+    assert main(["eval", f"ckpt={tmp_path / 'none'}", f"data={data}"]) == 2
+
 
 def test_toy_bench_summary(tiny, tmp_path):
     from tools.latent.toy_bench import run

@@ -3,7 +3,7 @@ python -m tools.latent eval ckpt=DIR [data=PATH[,PATH]|toy:SEED] [out=DIR] [K=16
 python -m tools.latent toy out=FILE.npz [episodes=24] [len=200] [seed=0]   (SYNTHETIC multi-gait data)
 
 Keys and defaults: tools/latent/config.py. Checkpoint folder: model.pt, config.json, normalization.json,
-history.json, tb/ (TensorBoard). Evaluation writes metrics.json and plots under ckpt/eval (or out=).
+history.json, tb/ (TensorBoard); train stops rather than replace one that holds a model, unless overwrite=1. Evaluation writes metrics.json and plots under ckpt/eval (or out=).
 """
 
 from __future__ import annotations
@@ -26,8 +26,15 @@ def main(argv=None) -> int:
 
         kv = parse_kv(rest)
         if cmd == "train":
+            from pathlib import Path
+
+            from .config import DEFAULTS
             from .train import train
 
+            overwrite = str(kv.pop("overwrite", "0")).lower() in ("1", "true", "yes")
+            out = Path(str(kv.get("out", DEFAULTS["out"])))
+            if (out / "model.pt").exists() and not overwrite:
+                raise ValueError(f"out: {out} already holds a trained model (model.pt); give another out= or overwrite=1")
             train(kv, log)
         elif cmd == "eval":
             from .evaluate import evaluate

@@ -135,6 +135,8 @@ def save_checkpoint(out, model, cfg, norm: Normalizer, command_dim: int, history
 def load_checkpoint(ckpt, device="cpu"):
     """-> (model in eval mode, config, normalizer)."""
     ckpt = Path(ckpt)
+    if not (ckpt / "model.pt").is_file():
+        raise ValueError(f"ckpt: {ckpt} has no model.pt (expected the out= folder of python -m tools.latent train)")
     d = torch.load(ckpt / "model.pt", map_location=device, weights_only=False)
     model = build_model(d["config"], d["T"], d["D"], d["command_dim"]).to(device)
     model.load_state_dict(d["state_dict"])
