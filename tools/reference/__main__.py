@@ -23,15 +23,14 @@ import sys
 import time
 from pathlib import Path
 
+from legged_lab.utils.cli_args import key_values, number
+
 
 def parse(argv: list[str]) -> dict[str, str]:
-    out = {}
-    for a in argv:
-        if "=" not in a:
-            raise SystemExit(f"error: expected key=value, got {a!r}\n{__doc__}")
-        k, v = a.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
+    try:
+        return key_values(argv, __doc__)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
 
 
 KEYS = {"robot", "gait", "duration", "out", "seed", "hold", "ramp", "command", "sweep", "vx", "vy", "yaw_rate", "period", "duty",
@@ -53,22 +52,6 @@ def pair(args: dict[str, str], key: str, size: int = 2, meaning: str = "LOW,HIGH
     if len(values) != size or not all(math.isfinite(v) for v in values):
         raise ValueError(f"{key}: expected {size} comma-separated numbers {meaning}, got {args[key]!r}")
     return values
-
-
-def number(args: dict[str, str], key: str, default: float, unit: str = "", integer: bool = False,
-           lowest: float | None = None, above: bool = True) -> float:
-    """``key=value`` as a finite float (or int), at least or above ``lowest``; the message names the key."""
-    raw = args.get(key, str(default))
-    kind = "an integer" if integer else "a number"
-    where = "" if lowest is None else f" {'>' if above else '>='} {lowest:g}"
-    try:
-        value = int(raw) if integer else float(raw)
-    except ValueError:
-        value = None
-    if value is None or not math.isfinite(value) or (
-            lowest is not None and (value <= lowest if above else value < lowest)):
-        raise ValueError(f"{key}: expected {kind}{where}{f' ({unit})' if unit else ''}, got {raw!r}")
-    return value
 
 
 def main(argv=None) -> int:

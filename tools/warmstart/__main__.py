@@ -25,31 +25,34 @@ import json
 import os
 import sys
 
+from legged_lab.utils.cli_args import key_values, number
 
-def _parse(argv: list[str]) -> dict[str, str]:
-    out = {}
-    for a in argv:
-        if "=" not in a:
-            raise SystemExit(f"error: expected key=value, got {a!r}\n{__doc__}")
-        k, v = a.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
+
+def _int(args: dict, key: str, default: int, lowest: int | None = 0, above: bool = True) -> int:
+    return number(args, key, default, integer=True, lowest=lowest, above=above)
+
+
+def _file(args: dict, key: str, kind: str) -> str:
+    """An input path that must exist, checked before any work starts (an evaluation runs for minutes)."""
+    if key in args and not os.path.exists(args[key]):
+        raise ValueError(f"{key}: {args[key]} does not exist (expected {kind})")
+    return args.get(key)
 
 
 def _flag(args: dict, key: str, default: str = "0") -> bool:
     value = args.get(key, default).lower()
     if value not in ("0", "1", "true", "false", "yes", "no"):
-        raise SystemExit(f"error: {key}={args[key]!r}; expected 0 or 1")
+        raise ValueError(f"{key}: expected 0 or 1, got {args[key]!r}")
     return value in ("1", "true", "yes")
 
 
 def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
     unknown = set(args) - known
     if unknown:
-        raise SystemExit(f"error: {cmd}: unknown keys {sorted(unknown)}; known: {sorted(known)}")
+        raise ValueError(f"{cmd}: unknown keys {sorted(unknown)}; known: {sorted(known)}")
     missing = required - set(args)
     if missing:
-        raise SystemExit(f"error: {cmd}: missing {sorted(missing)}\n{__doc__}")
+        raise ValueError(f"{cmd}: missing {sorted(missing)}\n{__doc__}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,61 +60,72 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or argv[0] not in ("generate", "train", "duals", "evaluate", "export", "verify", "refine"):
         print(__doc__)
         return 2
-    cmd, args = argv[0], _parse(argv[1:])
+    try:
+        return _run(argv[0], key_values(argv[1:], __doc__))
+    except (ValueError, FileNotFoundError) as e:  # a bad key, number or path: the message names it
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+def _run(cmd: str, args: dict[str, str]) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    for key, kind in (("data", "a dataset folder of python -m tools.warmstart generate"),
+                      ("net", "a network of python -m tools.warmstart train"),
+                      ("duals", "a multiplier network of python -m tools.warmstart duals")):
+        _file(args, key, kind)
     if cmd == "generate":
         _check(args, {"out", "robot", "first", "count", "workers", "chunk", "obstacle_fraction"}, {"out"}, cmd)
         from .dataset import generate
 
-        first, count = int(args.get("first", 0)), int(args.get("count", 600))
+        first, count = _int(args, "first", 0, above=False), _int(args, "count", 600)
         counts = generate(args["out"], range(first, first + count), robot=args.get("robot", "mini_cheetah"),
-                          workers=int(args.get("workers", 2)), chunk=int(args.get("chunk", 20)),
-                          obstacle_fraction=float(args.get("obstacle_fraction", 0.5)))
+                          workers=_int(args, "workers", 2), chunk=_int(args, "chunk", 20),
+                          obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False))
         print(json.dumps(counts))
     elif cmd == "train":
         _check(args, {"data", "out", "epochs", "lr", "seed", "by_kind"}, {"data", "out"}, cmd)
         from .train import train_from_dir
 
-        print(json.dumps(train_from_dir(args["data"], args["out"], epochs=int(args.get("epochs", 2000)),
-                                        lr=float(args.get("lr", 1e-3)), seed=int(args.get("seed", 0)),
+        print(json.dumps(train_from_dir(args["data"], args["out"], epochs=_int(args, "epochs", 2000),
+                                        lr=number(args, "lr", 1e-3, lowest=0), seed=_int(args, "seed", 0, lowest=None),
                                         by_kind=_flag(args, "by_kind"))))
     elif cmd == "duals":
         _check(args, {"data", "out", "epochs", "seed", "by_kind"}, {"data", "out"}, cmd)
         from .duals import train_from_dir as train_duals
 
-        print(json.dumps(train_duals(args["data"], args["out"], epochs=int(args.get("epochs", 600)),
-                                     seed=int(args.get("seed", 0)), by_kind=_flag(args, "by_kind"))))
+        print(json.dumps(train_duals(args["data"], args["out"], epochs=_int(args, "epochs", 600),
+                                     seed=_int(args, "seed", 0, lowest=None), by_kind=_flag(args, "by_kind"))))
     elif cmd == "verify":
         _check(args, {"data", "robot", "workers"}, {"data"}, cmd)
         from .dataset import reverify
 
-        print(json.dumps(reverify(args["data"], robot=args.get("robot", "mini_cheetah"), workers=int(args.get("workers", 2)))))
+        print(json.dumps(reverify(args["data"], robot=args.get("robot", "mini_cheetah"), workers=_int(args, "workers", 2))))
     elif cmd == "refine":
         _check(args, {"data", "net", "out", "duals", "workers", "first", "count", "obstacle_fraction", "min_height",
                       "resolve"},
                {"data", "net", "out"}, cmd)
         from .refine import refine
 
-        new = range(int(args["first"]), int(args["first"]) + int(args["count"])) if "count" in args else None
+        new = range(_int(args, "first", 0, above=False), _int(args, "first", 0, above=False) + _int(args, "count", 0)) if "count" in args else None
         print(json.dumps(refine(args["data"], args["net"], args["out"], duals_path=args.get("duals"),
-                                workers=int(args.get("workers", 2)), new_seeds=new,
-                                obstacle_fraction=float(args.get("obstacle_fraction", 0.5)),
-                                min_height=float(args.get("min_height", 0.0)),
+                                workers=_int(args, "workers", 2), new_seeds=new,
+                                obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False),
+                                min_height=number(args, "min_height", 0.0, "m"),
                                 resolve=_flag(args, "resolve", "1"))))
     elif cmd == "export":
         _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share"}, {"data", "out"}, cmd)
         from .export import export
 
         print(json.dumps(export(args["data"], args["out"], robot=args.get("robot", "mini_cheetah"),
-                                max_jumps=int(args.get("max_jumps", 200)),
-                                obstacle_share=float(args["obstacle_share"]) if "obstacle_share" in args else None)))
+                                max_jumps=_int(args, "max_jumps", 200),
+                                obstacle_share=number(args, "obstacle_share", 0, lowest=0, above=False) if "obstacle_share" in args else None)))
     else:
         _check(args, {"net", "out", "count", "first", "workers", "setups", "data", "duals"}, {"net", "out"}, cmd)
         from .evaluate import SETUPS, evaluate
 
         setups = args.get("setups", ",".join(SETUPS)).split(",")
-        evaluate(args["net"], args["out"], count=int(args.get("count", 500)), first=int(args.get("first", 1_000_000)),
-                 workers=int(args.get("workers", 2)), setups=setups, data_dir=args.get("data"),
+        evaluate(args["net"], args["out"], count=_int(args, "count", 500), first=_int(args, "first", 1_000_000, above=False),
+                 workers=_int(args, "workers", 2), setups=setups, data_dir=args.get("data"),
                  duals_path=args.get("duals"))
     return 0
 

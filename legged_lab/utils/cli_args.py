@@ -1,0 +1,38 @@
+"""``key=value`` command lines of the tools: parsing, and numbers checked with messages that name the key.
+
+The tools (``tools.reference``, ``tools.warmstart``) take flat string arguments rather than a dataclass
+config; these keep their bad-input messages the same everywhere: the key, what was expected (with the
+unit), and what was given.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def key_values(argv: list[str], usage: str = "") -> dict[str, str]:
+    """``["a=1", "b=x"]`` -> ``{"a": "1", "b": "x"}``; an argument without ``=`` is a ``ValueError``."""
+    out = {}
+    for arg in argv:
+        if "=" not in arg:
+            raise ValueError(f"expected key=value, got {arg!r}" + (f"\n{usage}" if usage else ""))
+        key, value = arg.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out
+
+
+def number(args: dict[str, str], key: str, default: float, unit: str = "", integer: bool = False,
+           lowest: float | None = None, above: bool = True) -> float:
+    """``args[key]`` (or ``default``) as a finite float, or an int with ``integer``, that is above
+    ``lowest`` (at least it, with ``above=False``); otherwise a ``ValueError`` naming the key."""
+    raw = str(args.get(key, default))
+    kind = "an integer" if integer else "a number"
+    bound = "" if lowest is None else f" {'>' if above else '>='} {lowest:g}"
+    try:
+        value = int(raw) if integer else float(raw)
+    except ValueError:
+        value = None
+    if value is None or not math.isfinite(value) or (
+            lowest is not None and (value <= lowest if above else value < lowest)):
+        raise ValueError(f"{key}: expected {kind}{bound}{f' ({unit})' if unit else ''}, got {raw!r}")
+    return value

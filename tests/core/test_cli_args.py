@@ -1,0 +1,30 @@
+"""The tools' key=value arguments: numbers come back typed, and a bad one names its key, the bound and the unit."""
+
+import pytest
+
+from legged_lab.utils.cli_args import key_values, number
+
+
+def test_key_values_splits_at_the_first_equals_sign():
+    assert key_values(["out=a=b", " seed = 3"]) == {"out": "a=b", "seed": "3"}
+    with pytest.raises(ValueError, match="expected key=value, got 'out'"):
+        key_values(["out"])
+
+
+def test_number_types_and_bounds():
+    args = {"duration": "2.5", "seed": "7", "hold": "0"}
+    assert number(args, "duration", 1.0, "s", lowest=0) == 2.5
+    assert number(args, "seed", 0, integer=True) == 7 and isinstance(number(args, "seed", 0, integer=True), int)
+    assert number(args, "hold", 1.0, "s", lowest=0, above=False) == 0.0
+    assert number(args, "missing", 4, integer=True) == 4  # the default when the key is absent
+    for raw, message in [("0", "duration: expected a number > 0 (s), got '0'"),
+                         ("inf", "duration: expected a number > 0 (s), got 'inf'"),
+                         ("nan", "duration: expected a number > 0 (s), got 'nan'"),
+                         ("2s", "duration: expected a number > 0 (s), got '2s'")]:
+        with pytest.raises(ValueError) as e:
+            number({"duration": raw}, "duration", 1.0, "s", lowest=0)
+        assert str(e.value) == message
+    with pytest.raises(ValueError, match=r"hold: expected a number >= 0 \(s\), got '-0.1'"):
+        number({"hold": "-0.1"}, "hold", 1.0, "s", lowest=0, above=False)
+    with pytest.raises(ValueError, match="seed: expected an integer, got '1.5'"):
+        number({"seed": "1.5"}, "seed", 0, integer=True)

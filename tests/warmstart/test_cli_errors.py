@@ -1,0 +1,23 @@
+"""tools.warmstart stops on a bad key, number or path before any work, with a message that names it."""
+
+import pytest
+
+from tools.warmstart.__main__ import main
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["train", "data=/no/such/dir", "out=NET.pt"], "data: /no/such/dir does not exist (expected a dataset folder"),
+    (["evaluate", "net=/no/such.pt", "out=EVAL"], "net: /no/such.pt does not exist (expected a network"),
+    (["generate", "out=GEN", "count=abc"], "count: expected an integer > 0, got 'abc'"),
+    (["generate", "out=GEN", "workers=0"], "workers: expected an integer > 0, got '0'"),
+    (["generate", "out=GEN", "first=-1"], "first: expected an integer >= 0, got '-1'"),
+    (["generate", "out"], "expected key=value, got 'out'"),
+    (["generate", "out=GEN", "colour=red"], "generate: unknown keys ['colour']"),
+    (["train", "data=."], "train: missing ['out']"),
+    (["train", "data=.", "out=NET.pt", "by_kind=maybe"], "by_kind: expected 0 or 1, got 'maybe'"),
+])
+def test_bad_input_stops_early_with_a_named_key(argv, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # nothing written
