@@ -55,8 +55,11 @@ def main(argv=None) -> int:
 
             if "out" not in kv:
                 raise ValueError("toy: out=FILE.npz is required")
-            p = toy.write(kv["out"], n_episodes=int(kv.get("episodes", 24)), episode_len=int(kv.get("len", 200)),
-                          seed=int(kv.get("seed", 0)))
+            from legged_lab.utils.cli_args import number
+
+            p = toy.write(kv["out"], n_episodes=number(kv, "episodes", 24, integer=True, lowest=0),
+                          episode_len=number(kv, "len", 200, integer=True, lowest=0),
+                          seed=number(kv, "seed", 0, integer=True))
             log(f"wrote SYNTHETIC toy dataset {p}")
         else:
             raise ValueError(f"unknown command {cmd!r}; use train, eval or toy")

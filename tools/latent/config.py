@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import math
 
 DEFAULTS = {
     "model": "cvae_prior",  # ae | vae | vqvae | cvae | cvae_prior
@@ -74,18 +75,50 @@ def make_config(overrides: dict | None = None) -> dict:
     if cfg["model"] not in MODEL_NAMES:
         raise ValueError(f"model: expected one of {list(MODEL_NAMES)}, got {cfg['model']!r}")
     for k, v in list(cfg.items()):
-        d = DEFAULTS[k]
-        if isinstance(d, bool):
-            cfg[k] = v if isinstance(v, bool) else str(v).lower() in ("1", "true", "yes", "on")
-        elif isinstance(d, int):
-            cfg[k] = int(v)
-        elif isinstance(d, float):
-            cfg[k] = float(v)
-        elif isinstance(d, str) and isinstance(v, (tuple, list)):
-            cfg[k] = ",".join(map(str, v))
-        elif isinstance(d, str):
-            cfg[k] = str(v)
+        cfg[k] = _typed(k, v, DEFAULTS[k])
+    for k, (low, above) in _LOWER_BOUNDS.items():
+        if cfg[k] < low or (above and cfg[k] == low):
+            raise ValueError(f"{k}: expected a value {'>' if above else '>='} {low:g}, got {cfg[k]!r}")
+    for k in ("val_frac", "ood_quantile"):
+        if not 0.0 <= cfg[k] < 1.0:
+            raise ValueError(f"{k}: expected a fraction in [0, 1), got {cfg[k]!r}")
     return cfg
+
+
+# (bound, strictly above it): sizes and counts are at least 1, weights and schedules at least 0.
+_POSITIVE = ("window", "stride", "steps", "batch_size", "hidden", "layers", "log_every", "val_every", "latent_dim",
+             "n_tokens", "code_dim", "n_embed", "n_codes", "n_classes", "toy_episodes", "toy_len", "K", "eval_windows",
+             "plan_states", "lr", "tau_start", "tau_end", "plan_temperature")
+_NON_NEGATIVE = ("threads", "grad_clip", "beta", "beta_start", "beta_anneal_steps", "vq_beta", "restart_every",
+                 "restart_min_uses", "tau_anneal_steps", "prior_weight", "entropy_weight", "plan_temperature_hot")
+_LOWER_BOUNDS = {**{k: (0, True) for k in _POSITIVE}, **{k: (0, False) for k in _NON_NEGATIVE}}
+
+
+def _typed(key: str, value, default):
+    """``value`` as the type of ``default``; a ``ValueError`` naming the key when it is not one."""
+    if isinstance(default, bool):
+        if isinstance(value, bool):
+            return value
+        if str(value).lower() in ("1", "true", "yes", "on", "0", "false", "no", "off"):
+            return str(value).lower() in ("1", "true", "yes", "on")
+        raise ValueError(f"{key}: expected true or false, got {value!r}")
+    if isinstance(default, int):
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise ValueError(f"{key}: expected an integer, got {value!r}")
+    if isinstance(default, float):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+        if isinstance(value, bool) or not math.isfinite(number):
+            raise ValueError(f"{key}: expected a finite number, got {value!r}")
+        return number
+    if isinstance(value, (tuple, list)):
+        return ",".join(map(str, value))
+    return str(value)
 
 
 def parse_value(s: str):
