@@ -1,6 +1,6 @@
 """CLI: plan a jump, report the solve, check it in MuJoCo.
 
-    python -m tools.trajopt robot=mini_cheetah distance=0.3 yaw=0 height=0.05 jump=0.7 final_yaw=0 [out=plan.npz]
+    python -m tools.trajopt robot=mini_cheetah distance=0.35 yaw=0 height=0 jump=0.3 final_yaw=0 [out=plan.npz]
 
 Keys: robot (mini_cheetah, go1), the five command parameters (see ``command.RANGES``), out (save
 the plan as .npz), kp / kd (tracking gains), rear_last (1 / 0).
@@ -11,6 +11,8 @@ from __future__ import annotations
 import sys
 import time
 
+from legged_lab.utils.cli_args import key_values, number
+
 from .command import RANGES, JumpCommand
 from .model import load
 from .schedule import Schedule
@@ -19,25 +21,22 @@ from .solve import JumpSolver
 
 
 def main(argv: list[str]) -> int:
-    args = {}
-    for a in argv:
-        if "=" not in a:
-            print(__doc__)
-            return 2
-        k, v = a.split("=", 1)
-        args[k] = v
-    known = set(RANGES) | {"robot", "out", "kp", "kd", "rear_last"}
-    unknown = set(args) - known
-    if unknown:
-        print(f"unknown keys {sorted(unknown)}; known: {sorted(known)}")
-        return 2
     try:
-        cmd = JumpCommand(**{k: float(args[k]) for k in RANGES if k in args}).validate()
+        args = key_values(argv, __doc__)
+        known = set(RANGES) | {"robot", "out", "kp", "kd", "rear_last"}
+        unknown = set(args) - known
+        if unknown:
+            raise ValueError(f"unknown keys {sorted(unknown)}; known: {sorted(known)}")
+        cmd = JumpCommand(**{k: number(args, k, 0.0) for k in RANGES if k in args}).validate()
+        kp, kd = number(args, "kp", KP, "N m/rad", lowest=0), number(args, "kd", KD, "N m s/rad", lowest=0, above=False)
+        robot = args.get("robot", "mini_cheetah")
+        if robot not in ("mini_cheetah", "go1"):
+            raise ValueError(f"robot: the jump model is set up for go1 and mini_cheetah, got {robot!r}")
     except ValueError as e:
-        print(e)
+        print(f"error: {e}", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
-    model = load(args.get("robot", "mini_cheetah"))
+    model = load(robot)
     solver = JumpSolver(model, Schedule(rear_last=args.get("rear_last", "1") != "0"))
     print(f"robot {model.robot.name} ({model.mass:.3f} kg), command {cmd.as_dict()}")
     print(f"model + transcription built in {time.perf_counter() - t0:.2f} s")
@@ -47,7 +46,7 @@ def main(argv: list[str]) -> int:
     if "out" in args:
         plan.save(args["out"])
         print(f"plan written to {args['out']}")
-    result, _ = rollout(model, plan.trajectory, cmd, kp=float(args.get("kp", KP)), kd=float(args.get("kd", KD)))
+    result, _ = rollout(model, plan.trajectory, cmd, kp=kp, kd=kd)
     print("simulation:", result.summary())
     return 0 if (plan.success and result.success) else 1
 
