@@ -109,6 +109,10 @@ def play(cfg: RunCfg) -> dict:
     for what, path in (("video", cfg.video), ("record", cfg.record)):
         if path and os.path.exists(path):
             raise ConfigError(f"{what}: {path!r} exists; choose a new file name (nothing is overwritten)")
+        if path:
+            # As the other outputs do (train's log folder, the tools' out=): made before the rollout, which
+            # would otherwise run to its end and fail at the first write.
+            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     env = make_env(cfg)
     policy = _policy(cfg, env)
     recorder = _Recorder(env, cfg.record, cfg.record_encoding) if cfg.record else None

@@ -82,7 +82,7 @@ def test_train_distributed_outside_torchrun_says_how_to_launch(capsys, monkeypat
 
 
 def test_play_records_mcap_that_reads_back(tmp_path):
-    out = tmp_path / "roll.mcap"
+    out = tmp_path / "new" / "folder" / "roll.mcap"  # play makes the folders before the rollout
     result = play(load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2", "policy=random", "steps=10",
                                 f"record={out}"]))
     rec = read_recording(str(out))
