@@ -93,6 +93,8 @@ def test_cli_missing_and_malformed(tmp_path):
     r = _cli(junk, "--out", tmp_path / "o")
     assert r.returncode != 0 and "junk.mcap" in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+    r = _cli(junk, "--out", tmp_path / "o", "--device", "gpu")  # in this command line's own flags
+    assert r.returncode == 2 and r.stderr.strip() == "error: --device: expected 'cpu', 'cuda' or 'cuda:N', got 'gpu'"
 
 
 def test_cli_bad_content(tmp_path):

@@ -35,8 +35,8 @@ def main(argv=None) -> int:
 
         try:
             device = resolve_device(args.device)
-        except ValueError as e:
-            raise InputError(str(e)) from None
+        except ValueError as e:  # worded for key=value command lines: say it in this one's flags
+            raise InputError(str(e).replace("device:", "--device:").replace("device=cpu", "--device cpu")) from None
         if device == "cpu":
             torch.set_num_threads(max(1, torch.get_num_threads()))
         result = calibrate(args.recordings, args.holdout, args.robot, Options(seed=args.seed, device=device), log)
