@@ -77,19 +77,23 @@ def main(argv=None) -> int:
     p.add_argument("--sweep", type=int, choices=(0, 1), default=1, help="1: the generator's axis sweep first; 0: random commands only")
     p.add_argument("--skip", type=float, default=0.0, help="seconds dropped at the start of the log (the first stand)")
     a = p.parse_args(argv)
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from tools.reference import dataset as ref_dataset
+
     raw, out = Path(a.raw), Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     for gait in GAITS:
         base = raw / f"go1_{gait}_seed{a.seed}_{a.duration:g}s{'' if a.sweep else '_nosweep'}"
-        if not base.with_suffix(".npz").exists():
+        npz, meta_json = ref_dataset.paths(base)
+        if not npz.exists():
             cmd = [sys.executable, "-m", "tools.reference", "robot=go1", f"gait={gait}", f"duration={a.duration}",
                    f"out={base}", f"seed={a.seed}", f"sweep={a.sweep}", "quiet=1"]
             print(" ".join(cmd), file=sys.stderr)
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        meta = json.loads(base.with_suffix(".json").read_text())
+        meta = json.loads(meta_json.read_text())
         rate = float(meta["rates"]["log_hz"])
         step = max(1, round(rate / a.rate))
-        arrays = convert(base.with_suffix(".npz"), gait, step, max(1, round(a.chunk * rate / step)), round(a.skip * rate))
+        arrays = convert(npz, gait, step, max(1, round(a.chunk * rate / step)), round(a.skip * rate))
         dest = out / a.split / f"go1_{gait}.npz"
         dest.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(dest, **arrays)

@@ -1,6 +1,7 @@
 """The generator's dataset: replay, shapes, metadata and the loader."""
 
 import json
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -169,3 +170,9 @@ def test_cli_overwrite_replaces_a_dataset(tmp_path):
     assert meta["baseline"]["tracked_steps"] == 0 and meta["baseline"]["vx_rms_error"] is None
     assert main(["robot=go1", "gait=trot", "duration=0.3", f"out={out}", "quiet=1", "overwrite=1"]) == 0
     assert dataset.load(out)[1]["num_steps"] == 30
+
+
+def test_dataset_paths_keep_dots_in_the_name():
+    # A dot in the name is not a suffix: go1_2.5s and go1_2.7s must not both become go1_2.npz.
+    assert dataset.paths("d/go1_2.5s") == (Path("d/go1_2.5s.npz"), Path("d/go1_2.5s.json"))
+    assert dataset.paths("d/go1.npz") == dataset.paths("d/go1.json") == (Path("d/go1.npz"), Path("d/go1.json"))

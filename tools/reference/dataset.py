@@ -21,10 +21,12 @@ FORMAT_VERSION = 1
 
 
 def paths(path: str | Path) -> tuple[Path, Path]:
+    """``PATH.npz`` and ``PATH.json`` of a dataset given with or without either suffix. Any other dot
+    in the name stays (``go1_2.5s`` -> ``go1_2.5s.npz``, not ``go1_2.npz``, which another name could share)."""
     p = Path(path)
     if p.suffix in (".npz", ".json"):
         p = p.with_suffix("")
-    return p.with_suffix(".npz"), p.with_suffix(".json")
+    return p.with_name(p.name + ".npz"), p.with_name(p.name + ".json")
 
 
 def save(path: str | Path, log: dict[str, np.ndarray], metadata: dict, float_dtype: str = "float64") -> tuple[Path, Path]:
