@@ -21,3 +21,17 @@ def test_bad_input_stops_early_with_a_named_key(argv, message, tmp_path, monkeyp
     assert main(argv) == 2
     assert message in capsys.readouterr().err
     assert not list(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize("cmd", ["train", "duals", "export"])
+def test_one_file_outputs_are_kept_unless_overwrite(cmd, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "data").mkdir()
+    (tmp_path / "mine.pt").write_bytes(b"someone's network")
+    assert main([cmd, "data=data", "out=mine.pt"]) == 2
+    assert "out: mine.pt already exists; give another out= or overwrite=1" in capsys.readouterr().err
+    assert (tmp_path / "mine.pt").read_bytes() == b"someone's network"
+    # With overwrite=1 the check passes and the command goes on to its data (here: none, so it stops there).
+    assert main([cmd, "data=data", "out=mine.pt", "overwrite=1"]) == 2
+    err = capsys.readouterr().err
+    assert "already exists" not in err and "data" in err

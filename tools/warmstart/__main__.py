@@ -9,7 +9,8 @@
     python -m tools.warmstart refine data=DIR net=NET.pt out=DIR2 [duals=DUALS.pt] [workers=2] [first=F count=C obstacle_fraction=S min_height=H resolve=1]
     python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200] [obstacle_share=S]
 
-``generate`` appends shards to DIR and skips seeds already there (resumable). ``evaluate`` samples
+``generate`` appends shards to DIR and skips seeds already there (resumable). ``train``, ``duals`` and
+``export`` stop rather than replace an existing out= file, unless overwrite=1. ``evaluate`` samples
 fresh commands (seeds ``first`` .. ``first + count - 1``, disjoint from the dataset's), runs the four
 setups and writes ``results.json`` and ``table.md`` to DIR (per-command rows in chunk files; resumable).
 ``duals`` re-solves the kept jumps from their solutions for their constraint multipliers and
@@ -44,6 +45,12 @@ def _flag(args: dict, key: str, default: str = "0") -> bool:
     if value not in ("0", "1", "true", "false", "yes", "no"):
         raise ValueError(f"{key}: expected 0 or 1, got {args[key]!r}")
     return value in ("1", "true", "yes")
+
+
+def _new_output(args: dict) -> None:
+    """A one-file output (a network, a jump library) replaces an existing file only with overwrite=1."""
+    if os.path.exists(args["out"]) and not _flag(args, "overwrite"):
+        raise ValueError(f"out: {args['out']} already exists; give another out= or overwrite=1")
 
 
 def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
@@ -83,14 +90,16 @@ def _run(cmd: str, args: dict[str, str]) -> int:
                           obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False))
         print(json.dumps(counts))
     elif cmd == "train":
-        _check(args, {"data", "out", "epochs", "lr", "seed", "by_kind"}, {"data", "out"}, cmd)
+        _check(args, {"data", "out", "epochs", "lr", "seed", "by_kind", "overwrite"}, {"data", "out"}, cmd)
+        _new_output(args)
         from .train import train_from_dir
 
         print(json.dumps(train_from_dir(args["data"], args["out"], epochs=_int(args, "epochs", 2000),
                                         lr=number(args, "lr", 1e-3, lowest=0), seed=_int(args, "seed", 0, lowest=None),
                                         by_kind=_flag(args, "by_kind"))))
     elif cmd == "duals":
-        _check(args, {"data", "out", "epochs", "seed", "by_kind"}, {"data", "out"}, cmd)
+        _check(args, {"data", "out", "epochs", "seed", "by_kind", "overwrite"}, {"data", "out"}, cmd)
+        _new_output(args)
         from .duals import train_from_dir as train_duals
 
         print(json.dumps(train_duals(args["data"], args["out"], epochs=_int(args, "epochs", 600),
@@ -113,7 +122,8 @@ def _run(cmd: str, args: dict[str, str]) -> int:
                                 min_height=number(args, "min_height", 0.0, "m"),
                                 resolve=_flag(args, "resolve", "1"))))
     elif cmd == "export":
-        _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share"}, {"data", "out"}, cmd)
+        _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share", "overwrite"}, {"data", "out"}, cmd)
+        _new_output(args)
         from .export import export
 
         print(json.dumps(export(args["data"], args["out"], robot=args.get("robot", "mini_cheetah"),
