@@ -1,8 +1,8 @@
 """``key=value`` command lines of the tools: parsing, and numbers checked with messages that name the key.
 
-The tools (``tools.reference``, ``tools.warmstart``) take flat string arguments rather than a dataclass
-config; these keep their bad-input messages the same everywhere: the key, what was expected (with the
-unit), and what was given.
+The tools (``tools.reference``, ``tools.trajopt``, ``tools.warmstart``, ``tools.latent toy``) take flat
+string arguments rather than a dataclass config; these keep their bad-input messages the same
+everywhere: the key, what was expected (with the unit), and what was given.
 """
 
 from __future__ import annotations
