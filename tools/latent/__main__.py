@@ -3,7 +3,8 @@ python -m tools.latent eval ckpt=DIR [data=PATH[,PATH]|toy:SEED] [out=DIR] [K=16
 python -m tools.latent toy out=FILE.npz [episodes=24] [len=200] [seed=0]   (SYNTHETIC multi-gait data)
 
 Keys and defaults: tools/latent/config.py. Checkpoint folder: model.pt, config.json, normalization.json,
-history.json, tb/ (TensorBoard); train stops rather than replace one that holds a model, unless overwrite=1. Evaluation writes metrics.json and plots under ckpt/eval (or out=).
+history.json, tb/ (TensorBoard); train stops rather than replace one that holds a model, unless
+overwrite=1. Evaluation writes metrics.json and plots under ckpt/eval (or out=).
 """
 
 from __future__ import annotations
