@@ -27,6 +27,7 @@ import torch
 
 from legged_lab.config import ConfigError, parse_overrides
 from legged_lab.runner import Runner, load_run_cfg, make_env
+from legged_lab.utils.cli_args import number
 
 
 def _sync(device: torch.device) -> None:
@@ -214,10 +215,10 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 rest.append(f"{key}={json.dumps(value) if not isinstance(value, str) else value}")
         cfg = load_run_cfg(rest)
-    except ConfigError as e:
+        repeats, steps = (number(bench_keys, key, 0, integer=True, lowest=0) for key in ("repeats", "bench_steps"))
+    except (ConfigError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    repeats, steps = int(bench_keys["repeats"]), int(bench_keys["bench_steps"])
     env = make_env(cfg)
     dev = env.device
     env_rates, raw_rates = paired_rates(env, steps, repeats)

@@ -42,3 +42,12 @@ def test_physics_in_env_times_every_physics_launch_and_restores_the_step():
     del env.sim.physics_step
     bench.physics_in_env(env, steps=1, repeats=1)
     assert "physics_step" not in vars(env.sim)  # the timing wrapper is gone afterwards
+
+
+def test_bench_rejects_bad_repeat_counts(capsys, tmp_path):
+    # Zero repeats would end in a median of nothing, after building the env; a word in a traceback from int().
+    assert bench.main(["task=velocity-go1", "device=cpu", "repeats=0", f"out={tmp_path}"]) == 2
+    assert "error: repeats: expected an integer > 0, got '0'" in capsys.readouterr().err
+    assert bench.main(["task=velocity-go1", "device=cpu", "bench_steps=abc", f"out={tmp_path}"]) == 2
+    assert "error: bench_steps: expected an integer > 0, got 'abc'" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
