@@ -45,7 +45,8 @@ def test_physics_in_env_times_every_physics_launch_and_restores_the_step():
 
 
 def test_bench_rejects_bad_repeat_counts(capsys, tmp_path):
-    # Zero repeats would end in a median of nothing, after building the env; a word in a traceback from int().
+    # Both are checked before the env is built: zero repeats would end in a median of nothing, and a word
+    # would raise from int().
     assert bench.main(["task=velocity-go1", "device=cpu", "repeats=0", f"out={tmp_path}"]) == 2
     assert "error: repeats: expected an integer > 0, got '0'" in capsys.readouterr().err
     assert bench.main(["task=velocity-go1", "device=cpu", "bench_steps=abc", f"out={tmp_path}"]) == 2
