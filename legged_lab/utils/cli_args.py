@@ -8,6 +8,7 @@ everywhere: the key, what was expected (with the unit), and what was given.
 from __future__ import annotations
 
 import math
+import os
 
 
 def key_values(argv: list[str], usage: str = "") -> dict[str, str]:
@@ -36,3 +37,15 @@ def number(args: dict[str, str], key: str, default: float, unit: str = "", integ
             lowest is not None and (value <= lowest if above else value < lowest)):
         raise ValueError(f"{key}: expected {kind}{bound}{f' ({unit})' if unit else ''}, got {raw!r}")
     return value
+
+
+def refuse_to_replace(paths: list[str], args: dict) -> None:
+    """Stop with a ``ValueError`` when any of ``paths`` (the outputs of ``out=``) exists, unless the
+    command line says ``overwrite=1``: what a user made is never replaced unasked."""
+    overwrite = str(args.get("overwrite", "0")).lower()
+    if overwrite not in ("0", "1", "true", "false", "yes", "no"):
+        raise ValueError(f"overwrite: expected 0 or 1, got {args['overwrite']!r}")
+    existing = [str(p) for p in paths if os.path.exists(p)]
+    if existing and overwrite not in ("1", "true", "yes"):
+        verb = "exists" if len(existing) == 1 else "exist"
+        raise ValueError(f"out: {', '.join(existing)} already {verb}; give another out= or overwrite=1")

@@ -2,7 +2,7 @@
 
 import pytest
 
-from legged_lab.utils.cli_args import key_values, number
+from legged_lab.utils.cli_args import key_values, number, refuse_to_replace
 
 
 def test_key_values_splits_at_the_first_equals_sign():
@@ -28,3 +28,14 @@ def test_number_types_and_bounds():
         number({"hold": "-0.1"}, "hold", 1.0, "s", lowest=0, above=False)
     with pytest.raises(ValueError, match="seed: expected an integer, got '1.5'"):
         number({"seed": "1.5"}, "seed", 0, integer=True)
+
+
+def test_refuse_to_replace_keeps_what_exists_unless_told(tmp_path):
+    mine = tmp_path / "mine.npz"
+    mine.write_bytes(b"data")
+    refuse_to_replace([tmp_path / "new.npz"], {})  # nothing there yet: no objection
+    refuse_to_replace([mine], {"overwrite": "1"})
+    with pytest.raises(ValueError, match=r"out: .*mine.npz already exists; give another out= or overwrite=1"):
+        refuse_to_replace([mine, tmp_path / "new.json"], {})
+    with pytest.raises(ValueError, match="overwrite: expected 0 or 1, got 'please'"):
+        refuse_to_replace([mine], {"overwrite": "please"})

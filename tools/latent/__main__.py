@@ -27,15 +27,15 @@ def main(argv=None) -> int:
 
         kv = parse_kv(rest)
         if cmd == "train":
-            from pathlib import Path
+            import os
+
+            from legged_lab.utils.cli_args import refuse_to_replace
 
             from .config import DEFAULTS
             from .train import train
 
-            overwrite = str(kv.pop("overwrite", "0")).lower() in ("1", "true", "yes")
-            out = Path(str(kv.get("out", DEFAULTS["out"])))
-            if (out / "model.pt").exists() and not overwrite:
-                raise ValueError(f"out: {out} already holds a trained model (model.pt); give another out= or overwrite=1")
+            refuse_to_replace([os.path.join(str(kv.get("out", DEFAULTS["out"])), "model.pt")], kv)
+            kv.pop("overwrite", None)  # a command-line switch, not a model setting
             train(kv, log)
         elif cmd == "eval":
             from .evaluate import evaluate

@@ -21,9 +21,8 @@ import json
 import math
 import sys
 import time
-from pathlib import Path
 
-from legged_lab.utils.cli_args import key_values, number
+from legged_lab.utils.cli_args import key_values, number, refuse_to_replace
 
 
 def parse(argv: list[str]) -> dict[str, str]:
@@ -115,10 +114,7 @@ def run(argv=None) -> int:
                                ramp=number(args, "ramp", 1.0, "s", lowest=0, above=False),
                                seed=seed, sweep=sweep == "1", fixed=fixed)
     out = args.get("out", f"out/reference/{robot_name}_{gait.name}_seed{seed}")
-    existing = [str(f) for f in dataset.paths(out) if Path(f).exists()]
-    if existing and args.get("overwrite", "0") != "1":
-        # Checked before the rollout, which takes minutes: a dataset someone made is never replaced unasked.
-        raise ValueError(f"out: {', '.join(existing)} already exist; give another out= or overwrite=1")
+    refuse_to_replace(dataset.paths(out), args)  # before the rollout, which takes minutes
     rcfg = RolloutCfg(duration=duration)
     rollout = Rollout(robot, gait, ctrl, rcfg)
     n = int(round(duration / rollout.control_dt))

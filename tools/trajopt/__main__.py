@@ -29,14 +29,11 @@ def main(argv: list[str]) -> int:
             raise ValueError(f"unknown keys {sorted(unknown)}; known: {sorted(known)}")
         cmd = JumpCommand(**{k: number(args, k, 0.0) for k in RANGES if k in args}).validate()
         kp, kd = number(args, "kp", KP, "N m/rad", lowest=0), number(args, "kd", KD, "N m s/rad", lowest=0, above=False)
-        robot = args.get("robot", "mini_cheetah")
-        if robot not in ("mini_cheetah", "go1"):
-            raise ValueError(f"robot: the jump model is set up for go1 and mini_cheetah, got {robot!r}")
+        t0 = time.perf_counter()
+        model = load(args.get("robot", "mini_cheetah"))
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    t0 = time.perf_counter()
-    model = load(robot)
     solver = JumpSolver(model, Schedule(rear_last=args.get("rear_last", "1") != "0"))
     print(f"robot {model.robot.name} ({model.mass:.3f} kg), command {cmd.as_dict()}")
     print(f"model + transcription built in {time.perf_counter() - t0:.2f} s")

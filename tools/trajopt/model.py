@@ -25,6 +25,8 @@ from legged_lab.robots import RobotCfg, get_robot
 from legged_lab.sim.scene import build_model
 
 GRAVITY = 9.81
+# The robots the jump model (feet, knees, leg-safe joint box) is set up and tested for.
+ROBOTS = ("mini_cheetah", "go1")
 KNEE_MIN = 0.5  # rad: planned knees stay this bent; near straight, the static torque of a stance leg vanishes, so plans
 # pushed to a straight knee at take-off that no tracking controller could reach in time
 
@@ -195,6 +197,8 @@ def _leg_safe_box(robot: RobotCfg, q_default: np.ndarray, lo: np.ndarray, hi: np
 
 
 def load(robot_name: str = "mini_cheetah") -> TrajoptModel:
+    if robot_name not in ROBOTS:
+        raise ValueError(f"robot: the jump model is set up for {' and '.join(sorted(ROBOTS))}, got {robot_name!r}")
     robot = get_robot(robot_name)
     m = build_model(robot)
     pm = pinocchio_from_mujoco(m, robot.base_body)

@@ -26,18 +26,17 @@ import json
 import os
 import sys
 
-from legged_lab.utils.cli_args import key_values, number
+from legged_lab.utils.cli_args import key_values, number, refuse_to_replace
 
 
 def _int(args: dict, key: str, default: int, lowest: int | None = 0, above: bool = True) -> int:
     return number(args, key, default, integer=True, lowest=lowest, above=above)
 
 
-def _file(args: dict, key: str, kind: str) -> str:
+def _file(args: dict, key: str, kind: str) -> None:
     """An input path that must exist, checked before any work starts (an evaluation runs for minutes)."""
     if key in args and not os.path.exists(args[key]):
         raise ValueError(f"{key}: {args[key]} does not exist (expected {kind})")
-    return args.get(key)
 
 
 def _flag(args: dict, key: str, default: str = "0") -> bool:
@@ -45,12 +44,6 @@ def _flag(args: dict, key: str, default: str = "0") -> bool:
     if value not in ("0", "1", "true", "false", "yes", "no"):
         raise ValueError(f"{key}: expected 0 or 1, got {args[key]!r}")
     return value in ("1", "true", "yes")
-
-
-def _new_output(args: dict) -> None:
-    """A one-file output (a network, a jump library) replaces an existing file only with overwrite=1."""
-    if os.path.exists(args["out"]) and not _flag(args, "overwrite"):
-        raise ValueError(f"out: {args['out']} already exists; give another out= or overwrite=1")
 
 
 def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
@@ -91,7 +84,7 @@ def _run(cmd: str, args: dict[str, str]) -> int:
         print(json.dumps(counts))
     elif cmd == "train":
         _check(args, {"data", "out", "epochs", "lr", "seed", "by_kind", "overwrite"}, {"data", "out"}, cmd)
-        _new_output(args)
+        refuse_to_replace([args["out"]], args)
         from .train import train_from_dir
 
         print(json.dumps(train_from_dir(args["data"], args["out"], epochs=_int(args, "epochs", 2000),
@@ -99,7 +92,7 @@ def _run(cmd: str, args: dict[str, str]) -> int:
                                         by_kind=_flag(args, "by_kind"))))
     elif cmd == "duals":
         _check(args, {"data", "out", "epochs", "seed", "by_kind", "overwrite"}, {"data", "out"}, cmd)
-        _new_output(args)
+        refuse_to_replace([args["out"]], args)
         from .duals import train_from_dir as train_duals
 
         print(json.dumps(train_duals(args["data"], args["out"], epochs=_int(args, "epochs", 600),
@@ -123,7 +116,7 @@ def _run(cmd: str, args: dict[str, str]) -> int:
                                 resolve=_flag(args, "resolve", "1"))))
     elif cmd == "export":
         _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share", "overwrite"}, {"data", "out"}, cmd)
-        _new_output(args)
+        refuse_to_replace([args["out"]], args)
         from .export import export
 
         print(json.dumps(export(args["data"], args["out"], robot=args.get("robot", "mini_cheetah"),
