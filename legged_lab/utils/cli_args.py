@@ -39,13 +39,19 @@ def number(args: dict[str, str], key: str, default: float, unit: str = "", integ
     return value
 
 
+def flag(args: dict, key: str, default: str = "0") -> bool:
+    """A 0/1 switch (also true/false, yes/no); anything else is an error that names the key."""
+    value = str(args.get(key, default)).lower()
+    if value not in ("0", "1", "true", "false", "yes", "no"):
+        raise ValueError(f"{key}: expected 0 or 1, got {args[key]!r}")
+    return value in ("1", "true", "yes")
+
+
 def refuse_to_replace(paths: list[str], args: dict) -> None:
     """Stop with a ``ValueError`` when any of ``paths`` (the outputs of ``out=``) exists, unless the
     command line says ``overwrite=1``: what a user made is never replaced unasked."""
-    overwrite = str(args.get("overwrite", "0")).lower()
-    if overwrite not in ("0", "1", "true", "false", "yes", "no"):
-        raise ValueError(f"overwrite: expected 0 or 1, got {args['overwrite']!r}")
+    overwrite = flag(args, "overwrite")
     existing = [str(p) for p in paths if os.path.exists(p)]
-    if existing and overwrite not in ("1", "true", "yes"):
+    if existing and not overwrite:
         verb = "exists" if len(existing) == 1 else "exist"
         raise ValueError(f"out: {', '.join(existing)} already {verb}; give another out= or overwrite=1")

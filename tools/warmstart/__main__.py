@@ -26,7 +26,7 @@ import json
 import os
 import sys
 
-from legged_lab.utils.cli_args import key_values, number, refuse_to_replace
+from legged_lab.utils.cli_args import flag, key_values, number, refuse_to_replace
 
 
 def _int(args: dict, key: str, default: int, lowest: int | None = 0, above: bool = True) -> int:
@@ -37,13 +37,6 @@ def _file(args: dict, key: str, kind: str) -> None:
     """An input path that must exist, checked before any work starts (an evaluation runs for minutes)."""
     if key in args and not os.path.exists(args[key]):
         raise ValueError(f"{key}: {args[key]} does not exist (expected {kind})")
-
-
-def _flag(args: dict, key: str, default: str = "0") -> bool:
-    value = args.get(key, default).lower()
-    if value not in ("0", "1", "true", "false", "yes", "no"):
-        raise ValueError(f"{key}: expected 0 or 1, got {args[key]!r}")
-    return value in ("1", "true", "yes")
 
 
 def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
@@ -89,14 +82,14 @@ def _run(cmd: str, args: dict[str, str]) -> int:
 
         print(json.dumps(train_from_dir(args["data"], args["out"], epochs=_int(args, "epochs", 2000),
                                         lr=number(args, "lr", 1e-3, lowest=0), seed=_int(args, "seed", 0, lowest=None),
-                                        by_kind=_flag(args, "by_kind"))))
+                                        by_kind=flag(args, "by_kind"))))
     elif cmd == "duals":
         _check(args, {"data", "out", "epochs", "seed", "by_kind", "overwrite"}, {"data", "out"}, cmd)
         refuse_to_replace([args["out"]], args)
         from .duals import train_from_dir as train_duals
 
         print(json.dumps(train_duals(args["data"], args["out"], epochs=_int(args, "epochs", 600),
-                                     seed=_int(args, "seed", 0, lowest=None), by_kind=_flag(args, "by_kind"))))
+                                     seed=_int(args, "seed", 0, lowest=None), by_kind=flag(args, "by_kind"))))
     elif cmd == "verify":
         _check(args, {"data", "robot", "workers"}, {"data"}, cmd)
         from .dataset import reverify
@@ -113,7 +106,7 @@ def _run(cmd: str, args: dict[str, str]) -> int:
                                 workers=_int(args, "workers", 2), new_seeds=new,
                                 obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False),
                                 min_height=number(args, "min_height", 0.0, "m"),
-                                resolve=_flag(args, "resolve", "1"))))
+                                resolve=flag(args, "resolve", "1"))))
     elif cmd == "export":
         _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share", "overwrite"}, {"data", "out"}, cmd)
         refuse_to_replace([args["out"]], args)
