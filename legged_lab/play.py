@@ -29,8 +29,6 @@ def _policy(cfg: RunCfg, env):
         return lambda obs: torch.randn(env.num_envs, env.num_actions, device=env.device, generator=gen) * 0.5
     if not cfg.checkpoint:
         raise ConfigError("checkpoint: required unless policy=zero or policy=random")
-    if not os.path.isfile(cfg.checkpoint):
-        raise ConfigError(f"checkpoint: file {cfg.checkpoint!r} not found")
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
     load_checkpoint(runner, cfg.checkpoint, str(env.device), "checkpoint")
     policy = runner.get_inference_policy(str(env.device))

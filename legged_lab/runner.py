@@ -90,8 +90,10 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
         raise ConfigError(error)
     if cfg.policy not in ("checkpoint", "zero", "random"):
         raise ConfigError(f"policy: expected checkpoint, zero or random, got {cfg.policy!r}")
-    if cfg.resume and not Path(cfg.resume).is_file():
-        raise ConfigError(f"resume: checkpoint file {cfg.resume!r} not found")
+    if cfg.resume:
+        check_checkpoint_file(cfg.resume, "resume")
+    if cfg.policy == "checkpoint" and cfg.checkpoint:
+        check_checkpoint_file(cfg.checkpoint, "checkpoint")
     if cfg.env.robot.calibration and not Path(cfg.env.robot.calibration).is_file():
         raise ConfigError(f"robot.calibration: file {cfg.env.robot.calibration!r} not found")
     return cfg
@@ -274,6 +276,27 @@ def close_distributed() -> None:
         else:
             torch.distributed.barrier()
         torch.distributed.destroy_process_group()
+
+
+def check_checkpoint_file(path: str, key: str) -> None:
+    """Refuses a missing file or one that is not a saved training state, before any env or runner is built.
+
+    Read here rather than first at ``runner.load`` so that a wrong path stops the run before the
+    runner prints its model summary and before train writes a log folder. Whether the networks'
+    sizes fit the task is still checked by :func:`load_checkpoint`.
+    """
+    if not Path(path).is_file():
+        raise ConfigError(f"{key}: checkpoint file {path!r} not found")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except (RuntimeError, KeyError, EOFError, OSError, pickle.UnpicklingError, ValueError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ConfigError(f"{key}: {path!r} is not a torch checkpoint (expected a model_N.pt written by "
+                          f"legged_lab.train): {first}") from None
+    if not isinstance(state, dict) or "iter" not in state:
+        found = sorted(state)[:6] if isinstance(state, dict) else type(state).__name__
+        raise ConfigError(f"{key}: {path!r} is not a training checkpoint (expected a dict with the models' "
+                          f"state dicts and 'iter', as legged_lab.train writes; found {found})")
 
 
 def load_checkpoint(runner: Runner, path: str, device: str, key: str) -> None:

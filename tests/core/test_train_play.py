@@ -130,8 +130,27 @@ def test_play_rejects_a_foreign_checkpoint(tmp_path, capsys):
     torch.save({"actor_state_dict": {"mlp.0.weight": torch.zeros(3, 3)}, "iter": 0, "infos": None}, bogus)
     assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={bogus}"]) == 2
     assert "is not a checkpoint of task 'velocity-go1'" in capsys.readouterr().err
+    capsys.readouterr()
     (tmp_path / "junk.pt").write_text("not a checkpoint")
     assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={tmp_path / 'junk.pt'}"]) == 2
+    out, err = capsys.readouterr()
+    assert "checkpoint: " in err and "is not a torch checkpoint" in err
+    assert "MLP" not in out  # refused before the runner printed its model summary
+    torch.save({"weights": torch.zeros(2)}, tmp_path / "tensors.pt")
+    assert play_main(["task=velocity-go1", "device=cpu", f"checkpoint={tmp_path / 'tensors.pt'}"]) == 2
+    assert "is not a training checkpoint" in capsys.readouterr().err
+    assert play_main(["task=velocity-go1", "device=cpu", f"checkpoint={tmp_path / 'absent.pt'}"]) == 2
+    err = capsys.readouterr().err
+    assert "checkpoint: checkpoint file" in err and "not found" in err
+
+
+def test_resume_from_a_non_checkpoint_writes_no_log_folder(tmp_path, capsys):
+    (tmp_path / "junk.pt").write_bytes(b"\x00\x01 not a pickle")
+    args = ["task=velocity-go1", "device=cpu", "env.num_envs=2", "agent.max_iterations=1",
+            f"log_root={tmp_path / 'logs'}", f"resume={tmp_path / 'junk.pt'}"]
+    assert train_main(args) == 2
+    assert "resume: " in capsys.readouterr().err
+    assert not (tmp_path / "logs").exists()
 
 
 def test_too_short_evaluation_is_refused_before_training(tmp_path, capsys):
