@@ -95,6 +95,13 @@ def test_cli_missing_and_malformed(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1
     r = _cli(junk, "--out", tmp_path / "o", "--device", "gpu")  # in this command line's own flags
     assert r.returncode == 2 and r.stderr.strip() == "error: --device: expected 'cpu', 'cuda' or 'cuda:N', got 'gpu'"
+    (tmp_path / "taken").write_text("a file the user keeps")
+    r = _cli(junk, "--out", tmp_path / "taken")  # refused before the recordings are even read
+    assert r.returncode == 2 and r.stderr.strip().startswith("error: --out:") and "is a file" in r.stderr
+    assert (tmp_path / "taken").read_text() == "a file the user keeps"
+    r = _cli(junk, "--out", tmp_path / "taken" / "sub")
+    assert r.returncode == 2 and "cannot be created as a folder" in r.stderr
+    assert not (tmp_path / "o").exists()  # the bad recording above left no empty output folder
 
 
 def test_cli_bad_content(tmp_path):

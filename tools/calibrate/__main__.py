@@ -31,12 +31,13 @@ def main(argv=None) -> int:
         from legged_lab.sim.simulation import resolve_device
 
         from .diagnose import InputError, Options, calibrate
-        from .io import write_outputs
+        from .io import check_out_dir, write_outputs
 
         try:
             device = resolve_device(args.device)
         except ValueError as e:  # worded for key=value command lines: say it in this one's flags
             raise InputError(str(e).replace("device:", "--device:").replace("device=cpu", "--device cpu")) from None
+        check_out_dir(args.out, InputError)
         if device == "cpu":
             torch.set_num_threads(max(1, torch.get_num_threads()))
         result = calibrate(args.recordings, args.holdout, args.robot, Options(seed=args.seed, device=device), log)
