@@ -100,7 +100,7 @@ def test_cli_missing_and_malformed(tmp_path):
     assert r.returncode == 2 and r.stderr.strip().startswith("error: --out:") and "is a file" in r.stderr
     assert (tmp_path / "taken").read_text() == "a file the user keeps"
     r = _cli(junk, "--out", tmp_path / "taken" / "sub")
-    assert r.returncode == 2 and "cannot be created as a folder" in r.stderr
+    assert r.returncode == 2 and "is a file, so" in r.stderr and "cannot be created" in r.stderr
     assert not (tmp_path / "o").exists()  # the bad recording above left no empty output folder
 
 

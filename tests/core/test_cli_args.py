@@ -2,7 +2,7 @@
 
 import pytest
 
-from legged_lab.utils.cli_args import key_values, number, refuse_to_replace
+from legged_lab.utils.cli_args import check_creatable, key_values, number, refuse_to_replace
 
 
 def test_key_values_splits_at_the_first_equals_sign():
@@ -39,3 +39,18 @@ def test_refuse_to_replace_keeps_what_exists_unless_told(tmp_path):
         refuse_to_replace([mine, tmp_path / "new.json"], {})
     with pytest.raises(ValueError, match="overwrite: expected 0 or 1, got 'please'"):
         refuse_to_replace([mine], {"overwrite": "please"})
+
+
+def test_check_creatable_refuses_paths_that_cannot_be_written(tmp_path):
+    kept = tmp_path / "kept.txt"
+    kept.write_text("mine")
+    check_creatable(tmp_path / "new" / "deeper" / "model.pt", "out")  # made later, under a writable folder
+    check_creatable(tmp_path / "new_folder", "--out", folder=True)
+    check_creatable(tmp_path, "--out", folder=True)
+    with pytest.raises(ValueError, match=r"^--out: .*kept.txt' is a file; expected a folder"):
+        check_creatable(kept, "--out", folder=True)
+    with pytest.raises(ValueError, match=r"^out: .*is a folder; expected a file"):
+        check_creatable(tmp_path, "out")
+    with pytest.raises(ValueError, match=r"^out: .*kept.txt' is a file, so .*model.pt' cannot be created"):
+        refuse_to_replace([str(kept / "model.pt")], {"overwrite": "1"})
+    assert kept.read_text() == "mine" and not (tmp_path / "new").exists()  # nothing made or replaced

@@ -29,15 +29,19 @@ def main(argv=None) -> int:
         import torch
 
         from legged_lab.sim.simulation import resolve_device
+        from legged_lab.utils.cli_args import check_creatable
 
         from .diagnose import InputError, Options, calibrate
-        from .io import check_out_dir, write_outputs
+        from .io import write_outputs
 
         try:
             device = resolve_device(args.device)
         except ValueError as e:  # worded for key=value command lines: say it in this one's flags
             raise InputError(str(e).replace("device:", "--device:").replace("device=cpu", "--device cpu")) from None
-        check_out_dir(args.out, InputError)
+        try:  # before the minutes of fitting, not with a traceback after them
+            check_creatable(args.out, "--out", folder=True)
+        except ValueError as e:
+            raise InputError(str(e)) from None
         if device == "cpu":
             torch.set_num_threads(max(1, torch.get_num_threads()))
         result = calibrate(args.recordings, args.holdout, args.robot, Options(seed=args.seed, device=device), log)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -21,22 +20,6 @@ def _plain(x):
     if isinstance(x, float) and not np.isfinite(x):
         return None
     return x
-
-
-def check_out_dir(out_dir: str | Path, error: type[Exception]) -> None:
-    """Refuses an ``--out`` that cannot become a folder, as ``error``, before the minutes of fitting
-    rather than with a traceback after them. Creates nothing, so bad input leaves no empty folder."""
-    out = Path(out_dir).absolute()
-    if out.exists() and not out.is_dir():
-        raise error(f"--out: {str(out_dir)!r} is a file; expected a folder for diagnosis.json, calibrated.yaml "
-                    f"and report.md")
-    base = out
-    while not base.exists():
-        base = base.parent
-    if not base.is_dir():
-        raise error(f"--out: {str(base)!r} is a file, so {str(out_dir)!r} cannot be created as a folder")
-    if not os.access(base, os.W_OK | os.X_OK):
-        raise error(f"--out: no permission to write in {str(base)!r}")
 
 
 def write_outputs(result, out_dir: str | Path) -> dict[str, Path]:
