@@ -27,7 +27,7 @@ import torch
 
 from legged_lab.config import ConfigError, parse_overrides
 from legged_lab.runner import Runner, load_run_cfg, make_env
-from legged_lab.utils.cli_args import number
+from legged_lab.utils.cli_args import check_creatable, number
 
 
 def _sync(device: torch.device) -> None:
@@ -216,6 +216,7 @@ def main(argv: list[str] | None = None) -> int:
                 rest.append(f"{key}={json.dumps(value) if not isinstance(value, str) else value}")
         cfg = load_run_cfg(rest)
         repeats, steps = (number(bench_keys, key, 0, integer=True, lowest=0) for key in ("repeats", "bench_steps"))
+        check_creatable(str(bench_keys["out"]), "out", folder=True)  # before the minutes of timing
     except (ConfigError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

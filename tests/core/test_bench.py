@@ -52,3 +52,7 @@ def test_bench_rejects_bad_repeat_counts(capsys, tmp_path):
     assert bench.main(["task=velocity-go1", "device=cpu", "bench_steps=abc", f"out={tmp_path}"]) == 2
     assert "error: bench_steps: expected an integer > 0, got 'abc'" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+    (tmp_path / "results.json").write_text("{}")  # out= naming a file would fail only after the timing
+    assert bench.main(["task=velocity-go1", "device=cpu", f"out={tmp_path / 'results.json'}"]) == 2
+    assert "error: out: " in capsys.readouterr().err
+    assert (tmp_path / "results.json").read_text() == "{}"
