@@ -19,6 +19,7 @@ import torch
 
 from legged_lab.config import ConfigError
 from legged_lab.runner import RunCfg, Runner, load_checkpoint, load_run_cfg, make_env
+from legged_lab.utils.cli_args import check_creatable
 
 
 def _policy(cfg: RunCfg, env):
@@ -108,6 +109,7 @@ def play(cfg: RunCfg) -> dict:
         if path and os.path.exists(path):
             raise ConfigError(f"{what}: {path!r} exists; choose a new file name (nothing is overwritten)")
         if path:
+            check_creatable(path, what, error=ConfigError)
             # As the other outputs do (train's log folder, the tools' out=): made before the rollout, which
             # would otherwise run to its end and fail at the first write.
             os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)

@@ -30,6 +30,7 @@ from legged_lab.runner import (
     save_config,
     write_json,
 )
+from legged_lab.utils.cli_args import check_creatable
 
 # What torchrun (or another env:// launcher) sets for every rank; without them the rendezvous fails deep inside.
 _LAUNCHER_VARS = ("RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT")
@@ -40,6 +41,8 @@ def train(cfg: RunCfg) -> dict:
         raise ConfigError(f"distributed=true: expected a torchrun launch (torchrun --nproc_per_node=N -m "
                           f"legged_lab.train ...), but the launcher's variables {', '.join(missing)} are not set; "
                           f"drop distributed=true to train in one process")
+    # The log folder is made after the env is built; a log_root under a file would fail only then.
+    check_creatable(cfg.log_root, "log_root", folder=True, error=ConfigError)
     rank, world = distributed_rank() if cfg.distributed else (0, 1)
     log_dir = run_dir(cfg)
     env = make_env(cfg)

@@ -47,25 +47,26 @@ def flag(args: dict, key: str, default: str = "0") -> bool:
     return value in ("1", "true", "yes")
 
 
-def check_creatable(path: str | os.PathLike, key: str, folder: bool = False) -> None:
-    """A ``ValueError`` naming ``key`` unless ``path`` can be written: a ``folder`` (or, without it, a
+def check_creatable(path: str | os.PathLike, key: str, folder: bool = False,
+                    error: type[ValueError] = ValueError) -> None:
+    """An ``error`` naming ``key`` unless ``path`` can be written: a ``folder`` (or, without it, a
     file) that exists as one or can be made under the nearest existing folder above it, which must be
     writable. Creates nothing; meant for before the minutes of work whose result goes there."""
     path = os.path.abspath(path)
     want, other = ("a folder", "is a file") if folder else ("a file", "is a folder")
     if os.path.exists(path):
         if os.path.isdir(path) != folder:
-            raise ValueError(f"{key}: {path!r} {other}; expected {want}")
+            raise error(f"{key}: {path!r} {other}; expected {want}")
         if not os.access(path, os.W_OK | (os.X_OK if folder else 0)):
-            raise ValueError(f"{key}: no permission to write {path!r}")
+            raise error(f"{key}: no permission to write {path!r}")
         return
     base = os.path.dirname(path)
     while not os.path.exists(base):
         base = os.path.dirname(base)
     if not os.path.isdir(base):
-        raise ValueError(f"{key}: {base!r} is a file, so {path!r} cannot be created")
+        raise error(f"{key}: {base!r} is a file, so {path!r} cannot be created")
     if not os.access(base, os.W_OK | os.X_OK):
-        raise ValueError(f"{key}: no permission to write in {base!r}")
+        raise error(f"{key}: no permission to write in {base!r}")
 
 
 def refuse_to_replace(paths: list[str], args: dict) -> None:

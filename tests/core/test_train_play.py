@@ -161,3 +161,16 @@ def test_too_short_evaluation_is_refused_before_training(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "eval_steps=5" in err and "more than 50 steps" in err
     assert not (tmp_path / "velocity-go1").exists()
+
+
+def test_outputs_under_a_file_are_refused_before_the_env_is_built(tmp_path, capsys):
+    """train's log_root= and play's video=/record= under a file would fail at the first write,
+    after the env, the runner or the whole rollout; each is refused at once, naming its key."""
+    kept = tmp_path / "notes.txt"
+    kept.write_text("mine")
+    assert train_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"log_root={kept}"]) == 2
+    assert "error: log_root: " in capsys.readouterr().err
+    for key in ("video", "record"):
+        assert play_main(["task=velocity-go1", "device=cpu", "policy=zero", f"{key}={kept / 'out.file'}"]) == 2
+        assert f"error: {key}: " in capsys.readouterr().err
+    assert kept.read_text() == "mine"

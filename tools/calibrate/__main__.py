@@ -38,10 +38,7 @@ def main(argv=None) -> int:
             device = resolve_device(args.device)
         except ValueError as e:  # worded for key=value command lines: say it in this one's flags
             raise InputError(str(e).replace("device:", "--device:").replace("device=cpu", "--device cpu")) from None
-        try:  # before the minutes of fitting, not with a traceback after them
-            check_creatable(args.out, "--out", folder=True)
-        except ValueError as e:
-            raise InputError(str(e)) from None
+        check_creatable(args.out, "--out", folder=True, error=InputError)  # before the minutes of fitting
         if device == "cpu":
             torch.set_num_threads(max(1, torch.get_num_threads()))
         result = calibrate(args.recordings, args.holdout, args.robot, Options(seed=args.seed, device=device), log)
