@@ -255,6 +255,16 @@ def test_generate_case_and_cli(tmp_path, capsys):
     assert read_recording(tmp_path / "x.mcap").joint_states.position.shape == (250, J)
     with pytest.raises(SystemExit):
         cli_main(["--case", "no_such_case", "--out", str(tmp_path / "y.mcap")])
+    before = (tmp_path / "x.mcap").read_bytes()
+    with pytest.raises(SystemExit):  # a recording there is kept unless --overwrite
+        cli_main(["--case", "armature", "--out", str(tmp_path / "x.mcap"), "--duration", "0.5"])
+    assert "already exist" in capsys.readouterr().err and (tmp_path / "x.mcap").read_bytes() == before
+    with pytest.raises(SystemExit):
+        cli_main(["--case", "armature", "--out-dir", str(tmp_path / "x.mcap"), "--duration", "0.5"])
+    assert "--out-dir: " in capsys.readouterr().err
+    assert cli_main(["--case", "armature", "--out", str(tmp_path / "x.mcap"), "--duration", "0.4",
+                     "--overwrite"]) == 0
+    assert read_recording(tmp_path / "x.mcap").joint_states.position.shape == (200, J)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -16,3 +16,15 @@ from tools.trajopt.__main__ import main
 def test_bad_command_line_stops_with_the_key(argv, message, capsys):
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_an_existing_plan_is_kept_and_checked_before_the_solve(tmp_path, capsys):
+    mine = tmp_path / "plan.npz"
+    mine.write_bytes(b"an earlier plan")
+    for out in (mine, tmp_path / "plan"):  # np.savez would add the .npz and replace it
+        assert main([f"out={out}"]) == 2
+        assert "already exists; give another out= or overwrite=1" in capsys.readouterr().err
+    assert main([f"out={mine / 'deeper.npz'}"]) == 2
+    err = capsys.readouterr().err
+    assert "error: out: " in err and "is a file, so" in err
+    assert mine.read_bytes() == b"an earlier plan"

@@ -35,3 +35,13 @@ def test_one_file_outputs_are_kept_unless_overwrite(cmd, tmp_path, monkeypatch, 
     assert main([cmd, "data=data", "out=mine.pt", "overwrite=1"]) == 2
     err = capsys.readouterr().err
     assert "already exists" not in err and "data" in err
+
+
+@pytest.mark.parametrize("cmd", ["generate", "evaluate"])
+def test_a_folder_output_under_a_file_stops_before_any_work(cmd, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes").write_text("mine")
+    (tmp_path / "net.pt").write_bytes(b"")
+    assert main([cmd, "out=notes/run", "net=net.pt"] if cmd == "evaluate" else [cmd, "out=notes/run"]) == 2
+    assert "out: " in capsys.readouterr().err
+    assert (tmp_path / "notes").read_text() == "mine"

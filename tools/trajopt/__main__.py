@@ -3,7 +3,7 @@
     python -m tools.trajopt robot=mini_cheetah distance=0.35 yaw=0 height=0 jump=0.3 final_yaw=0 [out=plan.npz]
 
 Keys: robot (mini_cheetah, go1), the five command parameters (see ``command.RANGES``), out (save
-the plan as .npz), kp / kd (tracking gains), rear_last (1 / 0).
+the plan as .npz; an existing file is kept unless overwrite=1), kp / kd (tracking gains), rear_last (1 / 0).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 import time
 
-from legged_lab.utils.cli_args import key_values, number
+from legged_lab.utils.cli_args import key_values, number, refuse_to_replace
 
 from .command import RANGES, JumpCommand
 from .model import load
@@ -23,12 +23,15 @@ from .solve import JumpSolver
 def main(argv: list[str]) -> int:
     try:
         args = key_values(argv, __doc__)
-        known = set(RANGES) | {"robot", "out", "kp", "kd", "rear_last"}
+        known = set(RANGES) | {"robot", "out", "overwrite", "kp", "kd", "rear_last"}
         unknown = set(args) - known
         if unknown:
             raise ValueError(f"unknown keys {sorted(unknown)}; known: {sorted(known)}")
         cmd = JumpCommand(**{k: number(args, k, 0.0) for k in RANGES if k in args}).validate()
         kp, kd = number(args, "kp", KP, "N m/rad", lowest=0), number(args, "kd", KD, "N m s/rad", lowest=0, above=False)
+        if "out" in args:  # np.savez adds the suffix; checked before the solve, not after it
+            args["out"] = args["out"] if args["out"].endswith(".npz") else args["out"] + ".npz"
+            refuse_to_replace([args["out"]], args)
         t0 = time.perf_counter()
         model = load(args.get("robot", "mini_cheetah"))
     except ValueError as e:

@@ -26,7 +26,7 @@ import json
 import os
 import sys
 
-from legged_lab.utils.cli_args import flag, key_values, number, refuse_to_replace
+from legged_lab.utils.cli_args import check_creatable, flag, key_values, number, refuse_to_replace
 
 
 def _int(args: dict, key: str, default: int, lowest: int | None = 0, above: bool = True) -> int:
@@ -66,6 +66,8 @@ def _run(cmd: str, args: dict[str, str]) -> int:
                       ("net", "a network of python -m tools.warmstart train"),
                       ("duals", "a multiplier network of python -m tools.warmstart duals")):
         _file(args, key, kind)
+    if cmd in ("generate", "refine", "evaluate") and "out" in args:  # folders they resume into, made later
+        check_creatable(args["out"], "out", folder=True)
     if cmd == "generate":
         _check(args, {"out", "robot", "first", "count", "workers", "chunk", "obstacle_fraction"}, {"out"}, cmd)
         from .dataset import generate

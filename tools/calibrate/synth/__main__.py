@@ -7,16 +7,20 @@
 ``--out`` writes one recording (the case's fit recording, or with ``--holdout`` its holdout
 variant; ``--seed`` overrides the seed).  ``--out-dir`` writes ``fit.mcap``, ``holdout.mcap`` and
 ``truth.json``.  The truth (hidden effects, contract json form) is printed as json on stdout.
+Existing files there are kept unless ``--overwrite`` is given.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
+from legged_lab.utils.cli_args import check_creatable
+
 from .cases import CASES, get_case
-from .generate import generate, generate_case
+from .generate import OUTPUT_NAMES, generate, generate_case
 
 
 def _describe(case) -> str:
@@ -37,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=None, help="seed (default: the case's)")
     p.add_argument("--encoding", choices=("json", "ros2"), default="json")
     p.add_argument("--holdout", action="store_true", help="with --out: write the holdout variant")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output files")
     a = p.parse_args(argv)
 
     if a.list:
@@ -51,9 +56,20 @@ def main(argv: list[str] | None = None) -> int:
         case = get_case(a.case)
     except KeyError as e:
         p.error(str(e.args[0]))
+    if a.out_dir and (a.seed is not None or a.holdout):
+        p.error("--seed and --holdout go with --out, not --out-dir")
+    outputs = [os.path.join(a.out_dir, name) for name in OUTPUT_NAMES] if a.out_dir else [a.out]
+    try:  # a real recording given by mistake is never replaced, and a bad path fails before generating
+        if a.out_dir:
+            check_creatable(a.out_dir, "--out-dir", folder=True)
+        for path in outputs:
+            check_creatable(path, "--out-dir" if a.out_dir else "--out")
+    except ValueError as e:
+        p.error(str(e))
+    existing = [path for path in outputs if os.path.exists(path)]
+    if existing and not a.overwrite:
+        p.error(f"{', '.join(existing)} already exist(s); give another path or --overwrite")
     if a.out_dir:
-        if a.seed is not None or a.holdout:
-            p.error("--seed and --holdout go with --out, not --out-dir")
         result = generate_case(case, a.out_dir, a.duration, a.encoding)
         print(json.dumps(result, indent=2))
         return 0

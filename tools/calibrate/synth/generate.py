@@ -341,6 +341,10 @@ def generate(
     }
 
 
+OUTPUT_NAMES = ("fit.mcap", "holdout.mcap", "truth.json")
+"""What ``generate_case`` writes into its folder."""
+
+
 def generate_case(
     case: SynthCase, out_dir: str | Path, duration_s: float = 60.0, encoding: str = "json"
 ) -> dict:
@@ -351,11 +355,12 @@ def generate_case(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fit = generate(case, out / "fit.mcap", duration_s, case.seed, encoding)
+    fit_name, holdout_name, truth_name = OUTPUT_NAMES
+    fit = generate(case, out / fit_name, duration_s, case.seed, encoding)
     hold_case = case.holdout()
-    hold = generate(hold_case, out / "holdout.mcap", duration_s, hold_case.seed, encoding)
+    hold = generate(hold_case, out / holdout_name, duration_s, hold_case.seed, encoding)
     result = {"fit": [fit["path"]], "holdout": [hold["path"]], "truth": fit["effects"]}
-    (out / "truth.json").write_text(
+    (out / truth_name).write_text(
         json.dumps({"case": case.name, **result, "fit_meta": fit, "holdout_meta": hold}, indent=2)
     )
     return result
