@@ -132,7 +132,9 @@ def load_calibration(path: str | Path, robot) -> list[dict]:
     try:
         doc = yaml.safe_load(path.read_text())
     except yaml.YAMLError as e:
-        raise CalibrationError(f"{path}: not valid YAML ({e})") from e
+        mark, problem = getattr(e, "problem_mark", None), getattr(e, "problem", None) or type(e).__name__
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise CalibrationError(f"{path}: not valid YAML{where}: {problem}") from None
     if not isinstance(doc, dict):
         raise CalibrationError(f"{path}: expected a mapping with format_version, robot, effects")
     if str(doc.get("format_version")) != FORMAT_VERSION:

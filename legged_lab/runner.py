@@ -94,8 +94,15 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
         check_checkpoint_file(cfg.resume, "resume")
     if cfg.policy == "checkpoint" and cfg.checkpoint:
         check_checkpoint_file(cfg.checkpoint, "checkpoint")
-    if cfg.env.robot.calibration and not Path(cfg.env.robot.calibration).is_file():
-        raise ConfigError(f"robot.calibration: file {cfg.env.robot.calibration!r} not found")
+    if cfg.env.robot.calibration:
+        if not Path(cfg.env.robot.calibration).is_file():
+            raise ConfigError(f"robot.calibration: file {cfg.env.robot.calibration!r} not found")
+        from legged_lab.calibration import CalibrationError, load_calibration
+
+        try:  # read again when the model is built; here so that a bad file stops before the env exists
+            load_calibration(cfg.env.robot.calibration, cfg.env.robot)
+        except CalibrationError as e:
+            raise ConfigError(f"robot.calibration: {e}") from None
     return cfg
 
 

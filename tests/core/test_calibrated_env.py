@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from legged_lab.calibration import CalibrationError, write_calibration
+from legged_lab.calibration import CalibrationError, load_calibration, write_calibration
+from legged_lab.config import ConfigError
 from legged_lab.runner import load_run_cfg, make_env
 from legged_lab.train import main as train_main
 
@@ -67,5 +68,18 @@ def test_train_runs_on_a_calibrated_config(tmp_path):
 def test_calibration_for_another_robot_is_refused(tmp_path):
     path = tmp_path / "calibrated.yaml"
     write_calibration(path, "spot", [])
-    with pytest.raises(CalibrationError, match="calibration is for 'spot', not 'go1'"):
-        make_env(load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"robot.calibration={path}"]))
+    with pytest.raises(ConfigError, match="robot.calibration: .*calibration is for 'spot', not 'go1'"):
+        load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"robot.calibration={path}"])
+    robot = load_run_cfg(["task=velocity-go1", "device=cpu"]).env.robot
+    with pytest.raises(CalibrationError, match="calibration is for 'spot', not 'go1'"):  # where the env reads it
+        load_calibration(path, robot)
+
+
+def test_a_malformed_calibration_stops_train_before_any_log(tmp_path, capsys):
+    path = tmp_path / "calibrated.yaml"
+    path.write_text("format_version: \"1\"\nrobot: go1\neffects: [\n  - type: armature\n")
+    assert train_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"log_root={tmp_path / 'logs'}",
+                       f"robot.calibration={path}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: robot.calibration: ") and "not valid YAML at line" in err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "logs").exists()
