@@ -72,11 +72,14 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
         raise ConfigError(str(e.args[0])) from None
     cfg = RunCfg(task=spec.name, env=spec.env_cfg(), agent=spec.agent_cfg())
     apply_overrides(cfg, [(k, v) for k, v in overrides if k != "task"], ALIASES)
-    positive = {"env.num_envs": cfg.env.num_envs, "steps": cfg.steps, "agent.max_iterations": cfg.agent.max_iterations,
+    positive = {"env.num_envs": cfg.env.num_envs, "env.decimation": cfg.env.decimation, "steps": cfg.steps,
+                "agent.max_iterations": cfg.agent.max_iterations,
                 "agent.num_steps_per_env": cfg.agent.num_steps_per_env, "agent.save_interval": cfg.agent.save_interval}
     for key, value in positive.items():
         if value < 1:
             raise ConfigError(f"{key}: expected a positive integer, got {value}")
+    if not cfg.env.episode_length_s > 0:
+        raise ConfigError(f"env.episode_length_s: expected a positive number of seconds, got {cfg.env.episode_length_s}")
     if cfg.eval_steps < 0:
         raise ConfigError(f"eval_steps: expected 0 (no evaluation) or a positive integer, got {cfg.eval_steps}")
     if cfg.time_limit_s is not None and not cfg.time_limit_s > 0:

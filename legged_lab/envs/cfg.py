@@ -122,13 +122,13 @@ class EnvCfg:
     (Inductor + Triton), compiled during the first eager steps, before capture. Opt-in, as above."""
 
 
-_CHOICES = {"capture_mode": ("whole", "split"), "actuator.type": ("ideal_pd", "dc_motor")}
+_CHOICES = {"capture_mode": ("whole", "split"), "actuator.type": ("ideal_pd", "dc_motor"), "terrain.type": ("plane",)}
 
 
 def choice_error(cfg: EnvCfg) -> str | None:
     """The first setting of ``cfg`` outside its allowed values, as a message naming the field and
     what was expected; None when all are valid. Both the env and the CLI's config check call it."""
-    values = {"capture_mode": cfg.capture_mode, "actuator.type": cfg.actuator.type}
+    values = {"capture_mode": cfg.capture_mode, "actuator.type": cfg.actuator.type, "terrain.type": cfg.terrain.type}
     for name, allowed in _CHOICES.items():
         if values[name] not in allowed:
             expected = " or ".join(repr(a) for a in allowed)

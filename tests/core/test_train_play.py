@@ -58,6 +58,9 @@ def test_train_rejects_bad_override(capsys):
     ("eval_steps=-5", "eval_steps: expected 0 (no evaluation) or a positive integer, got -5"),
     ("agent.max_iterations=0", "agent.max_iterations: expected a positive integer, got 0"),
     ("steps=-3", "steps: expected a positive integer, got -3"),
+    ("env.decimation=0", "env.decimation: expected a positive integer, got 0"),
+    ("env.episode_length_s=0", "env.episode_length_s: expected a positive number of seconds, got 0.0"),
+    ("env.terrain.type=lava", "env.terrain.type: expected 'plane', got 'lava'"),
     ("device=gpu", "device: expected 'cpu', 'cuda' or 'cuda:N', got 'gpu'"),
     ("device=cuda:x", "device: expected 'cpu', 'cuda' or 'cuda:N', got 'cuda:x'"),
 ])
