@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 
@@ -59,3 +60,43 @@ class AgentCfg:
             "experiment_name": self.experiment_name,
             "check_for_nan": True,
         }
+
+
+LOGGERS = ("tensorboard", "wandb", "neptune")
+
+
+def agent_error(cfg: AgentCfg) -> str | None:
+    """The first PPO setting rsl-rl would fail on deep inside (or silently misuse), as a message that
+    names the ``agent.`` key and what it expects; None when all are valid."""
+    from rsl_rl.utils import resolve_nn_activation
+
+    ppo = cfg.algorithm
+    for key, value in (("num_learning_epochs", ppo.num_learning_epochs), ("num_mini_batches", ppo.num_mini_batches)):
+        if not (isinstance(value, int) and value >= 1):
+            return f"agent.algorithm.{key}: expected a positive integer, got {value!r}"
+    positive = {"learning_rate": ppo.learning_rate, "clip_param": ppo.clip_param, "max_grad_norm": ppo.max_grad_norm,
+                "desired_kl": ppo.desired_kl}
+    for key, value in positive.items():
+        if not (math.isfinite(value) and value > 0):
+            return f"agent.algorithm.{key}: expected a positive number, got {value!r}"
+    for key, value in (("gamma", ppo.gamma), ("lam", ppo.lam)):
+        if not 0 <= value <= 1:
+            return f"agent.algorithm.{key}: expected a discount in [0, 1], got {value!r}"
+    for key, value in (("value_loss_coef", ppo.value_loss_coef), ("entropy_coef", ppo.entropy_coef)):
+        if not (math.isfinite(value) and value >= 0):
+            return f"agent.algorithm.{key}: expected a number >= 0, got {value!r}"
+    if ppo.schedule not in ("adaptive", "fixed"):
+        return f"agent.algorithm.schedule: expected 'adaptive' or 'fixed', got {ppo.schedule!r}"
+    if not (math.isfinite(cfg.init_noise_std) and cfg.init_noise_std > 0):
+        return f"agent.init_noise_std: expected a positive number, got {cfg.init_noise_std!r}"
+    for key in ("actor_hidden_dims", "critic_hidden_dims"):
+        dims = getattr(cfg, key)
+        if not (len(dims) >= 1 and all(isinstance(d, int) and d >= 1 for d in dims)):
+            return f"agent.{key}: expected a non-empty list of positive layer widths, got {list(dims)!r}"
+    try:
+        resolve_nn_activation(cfg.activation)
+    except ValueError as e:
+        return f"agent.activation: {e}"
+    if cfg.logger not in LOGGERS:
+        return f"agent.logger: expected one of {', '.join(LOGGERS)}, got {cfg.logger!r}"
+    return None

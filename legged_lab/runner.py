@@ -17,9 +17,9 @@ import yaml
 from rsl_rl.runners import OnPolicyRunner
 
 from legged_lab import registry
-from legged_lab.agent import AgentCfg
+from legged_lab.agent import AgentCfg, agent_error
 from legged_lab.config import ConfigError, apply_overrides, parse_overrides, to_dict
-from legged_lab.envs.cfg import EnvCfg, choice_error
+from legged_lab.envs.cfg import EnvCfg, config_error
 from legged_lab.envs.env import LeggedEnv
 from legged_lab.envs.vecenv import RslRlVecEnv
 from legged_lab.sim.simulation import resolve_device
@@ -72,14 +72,11 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
         raise ConfigError(str(e.args[0])) from None
     cfg = RunCfg(task=spec.name, env=spec.env_cfg(), agent=spec.agent_cfg())
     apply_overrides(cfg, [(k, v) for k, v in overrides if k != "task"], ALIASES)
-    positive = {"env.num_envs": cfg.env.num_envs, "env.decimation": cfg.env.decimation, "steps": cfg.steps,
-                "agent.max_iterations": cfg.agent.max_iterations,
+    positive = {"env.num_envs": cfg.env.num_envs, "steps": cfg.steps, "agent.max_iterations": cfg.agent.max_iterations,
                 "agent.num_steps_per_env": cfg.agent.num_steps_per_env, "agent.save_interval": cfg.agent.save_interval}
     for key, value in positive.items():
         if value < 1:
             raise ConfigError(f"{key}: expected a positive integer, got {value}")
-    if not cfg.env.episode_length_s > 0:
-        raise ConfigError(f"env.episode_length_s: expected a positive number of seconds, got {cfg.env.episode_length_s}")
     if cfg.eval_steps < 0:
         raise ConfigError(f"eval_steps: expected 0 (no evaluation) or a positive integer, got {cfg.eval_steps}")
     if cfg.time_limit_s is not None and not cfg.time_limit_s > 0:
@@ -89,7 +86,7 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
         resolve_device(cfg.device)
     except ValueError as e:  # raised from the simulation otherwise, as a traceback
         raise ConfigError(str(e)) from None
-    if (error := choice_error(cfg.env)) is not None:
+    if (error := config_error(cfg.env) or agent_error(cfg.agent)) is not None:
         raise ConfigError(error)
     if cfg.policy not in ("checkpoint", "zero", "random"):
         raise ConfigError(f"policy: expected checkpoint, zero or random, got {cfg.policy!r}")

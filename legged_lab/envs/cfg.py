@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from legged_lab.actuators import ActuatorCfg
-from legged_lab.robots import RobotCfg
+from legged_lab.robots import RobotCfg, resolve_joint_values
 from legged_lab.sim.scene import SceneCfg, TerrainCfg
 
 
@@ -125,12 +126,78 @@ class EnvCfg:
 _CHOICES = {"capture_mode": ("whole", "split"), "actuator.type": ("ideal_pd", "dc_motor"), "terrain.type": ("plane",)}
 
 
-def choice_error(cfg: EnvCfg) -> str | None:
+def _range_error(key: str, value, lowest: float | None = None, integer: bool = False, unit: str = "") -> str | None:
+    """A ``(low, high)`` setting that is not two numbers with ``lowest <= low <= high``."""
+    kind = "integers" if integer else "numbers"
+    bound = "" if lowest is None else f" >= {lowest:g}"
+    ok = (isinstance(value, (tuple, list)) and len(value) == 2
+          and all(isinstance(v, int) if integer else isinstance(v, (int, float)) and math.isfinite(v) for v in value)
+          and value[0] <= value[1] and (lowest is None or value[0] >= lowest))
+    if ok:
+        return None
+    shown = list(value) if isinstance(value, (tuple, list)) else value
+    return f"{key}: expected [low, high], two {kind}{bound} with low <= high{f' ({unit})' if unit else ''}, got {shown!r}"
+
+
+def config_error(cfg: EnvCfg) -> str | None:
     """The first setting of ``cfg`` outside its allowed values, as a message naming the field and
-    what was expected; None when all are valid. Both the env and the CLI's config check call it."""
+    what was expected; None when all are valid. Both the env and the CLI's config check call it, the
+    CLI before anything is built."""
     values = {"capture_mode": cfg.capture_mode, "actuator.type": cfg.actuator.type, "terrain.type": cfg.terrain.type}
     for name, allowed in _CHOICES.items():
         if values[name] not in allowed:
             expected = " or ".join(repr(a) for a in allowed)
             return f"env.{name}: expected {expected}, got {values[name]!r}"
+    act, robot = cfg.actuator, cfg.robot
+    positive = {"env.decimation": cfg.decimation, "env.episode_length_s": cfg.episode_length_s,
+                "env.actions.clip": cfg.actions.clip, "env.actuator.no_load_speed_scale": act.no_load_speed_scale,
+                "env.robot.action_scale": robot.action_scale, "env.robot.init_base_height": robot.init_base_height}
+    if cfg.actions.scale is not None:
+        positive["env.actions.scale"] = cfg.actions.scale
+    for key, value in positive.items():
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            return f"{key}: expected a positive number, got {value!r}"
+    if not (isinstance(act.max_delay_steps, int) and act.max_delay_steps >= 0):
+        return f"env.actuator.max_delay_steps: expected an integer >= 0 (physics steps), got {act.max_delay_steps!r}"
+    if error := _range_error("env.actuator.delay_steps", act.delay_steps, 0, integer=True, unit="physics steps"):
+        return error
+    if act.delay_steps[1] > act.max_delay_steps:
+        return (f"env.actuator.delay_steps: the upper end {act.delay_steps[1]} exceeds env.actuator.max_delay_steps="
+                f"{act.max_delay_steps}, the delay buffer's capacity; raise max_delay_steps too")
+    if error := _range_error("env.actuator.motor_strength", act.motor_strength, 0):
+        return error
+    for field_name, lowest, unit in (("kp", 0, "N m/rad"), ("kd", 0, "N m s/rad"), ("torque_limit", None, "N m"),
+                                     ("velocity_limit", None, "rad/s"), ("default_joint_pos", -math.inf, "rad")):
+        patterns = getattr(robot, field_name)
+        try:  # every joint must match a pattern; the env resolves them the same way
+            resolve_joint_values(patterns, robot.joint_names, f"env.robot.{field_name}")
+        except (ValueError, TypeError) as e:
+            return str(e)
+        for pattern, value in patterns.items():
+            bad = not (isinstance(value, (int, float)) and math.isfinite(value)
+                       and (value >= lowest if lowest is not None else value > 0))
+            if bad:
+                expected = ("a finite number" if lowest == -math.inf else f"a number >= {lowest}"
+                            if lowest is not None else "a positive number")
+                return f"env.robot.{field_name}[{pattern!r}]: expected {expected} ({unit}), got {value!r}"
+    if not (cfg.terrain.friction >= 0 and cfg.terrain.size >= 0):
+        return f"env.terrain: friction and size (m) must be >= 0, got {cfg.terrain.friction!r} and {cfg.terrain.size!r}"
+    if isinstance(cfg.commands, VelocityCommandCfg):
+        c = cfg.commands
+        for name, unit in (("lin_vel_x", "m/s"), ("lin_vel_y", "m/s"), ("ang_vel_z", "rad/s")):
+            if error := _range_error(f"env.commands.{name}", getattr(c, name), unit=unit):
+                return error
+        if error := _range_error("env.commands.resampling_time_s", c.resampling_time_s, unit="s"):
+            return error
+        if not c.resampling_time_s[0] > 0:
+            return f"env.commands.resampling_time_s: expected a positive low end (s), got {list(c.resampling_time_s)}"
+        if not 0 <= c.standing_fraction <= 1:
+            return f"env.commands.standing_fraction: expected a share in [0, 1], got {c.standing_fraction!r}"
+    for group_name, group in cfg.rewards.items():
+        if not math.isfinite(group.weight):
+            return f"env.rewards.{group_name}.weight: expected a finite number, got {group.weight!r}"
+    for group_name, group in cfg.observations.items():
+        for term_name, term in group.terms.items():
+            if not (math.isfinite(term.noise) and term.noise >= 0):
+                return f"env.observations.{group_name}.terms.{term_name}.noise: expected a number >= 0, got {term.noise!r}"
     return None

@@ -20,7 +20,7 @@ import torch
 import warp as wp
 
 from legged_lab.actuators import JointActuator
-from legged_lab.envs.cfg import EnvCfg, choice_error
+from legged_lab.envs.cfg import EnvCfg, config_error
 from legged_lab.envs.managers import EventManager, ObservationManager, RewardManager, TerminationManager
 from legged_lab.mdp.commands import VelocityCommand
 from legged_lab.sim.scene import build_model, default_qpos, joint_indices
@@ -203,7 +203,7 @@ class LeggedEnv:
         self.joint_pos_limits = as_t(np.stack([lo, hi], axis=-1))
         self.action_scale = cfg.actions.scale if cfg.actions.scale is not None else robot.action_scale
 
-        if (error := choice_error(cfg)) is not None:
+        if (error := config_error(cfg)) is not None:
             raise ValueError(error)
         act = cfg.actuator
         no_load = self.velocity_limit * act.no_load_speed_scale if act.type == "dc_motor" else math.inf

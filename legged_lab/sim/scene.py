@@ -59,9 +59,8 @@ def build_spec(robot: RobotCfg, scene: SceneCfg | None = None, terrain: TerrainC
     for element in list(spec.actuators) + list(spec.keys) + list(spec.sensors):
         spec.delete(element)
 
+    _check_names(spec, robot)
     base = spec.body(robot.base_body)
-    if base is None:
-        raise ValueError(f"robot {robot.name!r}: base body {robot.base_body!r} not in {robot.model_path()}")
     base_pos = scene.base_pos if scene.base_pos is not None else (0.0, 0.0, robot.init_base_height)
     base.pos = np.asarray(base_pos, dtype=float)
     base.quat = np.asarray(scene.base_quat, dtype=float)
@@ -70,11 +69,8 @@ def build_spec(robot: RobotCfg, scene: SceneCfg | None = None, terrain: TerrainC
             if joint.type == mujoco.mjtJoint.mjJNT_FREE:
                 spec.delete(joint)
 
-    joint_names = {j.name for j in spec.joints}
     torque_limit = robot.per_joint(robot.torque_limit, "torque_limit")
     for name, limit in zip(robot.joint_names, torque_limit):
-        if name not in joint_names:
-            raise ValueError(f"robot {robot.name!r}: joint {name!r} not in {robot.model_path()}")
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_motor()
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -92,6 +88,22 @@ def build_spec(robot: RobotCfg, scene: SceneCfg | None = None, terrain: TerrainC
 
         apply_model_effects(spec, robot, load_calibration(robot.calibration, robot))
     return spec
+
+
+def _check_names(spec: mujoco.MjSpec, robot: RobotCfg) -> None:
+    """Every body and joint the robot config names is in its model, or a ``ConfigError`` that says
+    which field, which name and what the model has (rather than MuJoCo's KeyError at first use)."""
+    from legged_lab.config import ConfigError
+
+    found = {"body": [b.name for b in spec.bodies if b.name], "joint": [j.name for j in spec.joints if j.name]}
+    fields = {"base_body": ("body", [robot.base_body]), "foot_bodies": ("body", robot.foot_bodies),
+              "allowed_contact_bodies": ("body", robot.allowed_contact_bodies), "joint_names": ("joint", robot.joint_names)}
+    for field_name, (kind, names) in fields.items():
+        missing = [n for n in names if n not in found[kind]]
+        if missing:
+            plural = {"body": "bodies", "joint": "joints"}[kind]
+            raise ConfigError(f"env.robot.{field_name}: {', '.join(map(repr, missing))} not among the {plural} of "
+                              f"{robot.model_file or robot.name}, which are {found[kind]}")
 
 
 def build_model(robot: RobotCfg, scene: SceneCfg | None = None, terrain: TerrainCfg | None = None) -> mujoco.MjModel:

@@ -1,0 +1,61 @@
+"""Settings that the env or rsl-rl would fail on deep inside, or silently misuse, are refused by the
+config check with the key named, before anything is built."""
+
+import pytest
+
+from legged_lab import registry
+from legged_lab.agent import agent_error
+from legged_lab.envs.cfg import config_error
+from legged_lab.train import main as train_main
+
+BASE = ["task=velocity-go1", "device=cpu", "env.num_envs=2", "agent.max_iterations=1", "eval_steps=0"]
+
+
+@pytest.mark.parametrize("name", registry.names())
+def test_every_registered_task_passes_its_own_checks(name):
+    spec = registry.get(name)
+    assert config_error(spec.env_cfg()) is None
+    assert agent_error(spec.agent_cfg()) is None
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("env.commands.lin_vel_x=[1,-1]", "env.commands.lin_vel_x: expected [low, high], two numbers with low <= high "
+                                      "(m/s), got [1.0, -1.0]"),
+    ("env.commands.resampling_time_s=[0,0]", "env.commands.resampling_time_s: expected a positive low end (s)"),
+    ("env.commands.standing_fraction=1.5", "env.commands.standing_fraction: expected a share in [0, 1], got 1.5"),
+    ("env.actuator.motor_strength=[1.2,0.8]", "env.actuator.motor_strength: expected [low, high], two numbers >= 0"),
+    ("env.actuator.delay_steps=[0,5]", "env.actuator.delay_steps: the upper end 5 exceeds "
+                                       "env.actuator.max_delay_steps=0"),
+    ("env.actuator.delay_steps=[-1,0]", "env.actuator.delay_steps: expected [low, high], two integers >= 0"),
+    ("env.actions.clip=-1", "env.actions.clip: expected a positive number, got -1.0"),
+    ("env.robot.kp={'.*': -5}", "env.robot.kp['.*']: expected a number >= 0 (N m/rad), got -5"),
+    ("env.robot.kp={'FR.*': 5}", "env.robot.kp: no pattern matches joint 'FL_hip_joint'; patterns: ['FR.*']"),
+    ("env.robot.torque_limit={'.*': 0}", "env.robot.torque_limit['.*']: expected a positive number (N m), got 0"),
+    ("env.terrain.friction=-0.5", "env.terrain: friction and size (m) must be >= 0"),
+    ("agent.algorithm.learning_rate=-1", "agent.algorithm.learning_rate: expected a positive number, got -1.0"),
+    ("agent.algorithm.num_mini_batches=0", "agent.algorithm.num_mini_batches: expected a positive integer, got 0"),
+    ("agent.algorithm.gamma=2", "agent.algorithm.gamma: expected a discount in [0, 1], got 2.0"),
+    ("agent.algorithm.schedule=cosine", "agent.algorithm.schedule: expected 'adaptive' or 'fixed', got 'cosine'"),
+    ("agent.activation=foo", "agent.activation: Invalid activation function 'foo'"),
+    ("agent.logger=foo", "agent.logger: expected one of tensorboard, wandb, neptune, got 'foo'"),
+    ("agent.init_noise_std=0", "agent.init_noise_std: expected a positive number, got 0.0"),
+    ("agent.actor_hidden_dims=[]", "agent.actor_hidden_dims: expected a non-empty list of positive layer widths"),
+])
+def test_bad_setting_is_refused_before_the_env_is_built(override, message, tmp_path, capsys):
+    assert train_main([*BASE, f"log_root={tmp_path}", override]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {message}"), err
+    assert len(err.strip().splitlines()) == 1 and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(("override", "field", "kind"), [
+    ("env.robot.foot_bodies=[FR_calf, FR_toe]", "foot_bodies", "bodies"),
+    ("env.robot.base_body=torso", "base_body", "bodies"),
+    ("env.robot.joint_names=[FR_hip_joint, FX_calf_joint]", "joint_names", "joints"),
+])
+def test_a_name_missing_from_the_model_is_a_config_error(override, field, kind, tmp_path, capsys):
+    assert train_main([*BASE, f"log_root={tmp_path}", override]) == 2
+    err = capsys.readouterr().err.strip()
+    missing = override.split("=")[1].strip("[]").split(", ")[-1]
+    assert err.startswith(f"error: env.robot.{field}: '{missing}' not among the {kind} of ") and "go1.xml" in err
+    assert len(err.splitlines()) == 1 and not list(tmp_path.iterdir())
