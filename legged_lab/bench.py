@@ -220,7 +220,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    env = make_env(cfg)
+    try:
+        env = make_env(cfg)  # a task's command checks its files and settings here
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     dev = env.device
     env_rates, raw_rates = paired_rates(env, steps, repeats)
     pair_ratios = [e * env.decimation / r for e, r in zip(env_rates, raw_rates)]

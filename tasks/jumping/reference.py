@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
+from legged_lab.config import ConfigError
+
 if TYPE_CHECKING:
     from legged_lab.envs.env import LeggedEnv
 
@@ -58,12 +60,17 @@ class JumpLibrary:
     def __init__(self, path: str, max_jumps: int = 0):
         p = resolve(path)
         if not p.is_file():
-            raise ValueError(f"env.commands.library: jump library {str(p)!r} not found "
+            raise ConfigError(f"env.commands.library: jump library {str(p)!r} not found "
                              f"(make one with python -m tools.warmstart export)")
-        with np.load(p) as z:
+        try:
+            z = np.load(p)
+        except (ValueError, OSError, EOFError) as e:  # not an .npz at all (numpy's message says pickles)
+            raise ConfigError(f"env.commands.library: {p} is not a jump library (.npz of python -m "
+                              f"tools.warmstart export): {type(e).__name__}") from None
+        with z:
             missing = [k for k in ("commands", "length", "plan_duration", "meta", *self.FIELDS) if k not in z.files]
             if missing:
-                raise ValueError(f"env.commands.library: {p} lacks {missing}; not a jump library")
+                raise ConfigError(f"env.commands.library: {p} lacks {missing}; not a jump library")
             n = len(z["commands"]) if max_jumps <= 0 else min(max_jumps, len(z["commands"]))
             self.arrays = {k: np.asarray(z[k][:n]) for k in z.files if k != "meta"}
             self.meta = json.loads(str(z["meta"]))
@@ -86,14 +93,14 @@ class JumpReference:
         lib = self.library = JumpLibrary(cfg.library, cfg.max_jumps)
         meta = lib.meta
         if meta.get("robot") != env.robot.name:
-            raise ValueError(f"env.commands.library: {lib.path} holds {meta.get('robot')!r} jumps, the env's robot is "
+            raise ConfigError(f"env.commands.library: {lib.path} holds {meta.get('robot')!r} jumps, the env's robot is "
                              f"{env.robot.name!r}")
         for key, value in (("control_dt", env.dt), ("physics_dt", env.physics_dt)):
             if abs(float(meta[key]) - value) > 1e-9:
-                raise ValueError(f"env.commands.library: {lib.path} was sampled at {key}={meta[key]} s, the env runs at "
+                raise ConfigError(f"env.commands.library: {lib.path} was sampled at {key}={meta[key]} s, the env runs at "
                                  f"{value} s (env.decimation x env.scene.timestep must match)")
         if lib.arrays["qpos"].shape[-1] != env.mj_model.nq:
-            raise ValueError(f"env.commands.library: {lib.path} qpos has {lib.arrays['qpos'].shape[-1]} entries, "
+            raise ConfigError(f"env.commands.library: {lib.path} qpos has {lib.arrays['qpos'].shape[-1]} entries, "
                              f"the scene has nq={env.mj_model.nq}")
         dev, n = env.device, env.num_envs
         a = lib.arrays

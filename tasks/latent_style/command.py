@@ -132,6 +132,12 @@ class LatentStyleCommand:
             self._uses_planner = cfg.planner_fraction > 0 and not self.split
         if not 0.0 <= cfg.planner_fraction <= 1.0:
             raise ConfigError(f"env.commands.planner_fraction: expected a value in [0, 1], got {cfg.planner_fraction}")
+        if not (isinstance(cfg.planner_k, int) and cfg.planner_k >= 1):
+            raise ConfigError(f"env.commands.planner_k: expected a positive integer (candidates per plan), "
+                              f"got {cfg.planner_k!r}")
+        if not cfg.planner_temperature > 0:
+            raise ConfigError(f"env.commands.planner_temperature: expected a positive number, "
+                              f"got {cfg.planner_temperature!r}")
         if cfg.planning_interval_s <= 0:
             raise ConfigError(f"env.commands.planning_interval_s: expected > 0 s, got {cfg.planning_interval_s}")
         if not 0.0 <= cfg.start_from_data <= 1.0:

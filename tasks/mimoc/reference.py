@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
+from legged_lab.config import ConfigError
 from legged_lab.utils.math import quat_rotate
 from tools.reference import dataset as ref_dataset
 
@@ -96,12 +97,12 @@ class ReferenceMotion:
             path = resolve(p)
             npz, meta_json = ref_dataset.paths(path)
             if not npz.is_file() or not meta_json.is_file():
-                raise ValueError(f"env.commands.datasets: reference dataset {str(path)!r} not found "
+                raise ConfigError(f"env.commands.datasets: reference dataset {str(path)!r} not found "
                                  f"(expected {npz.name} and {meta_json.name}; make one with python -m tools.reference)")
             arrays, meta = ref_dataset.load(path)
             hz = float(meta["rates"]["log_hz"])
             if abs(1.0 / hz - control_dt) > 1e-9:
-                raise ValueError(f"env.commands.datasets: {npz} is logged at {hz} Hz but the policy runs at "
+                raise ConfigError(f"env.commands.datasets: {npz} is logged at {hz} Hz but the policy runs at "
                                  f"{1.0 / control_dt:g} Hz (env.decimation x env.scene.timestep); they must match")
             self.metadata.append(meta)
             n = len(arrays["time"])
@@ -135,7 +136,7 @@ class ReferenceMotion:
         self.segment_last = torch.as_tensor(np.concatenate(last_rows), device=self.device)
         starts = np.concatenate(usable)
         if len(starts) == 0:
-            raise ValueError(f"env.commands.datasets: no segment of {paths} is longer than "
+            raise ConfigError(f"env.commands.datasets: no segment of {paths} is longer than "
                              f"min_start_margin_s + fall_margin_s; generate longer references")
         self.valid_starts = torch.as_tensor(starts, device=self.device)
         gaits = {m["gait"]["name"] for m in self.metadata}
@@ -263,7 +264,7 @@ def gait_period_s(paths: list[str]) -> float:
     for p in paths:
         meta = ref_dataset.paths(resolve(p))[1]
         if not meta.is_file():
-            raise ValueError(f"env.commands.datasets: reference metadata {str(meta)!r} not found")
+            raise ConfigError(f"env.commands.datasets: reference metadata {str(meta)!r} not found")
         periods.add(float(json.loads(meta.read_text())["gait"]["period"]))
     return periods.pop() if len(periods) == 1 else 0.0
 
@@ -296,20 +297,20 @@ class ReferenceCommand:
         m, n, dev = self.motion, env.num_envs, env.device
         for meta in m.metadata:
             if meta["robot"] != env.robot.name:
-                raise ValueError(f"env.commands.datasets: a dataset of robot {meta['robot']!r} for task robot "
+                raise ConfigError(f"env.commands.datasets: a dataset of robot {meta['robot']!r} for task robot "
                                  f"{env.robot.name!r}")
             if list(meta["joint_names"]) != list(env.joint_names):
                 raise ValueError("env.commands.datasets: the dataset's joint order differs from the robot's")
         if m.slices["qpos"][1][0] != env.mj_model.nq or m.slices["qvel"][1][0] != env.mj_model.nv:
-            raise ValueError(f"env.commands.datasets: qpos/qvel widths {m.slices['qpos'][1]}/{m.slices['qvel'][1]} "
+            raise ConfigError(f"env.commands.datasets: qpos/qvel widths {m.slices['qpos'][1]}/{m.slices['qvel'][1]} "
                              f"do not match the model's nq={env.mj_model.nq}, nv={env.mj_model.nv}")
         lo, hi = cfg.episode_length_s
         if not 0 < lo <= hi:
-            raise ValueError(f"env.commands.episode_length_s: expected 0 < lo <= hi s, got {cfg.episode_length_s}")
+            raise ConfigError(f"env.commands.episode_length_s: expected 0 < lo <= hi s, got {cfg.episode_length_s}")
         self.len_lo, self.len_hi = int(round(lo / env.dt)), int(round(hi / env.dt))
         self.settle_steps = int(round(cfg.settle_s / env.dt))
         if cfg.width not in ("term", "element"):
-            raise ValueError(f"env.commands.width: expected 'term' or 'element', got {cfg.width!r}")
+            raise ConfigError(f"env.commands.width: expected 'term' or 'element', got {cfg.width!r}")
         self.sigma: dict[str, float | torch.Tensor] = {}
         self.value_range = {}
         for name in self.TRACKED:

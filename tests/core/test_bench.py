@@ -56,3 +56,5 @@ def test_bench_rejects_bad_repeat_counts(capsys, tmp_path):
     assert bench.main(["task=velocity-go1", "device=cpu", f"out={tmp_path / 'results.json'}"]) == 2
     assert "error: out: " in capsys.readouterr().err
     assert (tmp_path / "results.json").read_text() == "{}"
+    assert bench.main(["task=mimoc-go1", "device=cpu", "env.commands.width=wide", f"out={tmp_path}"]) == 2
+    assert "error: env.commands.width: expected 'term' or 'element'" in capsys.readouterr().err

@@ -59,3 +59,19 @@ def test_a_name_missing_from_the_model_is_a_config_error(override, field, kind, 
     missing = override.split("=")[1].strip("[]").split(", ")[-1]
     assert err.startswith(f"error: env.robot.{field}: '{missing}' not among the {kind} of ") and "go1.xml" in err
     assert len(err.splitlines()) == 1 and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(("task", "override", "message"), [
+    ("mimoc-go1", "env.commands.datasets=[/no/such/go1_trot]", "env.commands.datasets: reference dataset "),
+    ("mimoc-go1", "env.commands.width=wide", "env.commands.width: expected 'term' or 'element', got 'wide'"),
+    ("jump-mini_cheetah", "env.commands.library=/no/such.npz", "env.commands.library: jump library "),
+    ("jump-mini_cheetah", "env.commands.library=README.md", "env.commands.library: "),
+    ("latent-style-go1", "env.commands.planner_k=0", "env.commands.planner_k: expected a positive integer"),
+])
+def test_task_command_settings_are_config_errors(task, override, message, tmp_path, capsys):
+    """The tasks' commands check their files and settings when the env is built; train reports them
+    in one line, like the core settings, and writes no log folder."""
+    assert train_main([f"task={task}", *BASE[1:], f"log_root={tmp_path}", override]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {message}") and len(err.splitlines()) == 1, err
+    assert not list(tmp_path.iterdir())
