@@ -45,3 +45,15 @@ def test_a_folder_output_under_a_file_stops_before_any_work(cmd, tmp_path, monke
     assert main([cmd, "out=notes/run", "net=net.pt"] if cmd == "evaluate" else [cmd, "out=notes/run"]) == 2
     assert "out: " in capsys.readouterr().err
     assert (tmp_path / "notes").read_text() == "mine"
+
+
+@pytest.mark.parametrize("cmd", ["evaluate", "refine"])
+def test_a_net_that_is_not_a_checkpoint_stops_before_the_workers(cmd, tmp_path, monkeypatch, capsys):
+    """Read in the main process: in the solver workers it killed the pool (BrokenProcessPool)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "net.pt").write_text("not a network")
+    (tmp_path / "data").mkdir()
+    argv = [cmd, "net=net.pt", "out=run"] + (["data=data"] if cmd == "refine" else [])
+    assert main(argv) == 2
+    assert "net: net.pt: not a warm-start checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

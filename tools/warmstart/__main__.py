@@ -68,6 +68,14 @@ def _run(cmd: str, args: dict[str, str]) -> int:
         _file(args, key, kind)
     if cmd in ("generate", "refine", "evaluate") and "out" in args:  # folders they resume into, made later
         check_creatable(args["out"], "out", folder=True)
+    for key in ("net", "duals"):
+        if key in args and cmd in ("evaluate", "refine"):  # read here: the worker processes would die on it
+            from .network import load_net
+
+            try:
+                load_net(args[key])
+            except ValueError as e:
+                raise ValueError(f"{key}: {e}") from None
     if cmd == "generate":
         _check(args, {"out", "robot", "first", "count", "workers", "chunk", "obstacle_fraction"}, {"out"}, cmd)
         from .dataset import generate

@@ -17,6 +17,7 @@ session 12).
 
 from __future__ import annotations
 
+import pickle
 import time
 from dataclasses import dataclass
 
@@ -107,7 +108,7 @@ class WarmStartNet:
 
     @classmethod
     def load(cls, path: str) -> WarmStartNet:
-        return cls.from_checkpoint(torch.load(path, map_location="cpu", weights_only=False), path)
+        return cls.from_checkpoint(_read_checkpoint(path), path)
 
     @classmethod
     def from_checkpoint(cls, ck: dict, path: str) -> WarmStartNet:
@@ -158,9 +159,16 @@ class KindSplitNet:
         torch.save({"by_kind": {k: n.checkpoint() for k, n in self.nets.items()}, "meta": self.meta}, path)
 
 
+def _read_checkpoint(path: str):
+    try:
+        return torch.load(path, map_location="cpu", weights_only=False)
+    except (RuntimeError, EOFError, OSError, pickle.UnpicklingError, ValueError) as e:
+        raise ValueError(f"{path}: not a warm-start checkpoint (torch could not read it: {type(e).__name__})") from None
+
+
 def load_net(path: str) -> WarmStartNet | KindSplitNet:
     """A saved ``WarmStartNet`` or ``KindSplitNet``, whichever the file holds."""
-    ck = torch.load(path, map_location="cpu", weights_only=False)
+    ck = _read_checkpoint(path)
     if isinstance(ck, dict) and "by_kind" in ck:
         missing = set(KINDS) - set(ck["by_kind"])
         if missing:
