@@ -78,6 +78,10 @@ class _Recorder:
         self.writer.close()
 
 
+VIDEO_SUFFIXES = (".mp4", ".mkv", ".avi", ".mov")
+"""Containers that imageio's ffmpeg writer fills with its default H.264 (not .webm, which needs VP8/VP9)."""
+
+
 class _Video:
     def __init__(self, env, path: str):
         import imageio.v2 as imageio
@@ -105,7 +109,12 @@ def play(cfg: RunCfg) -> dict:
         # Physics-rate logging needs a Python hook inside the decimation loop, and IMU sensors.
         cfg.env.capture_graph = False
         cfg.env.scene.imu_sensors = True
+    suffixes = {"video": VIDEO_SUFFIXES, "record": (".mcap",)}
+    if cfg.record and cfg.record_encoding not in ("json", "ros2"):
+        raise ConfigError(f"record_encoding: expected json or ros2, got {cfg.record_encoding!r}")
     for what, path in (("video", cfg.video), ("record", cfg.record)):
+        if path and os.path.splitext(path)[1].lower() not in suffixes[what]:
+            raise ConfigError(f"{what}: {path!r} needs one of the suffixes {', '.join(suffixes[what])}")
         if path and os.path.exists(path):
             raise ConfigError(f"{what}: {path!r} exists; choose a new file name (nothing is overwritten)")
         if path:

@@ -177,3 +177,9 @@ def test_outputs_under_a_file_are_refused_before_the_env_is_built(tmp_path, caps
         assert play_main(["task=velocity-go1", "device=cpu", "policy=zero", f"{key}={kept / 'out.file'}"]) == 2
         assert f"error: {key}: " in capsys.readouterr().err
     assert kept.read_text() == "mine"
+    for arg, message in ((f"video={tmp_path / 'roll.txt'}", "video: "), (f"record={tmp_path / 'log.bag'}", "record: "),
+                         (f"record={tmp_path / 'log.mcap'}", "record_encoding: expected json or ros2")):
+        extra = ["record_encoding=xml"] if message.startswith("record_encoding") else []
+        assert play_main(["task=velocity-go1", "device=cpu", "policy=zero", arg, *extra]) == 2
+        assert f"error: {message}" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
