@@ -1,4 +1,4 @@
-"""python -m legged_lab.bench task=NAME [env.num_envs=N] [repeats=5] [steps=100] [out=experiments/bench]
+"""python -m legged_lab.bench task=NAME [env.num_envs=N] [repeats=5] [bench_steps=100] [out=experiments/bench]
 
 Measures, in one run on one device:
 1. raw MuJoCo Warp physics steps/s of the task's scene: the graph-captured ``step`` launches alone,
@@ -26,7 +26,7 @@ from pathlib import Path
 import torch
 
 from legged_lab.config import ConfigError, parse_overrides
-from legged_lab.runner import Runner, load_run_cfg, make_env
+from legged_lab.runner import Runner, help_text, load_run_cfg, make_env
 from legged_lab.utils.cli_args import check_creatable, number
 
 
@@ -209,6 +209,10 @@ def main(argv: list[str] | None = None) -> int:
     bench_keys = {"repeats": 5, "out": "experiments/bench", "bench_steps": 100}
     rest = []
     try:
+        bench_args = [a for a in argv if a.split("=", 1)[0] not in bench_keys]
+        if (text := help_text(bench_args, __doc__, "legged_lab.bench")) is not None:
+            print(text)
+            return 0
         for key, value in parse_overrides(argv):
             if key in bench_keys:
                 bench_keys[key] = value

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from legged_lab.config import ConfigError
-from legged_lab.runner import RunCfg, Runner, load_checkpoint, load_run_cfg, make_env
+from legged_lab.runner import RunCfg, Runner, help_text, load_checkpoint, load_run_cfg, make_env
 from legged_lab.utils.cli_args import check_creatable
 
 
@@ -164,8 +164,12 @@ def play(cfg: RunCfg) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     try:
-        cfg = load_run_cfg(sys.argv[1:] if argv is None else argv)
+        if (text := help_text(argv, __doc__, "legged_lab.play")) is not None:
+            print(text)
+            return 0
+        cfg = load_run_cfg(argv)
         play(cfg)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)

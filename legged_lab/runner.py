@@ -106,6 +106,27 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
     return cfg
 
 
+HELP_FLAGS = ("-h", "--help", "help")
+
+
+def help_text(argv: list[str], doc: str, program: str) -> str | None:
+    """What ``-h``/``--help`` prints for ``python -m PROGRAM``, or None when ``argv`` asks for none.
+
+    Without ``task=`` it is the usage and the task list; with one it is that task's whole config,
+    overrides applied, as YAML: every key a ``key=value`` can reach, with its default.
+    """
+    if not any(a in HELP_FLAGS for a in argv):
+        return None
+    rest = [a for a in argv if a not in HELP_FLAGS]
+    text = doc.strip() + "\n"
+    if not any(a.startswith("task=") for a in rest):
+        tasks = "\n".join(f"  {name:28s} {registry.get(name).description}" for name in registry.names())
+        return f"{text}\ntasks:\n{tasks}\n\npython -m {program} task=NAME --help prints that task's settings."
+    cfg = load_run_cfg(rest)
+    return f"{text}\nsettings of task {cfg.task} (key=value overrides any of them):\n" + yaml.safe_dump(
+        to_dict(cfg), sort_keys=False)
+
+
 def make_env(cfg: RunCfg) -> LeggedEnv:
     device, seed = cfg.device, cfg.seed
     if cfg.distributed:

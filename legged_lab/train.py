@@ -23,6 +23,7 @@ from legged_lab.runner import (
     close_distributed,
     distributed_rank,
     evaluate_tracking,
+    help_text,
     load_checkpoint,
     load_run_cfg,
     make_env,
@@ -90,8 +91,12 @@ def train(cfg: RunCfg) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     try:
-        cfg = load_run_cfg(sys.argv[1:] if argv is None else argv)
+        if (text := help_text(argv, __doc__, "legged_lab.train")) is not None:
+            print(text)
+            return 0
+        cfg = load_run_cfg(argv)
         train(cfg)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)

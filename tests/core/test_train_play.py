@@ -7,6 +7,7 @@ import numpy as np
 import onnx
 import pytest
 import torch
+import yaml
 
 from legged_lab.io.recording import read_recording
 from legged_lab.play import main as play_main
@@ -183,3 +184,15 @@ def test_outputs_under_a_file_are_refused_before_the_env_is_built(tmp_path, caps
         assert play_main(["task=velocity-go1", "device=cpu", "policy=zero", arg, *extra]) == 2
         assert f"error: {message}" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_help_lists_the_tasks_and_a_task_s_settings(capsys):
+    assert train_main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("python -m legged_lab.train task=NAME") and "  mimoc-go1 " in out
+    assert play_main(["task=velocity-go1", "env.num_envs=7", "-h"]) == 0
+    settings = yaml.safe_load(capsys.readouterr().out.split("(key=value overrides any of them):\n", 1)[1])
+    assert settings["task"] == "velocity-go1" and settings["env"]["num_envs"] == 7  # overrides applied
+    assert settings["agent"]["algorithm"]["learning_rate"] > 0
+    assert train_main(["task=nope", "--help"]) == 2  # a bad task is still an error, not an empty help
+    assert "error: " in capsys.readouterr().err
