@@ -149,3 +149,25 @@ def test_backlash_core_and_synth_implement_the_same_physics():
     np.testing.assert_allclose(q_motor.numpy(), q + slack, atol=1e-12)
     np.testing.assert_allclose(qd_motor.numpy(), qd + sdot, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(s_t.numpy(), s_next, rtol=1e-7, atol=1e-10)
+
+
+def test_trace_figure_of_a_held_joint_draws_without_nan(tmp_path):
+    """A joint held still (constant signal) and a model far from the data used to give equal bin
+    edges and empty histograms, 0/0 densities; the figure is drawn without a RuntimeWarning."""
+    import types
+    import warnings
+
+    import torch
+
+    from tools.calibrate.metrics import SIGNALS
+    from tools.calibrate.report import _fig_traces
+
+    rng = np.random.default_rng(0)
+    real = {key: np.zeros((3, 50, 2)) for key in SIGNALS}  # every real signal constant
+    model = {key: torch.as_tensor(100.0 + rng.normal(size=(3, 50, 2))) for key in SIGNALS}  # far off
+    extra = {"real_hold": types.SimpleNamespace(data=real), "joint_names": ["a_joint", "b_joint"],
+             "traces": {"nominal": model, "calibrated": model}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        _fig_traces(extra, 1, tmp_path / "traces.png")
+    assert (tmp_path / "traces.png").stat().st_size > 1000

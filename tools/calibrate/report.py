@@ -62,11 +62,18 @@ def _fig_traces(extra, joint, path):
         ax = axes[1, c]
         r = real.data[key][..., joint]
         m = np.isfinite(r)
-        lo, hi = np.nanpercentile(r, [1, 99])
-        bins = np.linspace(lo, hi, 60)
-        ax.hist(r[m], bins, histtype="step", color="k", density=True, label="real")
-        ax.hist(nom[key][..., joint][m], bins, histtype="step", color="r", density=True, label="nominal")
-        ax.hist(cal[key][..., joint][m], bins, histtype="step", color="b", density=True, label="calibrated")
+        series = [(r[m], "k", "real"), (nom[key][..., joint][m], "r", "nominal"),
+                  (cal[key][..., joint][m], "b", "calibrated")]
+        # One range over all three, so a model far off the data still shows; widened when the signal
+        # is constant (a held joint), where equal edges would divide by zero.
+        finite = np.concatenate([v[np.isfinite(v)] for v, _, _ in series])
+        lo, hi = np.percentile(finite, [1, 99]) if finite.size else (0.0, 0.0)
+        pad = 0.0 if hi > lo else max(1e-6, 1e-3 * abs(lo))
+        bins = np.linspace(lo - pad, hi + pad, 60)
+        for values, color, label in series:
+            inside = values[(values >= bins[0]) & (values <= bins[-1])]
+            if inside.size:  # density of an empty histogram is 0/0
+                ax.hist(inside, bins, histtype="step", color=color, density=True, label=label)
         ax.set_title("distribution over all holdout segments", fontsize=9)
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
