@@ -47,7 +47,7 @@ def test_cluster_metrics():
     assert perplexity(np.arange(8).repeat(5), 10) == (pytest.approx(8.0), 2)
 
 
-def test_cli_train_two_steps_and_eval(tmp_path):
+def test_cli_train_two_steps_and_eval(tmp_path, capsys):
     data = tmp_path / "toy.npz"
     run = lambda *a: subprocess.run([sys.executable, "-m", "tools.latent", *a], cwd=ROOT, capture_output=True,
                                     text=True, timeout=120)
@@ -76,6 +76,14 @@ def test_cli_train_two_steps_and_eval(tmp_path):
     assert main([*args, "overwrite=1"]) == 0
     assert (ck / "model.pt").read_bytes() != saved
     assert main(["eval", f"ckpt={tmp_path / 'none'}", f"data={data}"]) == 2
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "model.pt").write_text("not a model")
+    capsys.readouterr()
+    assert main(["eval", f"ckpt={tmp_path / 'junk'}", f"data={data}"]) == 2
+    assert "ckpt: " in capsys.readouterr().err  # one line, not the unpickler's traceback
+    torch.save({"weights": torch.zeros(2)}, tmp_path / "junk" / "model.pt")
+    assert main(["eval", f"ckpt={tmp_path / 'junk'}", f"data={data}"]) == 2
+    assert "missing ['config'" in capsys.readouterr().err
 
 
 def test_toy_bench_summary(tiny, tmp_path):

@@ -8,6 +8,7 @@ Checkpoint folder ``out``: ``model.pt`` (state dict + config + shapes), ``config
 from __future__ import annotations
 
 import json
+import pickle
 import random
 from pathlib import Path
 
@@ -137,7 +138,17 @@ def load_checkpoint(ckpt, device="cpu"):
     ckpt = Path(ckpt)
     if not (ckpt / "model.pt").is_file():
         raise ValueError(f"ckpt: {ckpt} has no model.pt (expected the out= folder of python -m tools.latent train)")
-    d = torch.load(ckpt / "model.pt", map_location=device, weights_only=False)
+    try:
+        d = torch.load(ckpt / "model.pt", map_location=device, weights_only=False)
+    except (RuntimeError, EOFError, OSError, pickle.UnpicklingError, ValueError) as e:
+        raise ValueError(f"ckpt: {ckpt / 'model.pt'} is not a model of python -m tools.latent train "
+                         f"(torch could not read it: {type(e).__name__})") from None
+    missing = [k for k in ("config", "T", "D", "command_dim", "state_dict") if not isinstance(d, dict) or k not in d]
+    if missing:
+        raise ValueError(f"ckpt: {ckpt / 'model.pt'} is not a model of python -m tools.latent train "
+                         f"(missing {missing})")
+    if not (ckpt / "normalization.json").is_file():
+        raise ValueError(f"ckpt: {ckpt} has no normalization.json (written with model.pt by python -m tools.latent train)")
     model = build_model(d["config"], d["T"], d["D"], d["command_dim"]).to(device)
     model.load_state_dict(d["state_dict"])
     model.eval()
