@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +22,7 @@ from legged_lab.envs.cfg import EnvCfg, config_error
 from legged_lab.envs.env import LeggedEnv
 from legged_lab.envs.vecenv import RslRlVecEnv
 from legged_lab.sim.simulation import resolve_device
+from legged_lab.utils.torch_file import READ_ERRORS, load_torch_file
 
 # Per-policy-step command change (m/s, rad/s) above which evaluate_tracking counts a new command.
 _COMMAND_JUMP = 0.05
@@ -315,12 +315,7 @@ def check_checkpoint_file(path: str, key: str) -> None:
     """
     if not Path(path).is_file():
         raise ConfigError(f"{key}: checkpoint file {path!r} not found")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
-    except (RuntimeError, KeyError, EOFError, OSError, pickle.UnpicklingError, ValueError) as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ConfigError(f"{key}: {path!r} is not a torch checkpoint (expected a model_N.pt written by "
-                          f"legged_lab.train): {first}") from None
+    state = load_torch_file(path, "a training checkpoint (a model_N.pt written by legged_lab.train)", key, ConfigError)
     if not isinstance(state, dict) or "iter" not in state:
         found = sorted(state)[:6] if isinstance(state, dict) else type(state).__name__
         raise ConfigError(f"{key}: {path!r} is not a training checkpoint (expected a dict with the models' "
@@ -331,7 +326,7 @@ def load_checkpoint(runner: Runner, path: str, device: str, key: str) -> None:
     """``runner.load`` with a clear error when the file is not a checkpoint of this task."""
     try:
         runner.load(path, map_location=device)
-    except (RuntimeError, KeyError, EOFError, OSError, pickle.UnpicklingError) as e:  # torch's own messages are deep
+    except READ_ERRORS as e:  # torch's own messages are deep
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ConfigError(f"{key}: {path!r} is not a checkpoint of task {runner.task!r} with these "
                           f"observation/action sizes ({runner.legged_env.observations.group_dim('policy')} obs, "

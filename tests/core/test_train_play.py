@@ -138,7 +138,7 @@ def test_play_rejects_a_foreign_checkpoint(tmp_path, capsys):
     (tmp_path / "junk.pt").write_text("not a checkpoint")
     assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={tmp_path / 'junk.pt'}"]) == 2
     out, err = capsys.readouterr()
-    assert "checkpoint: " in err and "is not a torch checkpoint" in err
+    assert "checkpoint: " in err and "is not a training checkpoint (a model_N.pt" in err
     assert "MLP" not in out  # refused before the runner printed its model summary
     torch.save({"weights": torch.zeros(2)}, tmp_path / "tensors.pt")
     assert play_main(["task=velocity-go1", "device=cpu", f"checkpoint={tmp_path / 'tensors.pt'}"]) == 2

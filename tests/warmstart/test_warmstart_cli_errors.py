@@ -55,5 +55,5 @@ def test_a_net_that_is_not_a_checkpoint_stops_before_the_workers(cmd, tmp_path, 
     (tmp_path / "data").mkdir()
     argv = [cmd, "net=net.pt", "out=run"] + (["data=data"] if cmd == "refine" else [])
     assert main(argv) == 2
-    assert "net: net.pt: not a warm-start checkpoint" in capsys.readouterr().err
+    assert "net: 'net.pt' is not a warm-start checkpoint (torch could not read it" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()

@@ -8,12 +8,13 @@ Checkpoint folder ``out``: ``model.pt`` (state dict + config + shapes), ``config
 from __future__ import annotations
 
 import json
-import pickle
 import random
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from legged_lab.utils.torch_file import load_torch_file
 
 from .config import make_config
 from .data import Episodes, Normalizer, WindowDataset, load_episodes
@@ -138,11 +139,7 @@ def load_checkpoint(ckpt, device="cpu"):
     ckpt = Path(ckpt)
     if not (ckpt / "model.pt").is_file():
         raise ValueError(f"ckpt: {ckpt} has no model.pt (expected the out= folder of python -m tools.latent train)")
-    try:
-        d = torch.load(ckpt / "model.pt", map_location=device, weights_only=False)
-    except (RuntimeError, EOFError, OSError, pickle.UnpicklingError, ValueError) as e:
-        raise ValueError(f"ckpt: {ckpt / 'model.pt'} is not a model of python -m tools.latent train "
-                         f"(torch could not read it: {type(e).__name__})") from None
+    d = load_torch_file(ckpt / "model.pt", "a model of python -m tools.latent train", "ckpt", map_location=device)
     missing = [k for k in ("config", "T", "D", "command_dim", "state_dict") if not isinstance(d, dict) or k not in d]
     if missing:
         raise ValueError(f"ckpt: {ckpt / 'model.pt'} is not a model of python -m tools.latent train "

@@ -17,13 +17,14 @@ session 12).
 
 from __future__ import annotations
 
-import pickle
 import time
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 from torch import nn
+
+from legged_lab.utils.torch_file import load_torch_file
 
 from .sampling import NAMES
 
@@ -108,7 +109,7 @@ class WarmStartNet:
 
     @classmethod
     def load(cls, path: str) -> WarmStartNet:
-        return cls.from_checkpoint(_read_checkpoint(path), path)
+        return cls.from_checkpoint(load_torch_file(path, "a warm-start checkpoint"), path)
 
     @classmethod
     def from_checkpoint(cls, ck: dict, path: str) -> WarmStartNet:
@@ -159,16 +160,9 @@ class KindSplitNet:
         torch.save({"by_kind": {k: n.checkpoint() for k, n in self.nets.items()}, "meta": self.meta}, path)
 
 
-def _read_checkpoint(path: str):
-    try:
-        return torch.load(path, map_location="cpu", weights_only=False)
-    except (RuntimeError, EOFError, OSError, pickle.UnpicklingError, ValueError) as e:
-        raise ValueError(f"{path}: not a warm-start checkpoint (torch could not read it: {type(e).__name__})") from None
-
-
 def load_net(path: str) -> WarmStartNet | KindSplitNet:
     """A saved ``WarmStartNet`` or ``KindSplitNet``, whichever the file holds."""
-    ck = _read_checkpoint(path)
+    ck = load_torch_file(path, "a warm-start checkpoint")
     if isinstance(ck, dict) and "by_kind" in ck:
         missing = set(KINDS) - set(ck["by_kind"])
         if missing:

@@ -1,0 +1,24 @@
+"""Reading a file that should hold a ``torch.save`` object, with an error a user can act on."""
+
+from __future__ import annotations
+
+import os
+import pickle
+from typing import Any
+
+import torch
+
+READ_ERRORS = (RuntimeError, KeyError, EOFError, OSError, pickle.UnpicklingError, ValueError)
+"""What ``torch.load`` raises on a file that is not one of its own (truncated, text, another format)."""
+
+
+def load_torch_file(path: str | os.PathLike, expected: str, key: str = "", error: type[ValueError] = ValueError,
+                    map_location: str | torch.device = "cpu") -> Any:
+    """``torch.load(path)``, or ``error`` saying that ``path`` (the value of ``key``, when given) is
+    not ``expected``, with the unpickler's own first line, instead of its traceback."""
+    try:
+        return torch.load(path, map_location=map_location, weights_only=False)
+    except READ_ERRORS as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise error(f"{key + ': ' if key else ''}{str(path)!r} is not {expected} (torch could not read it: "
+                    f"{first})") from None
