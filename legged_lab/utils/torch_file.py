@@ -21,4 +21,4 @@ def load_torch_file(path: str | os.PathLike, expected: str, key: str = "", error
     except READ_ERRORS as e:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise error(f"{key + ': ' if key else ''}{str(path)!r} is not {expected} (torch could not read it: "
-                    f"{first})") from None
+                    f"{type(e).__name__}: {first})") from None

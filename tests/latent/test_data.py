@@ -46,6 +46,13 @@ def test_features_flatten_derive_and_errors():
         load_episodes(None, "nope", label_key=None, arrays=[a])
 
 
+@pytest.mark.parametrize("suffix", [".npz", ".pt"])
+def test_a_data_file_that_is_not_arrays_is_a_data_error(suffix, tmp_path):
+    (tmp_path / f"junk{suffix}").write_text("not arrays")
+    with pytest.raises(DataError, match=r"junk\.(npz|pt)'? ?(: not an \.npz| is not a dict of arrays)"):
+        load_episodes(str(tmp_path / f"junk{suffix}"), "default")
+
+
 def test_default_features_and_labels(toy_arrays):
     eps = load_episodes(None, "default", arrays=[toy_arrays])
     assert eps.feature_names == ["joint_pos", "joint_vel", "base_lin_vel_b", "base_height", "foot_pos"]

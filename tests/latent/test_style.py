@@ -47,6 +47,12 @@ def test_not_a_style_file(style, tmp_path):
         StyleModel.load(tmp_path / "x.pt")
     with pytest.raises(FileNotFoundError, match="not found"):
         StyleModel.load(tmp_path / "missing.pt")
+    (tmp_path / "notes.pt").write_text("text, not a torch file")
+    with pytest.raises(ValueError, match=r"notes.pt' is not a style model file .*torch could not read it"):
+        StyleModel.load(tmp_path / "notes.pt")
+    torch.save([1, 2], tmp_path / "list.pt")  # a torch file, but not a dict
+    with pytest.raises(ValueError, match=r"not a style model file \(format 'list'"):
+        StyleModel.load(tmp_path / "list.pt")
 
 
 def test_min_purity_filters_shared_codes(style):

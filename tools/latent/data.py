@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from legged_lab.utils.torch_file import load_torch_file
+
 DEFAULT_FEATURES = ("joint_pos", "joint_vel", "base_lin_vel_b", "base_height", "foot_pos")
 DERIVED = {
     "base_height": ("base_pos", lambda a: a[:, 2:3]),
@@ -88,10 +90,13 @@ def _expand_paths(paths) -> list[Path]:
 def load_arrays(path) -> dict[str, np.ndarray]:
     path = Path(path)
     if path.suffix == ".npz":
-        with np.load(path, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except (ValueError, OSError, EOFError) as e:  # numpy's message for a non-zip file talks of pickles
+            raise DataError(f"{path}: not an .npz of arrays ({type(e).__name__})") from None
     if path.suffix == ".pt":
-        d = torch.load(path, map_location="cpu", weights_only=False)
+        d = load_torch_file(path, "a dict of arrays (.pt)", error=DataError)
         if not isinstance(d, dict):
             raise DataError(f"{path}: expected a dict of arrays")
         return {k: (v.numpy() if torch.is_tensor(v) else np.asarray(v)) for k, v in d.items()}

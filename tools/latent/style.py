@@ -26,6 +26,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from legged_lab.utils.torch_file import load_torch_file
+
 from .data import Normalizer, WindowDataset, load_episodes
 from .models import build_model
 from .models.cvae import CategoricalVAE, one_hot
@@ -87,8 +89,9 @@ def export_style(ckpt_dir, data, path, classifier=None, max_codes: int = 64, min
 class StyleModel(nn.Module):
     def __init__(self, blob: dict, source: str = "<memory>"):
         super().__init__()
-        if blob.get("format") != FORMAT:
-            raise ValueError(f"{source}: not a style model file (format {blob.get('format')!r}, expected {FORMAT!r})")
+        found = blob.get("format") if isinstance(blob, dict) else type(blob).__name__
+        if found != FORMAT:
+            raise ValueError(f"{source}: not a style model file (format {found!r}, expected {FORMAT!r})")
         self.cfg = blob["config"]
         self.model: CategoricalVAE = build_model(self.cfg, blob["T"], blob["D"], blob["command_dim"])
         self.model.load_state_dict(blob["state_dict"])
@@ -117,7 +120,7 @@ class StyleModel(nn.Module):
         p = Path(path)
         if not p.is_file():
             raise FileNotFoundError(f"style model file {str(p)!r} not found (write it with tools.latent.style.export_style)")
-        return cls(torch.load(p, map_location="cpu", weights_only=False), str(p)).to(device)
+        return cls(load_torch_file(p, "a style model file of tools.latent.style.export_style"), str(p)).to(device)
 
     @property
     def code_dim(self) -> int:
