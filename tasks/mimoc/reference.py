@@ -99,7 +99,13 @@ class ReferenceMotion:
             if not npz.is_file() or not meta_json.is_file():
                 raise ConfigError(f"env.commands.datasets: reference dataset {str(path)!r} not found "
                                  f"(expected {npz.name} and {meta_json.name}; make one with python -m tools.reference)")
-            arrays, meta = ref_dataset.load(path)
+            try:
+                arrays, meta = ref_dataset.load(path)
+            except ValueError as e:
+                raise ConfigError(f"env.commands.datasets: {e}") from None
+            if not isinstance(meta.get("rates"), dict) or "log_hz" not in meta["rates"]:
+                raise ConfigError(f"env.commands.datasets: {meta_json} has no rates.log_hz, the rate the "
+                                  f"reference was logged at")
             hz = float(meta["rates"]["log_hz"])
             if abs(1.0 / hz - control_dt) > 1e-9:
                 raise ConfigError(f"env.commands.datasets: {npz} is logged at {hz} Hz but the policy runs at "

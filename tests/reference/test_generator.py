@@ -176,3 +176,21 @@ def test_dataset_paths_keep_dots_in_the_name():
     # A dot in the name is not a suffix: go1_2.5s and go1_2.7s must not both become go1_2.npz.
     assert dataset.paths("d/go1_2.5s") == (Path("d/go1_2.5s.npz"), Path("d/go1_2.5s.json"))
     assert dataset.paths("d/go1.npz") == dataset.paths("d/go1.json") == (Path("d/go1.npz"), Path("d/go1.json"))
+
+
+def test_load_names_the_file_that_is_not_a_dataset(tmp_path):
+    n = 10
+    log = {k: np.zeros((n, *shape)) for k, (shape, _) in FIELDS.items()}
+    log["episode"] = np.zeros(n, dtype=np.int64)
+    dataset.save(tmp_path / "ok", log, {"robot": "go1"})
+    arrays, meta = dataset.load(tmp_path / "ok")
+    assert meta["robot"] == "go1" and arrays["joint_pos"].shape == (n, 12)
+    (tmp_path / "ok.json").write_text("{not json")
+    with pytest.raises(ValueError, match=r"ok.json: not valid JSON at line 1"):
+        dataset.load(tmp_path / "ok")
+    (tmp_path / "ok.npz").write_text("not a zip")
+    with pytest.raises(ValueError, match=r"ok.npz: not a reference dataset's arrays"):
+        dataset.load(tmp_path / "ok")
+    np.savez(tmp_path / "ok.npz", time=np.zeros(n))
+    with pytest.raises(ValueError, match=r"ok.npz: lacks the fields \['episode', 'joint_pos'"):
+        dataset.load(tmp_path / "ok")

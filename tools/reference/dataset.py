@@ -51,10 +51,25 @@ def save(path: str | Path, log: dict[str, np.ndarray], metadata: dict, float_dty
 
 
 def load(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays and metadata of a dataset; a ``ValueError`` naming the file when either is not
+    what ``save`` writes (not an .npz, not JSON, a field or the rates missing)."""
     npz, meta_path = paths(path)
-    with np.load(npz) as f:
-        arrays = {k: f[k] for k in f.files}
-    return arrays, json.loads(meta_path.read_text())
+    try:
+        with np.load(npz, allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+    except (ValueError, OSError, EOFError) as e:  # numpy's message for a non-zip file talks of pickles
+        raise ValueError(f"{npz}: not a reference dataset's arrays (.npz of python -m tools.reference; "
+                         f"{type(e).__name__})") from None
+    missing = [k for k in FIELDS if k not in arrays]
+    if missing:
+        raise ValueError(f"{npz}: lacks the fields {missing}; not a dataset of python -m tools.reference")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{meta_path}: not valid JSON at line {e.lineno}: {e.msg}") from None
+    if not isinstance(meta, dict) or "robot" not in meta:
+        raise ValueError(f"{meta_path}: expected the metadata of python -m tools.reference (a mapping with 'robot')")
+    return arrays, meta
 
 
 class ReferenceDataset:
