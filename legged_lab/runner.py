@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -266,9 +267,10 @@ class Runner(OnPolicyRunner):
             torch.distributed.init_process_group(backend=backend, rank=rank, world_size=world)
 
     def save(self, path: str, infos: dict | None = None) -> None:
+        # What the checkpoint was trained on, so that loading it into another task can say so.
+        infos = {**(infos or {}), "task": self.task, "robot": self.legged_env.robot.name}
         if self.legged_env.learners:
-            infos = {**(infos or {}),
-                     "env_learners": {k: v.state_dict() for k, v in self.legged_env.learners.items()}}
+            infos["env_learners"] = {k: v.state_dict() for k, v in self.legged_env.learners.items()}
         super().save(path, infos)
         from legged_lab.io.policy_export import export_policy_onnx
 
@@ -325,12 +327,17 @@ def check_checkpoint_file(path: str, key: str) -> None:
 def load_checkpoint(runner: Runner, path: str, device: str, key: str) -> None:
     """``runner.load`` with a clear error when the file is not a checkpoint of this task."""
     try:
-        runner.load(path, map_location=device)
+        infos = runner.load(path, map_location=device)
     except READ_ERRORS as e:  # torch's own messages are deep
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ConfigError(f"{key}: {path!r} is not a checkpoint of task {runner.task!r} with these "
                           f"observation/action sizes ({runner.legged_env.observations.group_dim('policy')} obs, "
                           f"{runner.legged_env.num_actions} actions): {first}") from None
+    trained_on = (infos or {}).get("task") if isinstance(infos, dict) else None
+    if trained_on is not None and trained_on != runner.task:
+        # The sizes fit, so this may be meant (a sim-to-sim check, a warm start); say it rather than refuse.
+        print(f"warning: {key}: {path} was trained on task {trained_on!r}; running it in task {runner.task!r}",
+              file=sys.stderr)
 
 
 def run_dir(cfg: RunCfg) -> Path:

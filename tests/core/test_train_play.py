@@ -49,6 +49,19 @@ def test_train_then_resume(tmp_path):
     assert not torch.equal(first["actor_state_dict"][key], torch.load(run / "model_0.pt", weights_only=False)["actor_state_dict"][key])
 
 
+def test_a_checkpoint_says_what_it_was_trained_on(tmp_path, capsys):
+    run = _train(tmp_path)
+    infos = torch.load(run / "model_1.pt", weights_only=False)["infos"]
+    assert infos["task"] == "velocity-go1" and infos["robot"] == "go1"
+    capsys.readouterr()
+    args = ["device=cpu", "env.num_envs=2", "steps=2", f"checkpoint={run / 'model_1.pt'}"]
+    assert play_main(["task=velocity-go1", *args]) == 0
+    assert "warning" not in capsys.readouterr().err
+    # mini_cheetah has go1's 12 joints and observation layout, so the weights load: it is said, not refused
+    assert play_main(["task=velocity-mini_cheetah", *args]) == 0
+    assert "was trained on task 'velocity-go1'; running it in task 'velocity-mini_cheetah'" in capsys.readouterr().err
+
+
 def test_train_rejects_bad_override(capsys):
     assert train_main(["task=velocity-go1", "env.num_envz=4"]) == 2
     assert "unknown key 'num_envz'" in capsys.readouterr().err
