@@ -26,6 +26,11 @@ def main(argv=None) -> int:
                    help="what run this is (stored as policy.run)")
     args = a.parse_args(argv)
     d = Path(args.results)
+    missing = [name for name in ("policy_eval.json", "summary.json") if not (d / name).is_file()]
+    if missing:
+        print(f"error: --results: {d} lacks {', '.join(missing)} (the outputs of experiments/latent/gpu_run.sh); "
+              f"results.json is left as it is", file=sys.stderr)
+        return 2
     ev = json.loads((d / "policy_eval.json").read_text())
     summary = json.loads((d / "summary.json").read_text())
     timing = json.loads((d / "timing.json").read_text()) if (d / "timing.json").exists() else {}

@@ -157,6 +157,12 @@ def main(argv=None) -> int:
     ap.add_argument("--note", default="", help="why runs are missing, if any (written for each missing run)")
     a = ap.parse_args(argv)
     results_dir, dest = Path(a.results), Path(a.dest)
+    found = [t for t in a.tags.split(",") if (results_dir / f"{t}_summary.json").is_file()]
+    if not found and not a.mpc_robots:  # would replace the committed tables with empty ones
+        print(f"error: --results: no {{tag}}_summary.json for any of --tags {a.tags} in {results_dir} "
+              f"({'not a folder' if not results_dir.is_dir() else 'nothing to evaluate'}); nothing written",
+              file=sys.stderr)
+        return 2
     t0 = time.time()
     out: dict = {"threshold_mps": THRESHOLD, "source": str(results_dir), "label": a.label, "training": {}, "comparison": {},
                  "settings": {k: vars(v) for k, v in sim2sim.SETTINGS.items()},
