@@ -139,6 +139,38 @@ def _range_error(key: str, value, lowest: float | None = None, integer: bool = F
     return f"{key}: expected [low, high], two {kind}{bound} with low <= high{f' ({unit})' if unit else ''}, got {shown!r}"
 
 
+# (field, what its values must be, unit) of the robot's per-joint pattern dicts
+_PER_JOINT = (("kp", "nonnegative", "N m/rad"), ("kd", "nonnegative", "N m s/rad"), ("torque_limit", "positive", "N m"),
+              ("velocity_limit", "positive", "rad/s"), ("default_joint_pos", "finite", "rad"))
+_VALUE_RULES = {"nonnegative": ("a number >= 0", lambda v: v >= 0), "positive": ("a positive number", lambda v: v > 0),
+                "finite": ("a finite number", lambda v: True)}
+
+
+def _per_joint_error(robot: RobotCfg) -> str | None:
+    for field_name, rule, unit in _PER_JOINT:
+        patterns = getattr(robot, field_name)
+        try:  # every joint must match a pattern; the env resolves them the same way
+            resolve_joint_values(patterns, robot.joint_names, f"env.robot.{field_name}")
+        except (ValueError, TypeError) as e:
+            return str(e)
+        expected, holds = _VALUE_RULES[rule]
+        for pattern, value in patterns.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and holds(value)):
+                return f"env.robot.{field_name}[{pattern!r}]: expected {expected} ({unit}), got {value!r}"
+    return None
+
+
+def _velocity_command_error(c: VelocityCommandCfg) -> str | None:
+    for name, unit in (("lin_vel_x", "m/s"), ("lin_vel_y", "m/s"), ("ang_vel_z", "rad/s"), ("resampling_time_s", "s")):
+        if error := _range_error(f"env.commands.{name}", getattr(c, name), unit=unit):
+            return error
+    if not c.resampling_time_s[0] > 0:
+        return f"env.commands.resampling_time_s: expected a positive low end (s), got {list(c.resampling_time_s)}"
+    if not 0 <= c.standing_fraction <= 1:
+        return f"env.commands.standing_fraction: expected a share in [0, 1], got {c.standing_fraction!r}"
+    return None
+
+
 def config_error(cfg: EnvCfg) -> str | None:
     """The first setting of ``cfg`` outside its allowed values, as a message naming the field and
     what was expected; None when all are valid. Both the env and the CLI's config check call it, the
@@ -166,36 +198,15 @@ def config_error(cfg: EnvCfg) -> str | None:
                 f"{act.max_delay_steps}, the delay buffer's capacity; raise max_delay_steps too")
     if error := _range_error("env.actuator.motor_strength", act.motor_strength, 0):
         return error
-    for field_name, lowest, unit in (("kp", 0, "N m/rad"), ("kd", 0, "N m s/rad"), ("torque_limit", None, "N m"),
-                                     ("velocity_limit", None, "rad/s"), ("default_joint_pos", -math.inf, "rad")):
-        patterns = getattr(robot, field_name)
-        try:  # every joint must match a pattern; the env resolves them the same way
-            resolve_joint_values(patterns, robot.joint_names, f"env.robot.{field_name}")
-        except (ValueError, TypeError) as e:
-            return str(e)
-        for pattern, value in patterns.items():
-            bad = not (isinstance(value, (int, float)) and math.isfinite(value)
-                       and (value >= lowest if lowest is not None else value > 0))
-            if bad:
-                expected = ("a finite number" if lowest == -math.inf else f"a number >= {lowest}"
-                            if lowest is not None else "a positive number")
-                return f"env.robot.{field_name}[{pattern!r}]: expected {expected} ({unit}), got {value!r}"
+    if error := _per_joint_error(robot):
+        return error
     if not (cfg.terrain.friction >= 0 and cfg.terrain.size >= 0):
         return f"env.terrain: friction and size (m) must be >= 0, got {cfg.terrain.friction!r} and {cfg.terrain.size!r}"
-    if isinstance(cfg.commands, VelocityCommandCfg):
-        c = cfg.commands
-        for name, unit in (("lin_vel_x", "m/s"), ("lin_vel_y", "m/s"), ("ang_vel_z", "rad/s")):
-            if error := _range_error(f"env.commands.{name}", getattr(c, name), unit=unit):
-                return error
-        if error := _range_error("env.commands.resampling_time_s", c.resampling_time_s, unit="s"):
-            return error
-        if not c.resampling_time_s[0] > 0:
-            return f"env.commands.resampling_time_s: expected a positive low end (s), got {list(c.resampling_time_s)}"
-        if not 0 <= c.standing_fraction <= 1:
-            return f"env.commands.standing_fraction: expected a share in [0, 1], got {c.standing_fraction!r}"
-    for group_name, group in cfg.rewards.items():
-        if not math.isfinite(group.weight):
-            return f"env.rewards.{group_name}.weight: expected a finite number, got {group.weight!r}"
+    if isinstance(cfg.commands, VelocityCommandCfg) and (error := _velocity_command_error(cfg.commands)):
+        return error
+    for term_name, term in cfg.rewards.items():
+        if not math.isfinite(term.weight):
+            return f"env.rewards.{term_name}.weight: expected a finite number, got {term.weight!r}"
     for group_name, group in cfg.observations.items():
         for term_name, term in group.terms.items():
             if not (math.isfinite(term.noise) and term.noise >= 0):
