@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from legged_lab.config import ConfigError
 from legged_lab.robots import RobotCfg
 
 IMU_GYRO = "imu_gyro"
@@ -93,8 +94,6 @@ def build_spec(robot: RobotCfg, scene: SceneCfg | None = None, terrain: TerrainC
 def _check_names(spec: mujoco.MjSpec, robot: RobotCfg) -> None:
     """Every body and joint the robot config names is in its model, or a ``ConfigError`` that says
     which field, which name and what the model has (rather than MuJoCo's KeyError at first use)."""
-    from legged_lab.config import ConfigError
-
     found = {"body": [b.name for b in spec.bodies if b.name], "joint": [j.name for j in spec.joints if j.name]}
     fields = {"base_body": ("body", [robot.base_body]), "foot_bodies": ("body", robot.foot_bodies),
               "allowed_contact_bodies": ("body", robot.allowed_contact_bodies), "joint_names": ("joint", robot.joint_names)}
