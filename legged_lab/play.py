@@ -18,7 +18,15 @@ import numpy as np
 import torch
 
 from legged_lab.config import ConfigError
-from legged_lab.runner import RunCfg, Runner, help_text, load_checkpoint, load_run_cfg, make_env
+from legged_lab.runner import (
+    RunCfg,
+    Runner,
+    check_checkpoint_fits,
+    help_text,
+    load_checkpoint,
+    load_run_cfg,
+    make_env,
+)
 from legged_lab.utils.cli_args import check_creatable
 
 
@@ -30,6 +38,7 @@ def _policy(cfg: RunCfg, env):
         return lambda obs: torch.randn(env.num_envs, env.num_actions, device=env.device, generator=gen) * 0.5
     if not cfg.checkpoint:
         raise ConfigError("checkpoint: required unless policy=zero or policy=random")
+    check_checkpoint_fits(cfg.checkpoint, env, cfg.task, "checkpoint")
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
     load_checkpoint(runner, cfg.checkpoint, str(env.device), "checkpoint")
     policy = runner.get_inference_policy(str(env.device))

@@ -324,6 +324,25 @@ def check_checkpoint_file(path: str, key: str) -> None:
                           f"state dicts and 'iter', as legged_lab.train writes; found {found})")
 
 
+def check_checkpoint_fits(path: str, env: LeggedEnv, task: str, key: str) -> None:
+    """Compares the actor's input and output widths saved in ``path`` with ``env``'s observation and
+    action sizes before a runner is built, so that a checkpoint of another task is refused in one
+    line (rsl-rl would print its model summary first). Checkpoints whose widths it cannot find
+    pass on to :func:`load_checkpoint`, which checks every tensor."""
+    state = load_torch_file(path, "a training checkpoint", key, ConfigError)
+    actor = state.get("actor_state_dict", {}) if isinstance(state, dict) else {}
+    layers = [v for k, v in actor.items() if k.startswith("mlp.") and k.endswith(".weight") and v.dim() == 2]
+    if not layers:
+        return
+    saved = (int(layers[0].shape[1]), int(layers[-1].shape[0]))
+    wanted = (env.observations.group_dim("policy"), env.num_actions)
+    if saved != wanted:
+        infos = state.get("infos") if isinstance(state.get("infos"), dict) else {}
+        origin = f" on task {infos['task']!r}" if "task" in infos else ""
+        raise ConfigError(f"{key}: {path!r} was trained{origin} with {saved[0]} observations and {saved[1]} "
+                          f"actions; task {task!r} has {wanted[0]} and {wanted[1]}")
+
+
 def load_checkpoint(runner: Runner, path: str, device: str, key: str) -> None:
     """``runner.load`` with a clear error when the file is not a checkpoint of this task."""
     try:

@@ -20,6 +20,7 @@ from legged_lab.runner import (
     RunCfg,
     Runner,
     TimeLimitReached,
+    check_checkpoint_fits,
     close_distributed,
     distributed_rank,
     evaluate_tracking,
@@ -51,6 +52,8 @@ def train(cfg: RunCfg) -> dict:
         raise ConfigError(f"eval_steps={cfg.eval_steps}: the evaluation counts a step only {EVAL_SETTLE_S:g} s after a "
                           f"command change, so at {env.dt:g} s per policy step it needs more than "
                           f"{int(EVAL_SETTLE_S / env.dt)} steps (eval_steps=0 skips it)")
+    if cfg.resume:  # before the log folder and the runner's model summary
+        check_checkpoint_fits(cfg.resume, env, cfg.task, "resume")
     if rank == 0:
         save_config(cfg, log_dir)
     # Only rank 0 logs, saves checkpoints and exports.

@@ -146,6 +146,13 @@ def test_play_rejects_a_foreign_checkpoint(tmp_path, capsys):
     bogus = tmp_path / "model_0.pt"
     torch.save({"actor_state_dict": {"mlp.0.weight": torch.zeros(3, 3)}, "iter": 0, "infos": None}, bogus)
     assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={bogus}"]) == 2
+    out, err = capsys.readouterr()
+    assert "was trained with 3 observations and 3 actions; task 'velocity-go1' has 48 and 12" in err
+    assert "MLP" not in out  # refused before the runner printed its model summary
+    # widths that fit but tensors that do not: the full load says so
+    torch.save({"actor_state_dict": {"mlp.0.weight": torch.zeros(512, 48), "mlp.6.weight": torch.zeros(12, 128)},
+                "iter": 0, "infos": None}, bogus)
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={bogus}"]) == 2
     assert "is not a checkpoint of task 'velocity-go1'" in capsys.readouterr().err
     capsys.readouterr()
     (tmp_path / "junk.pt").write_text("not a checkpoint")
@@ -159,6 +166,16 @@ def test_play_rejects_a_foreign_checkpoint(tmp_path, capsys):
     assert play_main(["task=velocity-go1", "device=cpu", f"checkpoint={tmp_path / 'absent.pt'}"]) == 2
     err = capsys.readouterr().err
     assert "checkpoint: checkpoint file" in err and "not found" in err
+
+
+def test_resume_from_another_task_s_checkpoint_writes_no_log_folder(tmp_path, capsys):
+    run = _train(tmp_path / "first")
+    args = ["task=mimoc-go1", "device=cpu", "env.num_envs=2", "agent.max_iterations=1", f"log_root={tmp_path / 'logs'}",
+            f"resume={run / 'model_1.pt'}"]
+    assert train_main(args) == 2
+    assert "was trained on task 'velocity-go1' with 48 observations and 12 actions; task 'mimoc-go1' has 36" in \
+        capsys.readouterr().err
+    assert not (tmp_path / "logs").exists()
 
 
 def test_resume_from_a_non_checkpoint_writes_no_log_folder(tmp_path, capsys):
