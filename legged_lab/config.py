@@ -71,12 +71,24 @@ def _set(node: Any, parts: list[str], value: Any, key: str) -> None:
             if part not in node:
                 raise ConfigError(f"{key}: unknown key {part!r} in {where}; valid: {sorted(node)}")
             if last:
-                old = node[part]
-                node[part] = _coerce(value, type(old) if old is not None else Any, key)
+                node[part] = _coerce(value, _hint_from_value(node[part]), key)
                 return
             node = node[part]
         else:
             raise ConfigError(f"{key}: {where} is a {type(node).__name__}, it has no sub-keys")
+
+
+def _hint_from_value(old: Any) -> Any:
+    """The type a dict entry (a term's params) keeps, read off its current value: a pair of floats
+    takes ``[1, 2]`` from the command line as ``(1.0, 2.0)``, as a dataclass field typed
+    ``tuple[float, float]`` would."""
+    if old is None:
+        return Any
+    if isinstance(old, tuple) and old:
+        return tuple[tuple(_hint_from_value(v) for v in old)]
+    if isinstance(old, list) and old:
+        return list[_hint_from_value(old[0])]
+    return type(old)
 
 
 def _coerce(value: Any, hint: Any, key: str) -> Any:

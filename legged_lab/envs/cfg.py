@@ -171,6 +171,29 @@ def _velocity_command_error(c: VelocityCommandCfg) -> str | None:
     return None
 
 
+def _event_error(events: dict[str, EventTermCfg]) -> str | None:
+    """Modes, intervals, and the ``*_range``/``*_scale`` parameters of the randomization terms: a pair
+    is ``[low, high]`` with low <= high, a single ``*_range`` number a half-width >= 0."""
+    for name, term in events.items():
+        if term.mode not in ("startup", "reset", "interval"):
+            return f"env.events.{name}.mode: expected 'startup', 'reset' or 'interval', got {term.mode!r}"
+        if term.mode == "interval":
+            if error := _range_error(f"env.events.{name}.interval_s", term.interval_s, unit="s"):
+                return error
+            if not term.interval_s[0] > 0:
+                return f"env.events.{name}.interval_s: expected a positive low end (s), got {list(term.interval_s)}"
+        for key, value in (term.params or {}).items():
+            if not key.endswith(("_range", "_scale")):
+                continue
+            where = f"env.events.{name}.params.{key}"
+            if isinstance(value, (tuple, list)):
+                if error := _range_error(where, value):
+                    return error
+            elif key.endswith("_range") and isinstance(value, (int, float)) and not value >= 0:
+                return f"{where}: expected a half-width >= 0 or [low, high], got {value!r}"
+    return None
+
+
 def config_error(cfg: EnvCfg) -> str | None:
     """The first setting of ``cfg`` outside its allowed values, as a message naming the field and
     what was expected; None when all are valid. Both the env and the CLI's config check call it, the
@@ -203,6 +226,8 @@ def config_error(cfg: EnvCfg) -> str | None:
     if not (cfg.terrain.friction >= 0 and cfg.terrain.size >= 0):
         return f"env.terrain: friction and size (m) must be >= 0, got {cfg.terrain.friction!r} and {cfg.terrain.size!r}"
     if isinstance(cfg.commands, VelocityCommandCfg) and (error := _velocity_command_error(cfg.commands)):
+        return error
+    if error := _event_error(cfg.events):
         return error
     for term_name, term in cfg.rewards.items():
         if not math.isfinite(term.weight):

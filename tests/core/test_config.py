@@ -64,3 +64,18 @@ def test_apply_overrides_on_plain_dataclass():
     assert c.x == 2.0 and c.y == "a"
     with pytest.raises(ConfigError, match="valid: \\['x', 'y'\\]"):
         apply_overrides(c, [("z", 1)])
+
+
+def test_term_params_keep_the_type_of_their_default():
+    """A term's params are a plain dict; an override takes the shape of the value it replaces."""
+    cfg = load_run_cfg(["task=latent-style-go1", "env.events.push.params.velocity_range=[-1, 1]",
+                        "env.events.reset_base.params.yaw_range=1"])
+    assert cfg.env.events["push"].params["velocity_range"] == (-1.0, 1.0)
+    assert all(isinstance(v, float) for v in cfg.env.events["push"].params["velocity_range"])
+    assert cfg.env.events["reset_base"].params["yaw_range"] == 1.0
+    with pytest.raises(ConfigError, match=r"velocity_range: expected 2 values"):
+        load_run_cfg(["task=latent-style-go1", "env.events.push.params.velocity_range=[1, 2, 3]"])
+    with pytest.raises(ConfigError, match=r"params.velocity_range: expected \[low, high\]"):
+        load_run_cfg(["task=latent-style-go1", "env.events.push.params.velocity_range=[0.5, -0.5]"])
+    with pytest.raises(ConfigError, match=r"env.events.push.mode: expected 'startup', 'reset' or 'interval'"):
+        load_run_cfg(["task=latent-style-go1", "env.events.push.mode=sometimes"])
