@@ -171,6 +171,17 @@ def _velocity_command_error(c: VelocityCommandCfg) -> str | None:
     return None
 
 
+_POSITIVE_PARAMS = ("std", "sigma", "period_s")
+"""Term parameters that are widths or periods: a squared exponential of width 0 divides by zero."""
+
+
+def _positive_params_error(where: str, params: dict | None) -> str | None:
+    for key, value in (params or {}).items():
+        if key in _POSITIVE_PARAMS and isinstance(value, (int, float)) and not (math.isfinite(value) and value > 0):
+            return f"{where}.{key}: expected a positive number, got {value!r}"
+    return None
+
+
 def _event_error(events: dict[str, EventTermCfg]) -> str | None:
     """Modes, intervals, and the ``*_range``/``*_scale`` parameters of the randomization terms: a pair
     is ``[low, high]`` with low <= high, a single ``*_range`` number a half-width >= 0."""
@@ -232,8 +243,12 @@ def config_error(cfg: EnvCfg) -> str | None:
     for term_name, term in cfg.rewards.items():
         if not math.isfinite(term.weight):
             return f"env.rewards.{term_name}.weight: expected a finite number, got {term.weight!r}"
+        if error := _positive_params_error(f"env.rewards.{term_name}.params", term.params):
+            return error
     for group_name, group in cfg.observations.items():
         for term_name, term in group.terms.items():
             if not (math.isfinite(term.noise) and term.noise >= 0):
                 return f"env.observations.{group_name}.terms.{term_name}.noise: expected a number >= 0, got {term.noise!r}"
+            if error := _positive_params_error(f"env.observations.{group_name}.terms.{term_name}.params", term.params):
+                return error
     return None
