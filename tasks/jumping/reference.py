@@ -90,6 +90,8 @@ class JumpReference:
 
     def __init__(self, env: LeggedEnv, cfg: JumpCommandCfg):
         self.env, self.cfg = env, cfg
+        if cfg.max_jumps < 0:
+            raise ConfigError(f"env.commands.max_jumps: expected 0 (all jumps) or a positive count, got {cfg.max_jumps}")
         lib = self.library = JumpLibrary(cfg.library, cfg.max_jumps)
         meta = lib.meta
         if meta.get("robot") != env.robot.name:

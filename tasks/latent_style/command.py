@@ -130,6 +130,10 @@ class LatentStyleCommand:
             self._uses_planner = any(g == PLANNER for _, g in self.schedule)
         else:
             self._uses_planner = cfg.planner_fraction > 0 and not self.split
+        hold_lo, hold_hi = cfg.library_hold_s
+        if not 0 < hold_lo <= hold_hi:
+            raise ConfigError(f"env.commands.library_hold_s: expected [low, high] with 0 < low <= high (s), "
+                              f"got {list(cfg.library_hold_s)}")
         if not 0.0 <= cfg.planner_fraction <= 1.0:
             raise ConfigError(f"env.commands.planner_fraction: expected a value in [0, 1], got {cfg.planner_fraction}")
         if not (isinstance(cfg.planner_k, int) and cfg.planner_k >= 1):

@@ -313,6 +313,9 @@ class ReferenceCommand:
         lo, hi = cfg.episode_length_s
         if not 0 < lo <= hi:
             raise ConfigError(f"env.commands.episode_length_s: expected 0 < lo <= hi s, got {cfg.episode_length_s}")
+        for name in ("min_start_margin_s", "fall_margin_s", "settle_s"):
+            if not getattr(cfg, name) >= 0:
+                raise ConfigError(f"env.commands.{name}: expected a time >= 0 s, got {getattr(cfg, name)}")
         self.len_lo, self.len_hi = int(round(lo / env.dt)), int(round(hi / env.dt))
         self.settle_steps = int(round(cfg.settle_s / env.dt))
         if cfg.width not in ("term", "element"):

@@ -72,6 +72,9 @@ def test_a_name_missing_from_the_model_is_a_config_error(override, field, kind, 
      "env.observations.policy.terms.gait_clock.params.period_s: expected a positive number"),
     ("jump-mini_cheetah", "env.commands.library=README.md", "env.commands.library: "),
     ("latent-style-go1", "env.commands.planner_k=0", "env.commands.planner_k: expected a positive integer"),
+    ("latent-style-go1", "env.commands.library_hold_s=[4, 2]", "env.commands.library_hold_s: expected [low, high]"),
+    ("jump-mini_cheetah", "env.commands.max_jumps=-5", "env.commands.max_jumps: expected 0 (all jumps)"),
+    ("mimoc-go1", "env.commands.fall_margin_s=-1", "env.commands.fall_margin_s: expected a time >= 0 s"),
 ])
 def test_task_command_settings_are_config_errors(task, override, message, tmp_path, capsys):
     """The tasks' commands check their files and settings when the env is built; train reports them
