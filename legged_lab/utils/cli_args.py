@@ -23,17 +23,19 @@ def key_values(argv: list[str], usage: str = "") -> dict[str, str]:
 
 
 def number(args: dict[str, str], key: str, default: float, unit: str = "", integer: bool = False,
-           lowest: float | None = None, above: bool = True) -> float:
+           lowest: float | None = None, above: bool = True, highest: float | None = None) -> float:
     """``args[key]`` (or ``default``) as a finite float, or an int with ``integer``, that is above
-    ``lowest`` (at least it, with ``above=False``); otherwise a ``ValueError`` naming the key."""
+    ``lowest`` (at least it, with ``above=False``) and at most ``highest``; otherwise a
+    ``ValueError`` naming the key."""
     raw = str(args.get(key, default))
     kind = "an integer" if integer else "a number"
     bound = "" if lowest is None else f" {'>' if above else '>='} {lowest:g}"
+    bound += "" if highest is None else f"{' and' if bound else ''} <= {highest:g}"
     try:
         value = int(raw) if integer else float(raw)
     except ValueError:
         value = None
-    if value is None or not math.isfinite(value) or (
+    if value is None or not math.isfinite(value) or (highest is not None and value > highest) or (
             lowest is not None and (value <= lowest if above else value < lowest)):
         raise ValueError(f"{key}: expected {kind}{bound}{f' ({unit})' if unit else ''}, got {raw!r}")
     return value

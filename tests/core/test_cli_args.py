@@ -28,6 +28,9 @@ def test_number_types_and_bounds():
         number({"hold": "-0.1"}, "hold", 1.0, "s", lowest=0, above=False)
     with pytest.raises(ValueError, match="seed: expected an integer, got '1.5'"):
         number({"seed": "1.5"}, "seed", 0, integer=True)
+    assert number({"share": "1"}, "share", 0.5, lowest=0, above=False, highest=1) == 1.0
+    with pytest.raises(ValueError, match=r"^share: expected a number >= 0 and <= 1, got '1.5'$"):
+        number({"share": "1.5"}, "share", 0.5, lowest=0, above=False, highest=1)
 
 
 def test_refuse_to_replace_keeps_what_exists_unless_told(tmp_path):

@@ -11,6 +11,7 @@ from tools.warmstart.__main__ import main
     (["generate", "out=GEN", "count=abc"], "count: expected an integer > 0, got 'abc'"),
     (["generate", "out=GEN", "workers=0"], "workers: expected an integer > 0, got '0'"),
     (["generate", "out=GEN", "first=-1"], "first: expected an integer >= 0, got '-1'"),
+    (["generate", "out=GEN", "obstacle_fraction=2"], "obstacle_fraction: expected a number >= 0 and <= 1, got '2'"),
     (["generate", "out"], "expected key=value, got 'out'"),
     (["generate", "out=GEN", "colour=red"], "generate: unknown keys ['colour']"),
     (["train", "data=."], "train: missing ['out']"),

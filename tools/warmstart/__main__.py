@@ -83,7 +83,7 @@ def _run(cmd: str, args: dict[str, str]) -> int:
         first, count = _int(args, "first", 0, above=False), _int(args, "count", 600)
         counts = generate(args["out"], range(first, first + count), robot=args.get("robot", "mini_cheetah"),
                           workers=_int(args, "workers", 2), chunk=_int(args, "chunk", 20),
-                          obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False))
+                          obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False, highest=1))
         print(json.dumps(counts))
     elif cmd == "train":
         _check(args, {"data", "out", "epochs", "lr", "seed", "by_kind", "overwrite"}, {"data", "out"}, cmd)
@@ -114,7 +114,7 @@ def _run(cmd: str, args: dict[str, str]) -> int:
         new = range(_int(args, "first", 0, above=False), _int(args, "first", 0, above=False) + _int(args, "count", 0)) if "count" in args else None
         print(json.dumps(refine(args["data"], args["net"], args["out"], duals_path=args.get("duals"),
                                 workers=_int(args, "workers", 2), new_seeds=new,
-                                obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False),
+                                obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False, highest=1),
                                 min_height=number(args, "min_height", 0.0, "m"),
                                 resolve=flag(args, "resolve", "1"))))
     elif cmd == "export":
@@ -124,7 +124,7 @@ def _run(cmd: str, args: dict[str, str]) -> int:
 
         print(json.dumps(export(args["data"], args["out"], robot=args.get("robot", "mini_cheetah"),
                                 max_jumps=_int(args, "max_jumps", 200),
-                                obstacle_share=number(args, "obstacle_share", 0, lowest=0, above=False) if "obstacle_share" in args else None)))
+                                obstacle_share=number(args, "obstacle_share", 0, lowest=0, above=False, highest=1) if "obstacle_share" in args else None)))
     else:
         _check(args, {"net", "out", "count", "first", "workers", "setups", "data", "duals"}, {"net", "out"}, cmd)
         from .evaluate import SETUPS, evaluate
