@@ -92,8 +92,10 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
     if cfg.policy not in ("checkpoint", "zero", "random"):
         raise ConfigError(f"policy: expected checkpoint, zero or random, got {cfg.policy!r}")
     if cfg.resume:
+        cfg.resume = latest_checkpoint(cfg.resume, "resume")
         check_checkpoint_file(cfg.resume, "resume")
     if cfg.policy == "checkpoint" and cfg.checkpoint:
+        cfg.checkpoint = latest_checkpoint(cfg.checkpoint, "checkpoint")
         check_checkpoint_file(cfg.checkpoint, "checkpoint")
     if cfg.env.robot.calibration:
         if not Path(cfg.env.robot.calibration).is_file():
@@ -306,6 +308,23 @@ def close_distributed() -> None:
         else:
             torch.distributed.barrier()
         torch.distributed.destroy_process_group()
+
+
+def latest_checkpoint(path: str, key: str) -> str:
+    """``path`` itself, or for a run folder (``logs/TASK/DATE_RUN``) its ``model_N.pt`` with the
+    largest N, as legged_gym's ``load_run`` picks the last checkpoint of a run."""
+    folder = Path(path)
+    if not folder.is_dir():
+        return path
+    numbered = []
+    for candidate in folder.glob("model_*.pt"):
+        suffix = candidate.stem.removeprefix("model_")
+        if suffix.isdigit():
+            numbered.append((int(suffix), candidate))
+    if not numbered:
+        raise ConfigError(f"{key}: the folder {path!r} holds no model_N.pt (expected a run folder of "
+                          f"legged_lab.train, or a checkpoint file)")
+    return str(max(numbered)[1])
 
 
 def check_checkpoint_file(path: str, key: str) -> None:

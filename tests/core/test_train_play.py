@@ -49,6 +49,17 @@ def test_train_then_resume(tmp_path):
     assert not torch.equal(first["actor_state_dict"][key], torch.load(run / "model_0.pt", weights_only=False)["actor_state_dict"][key])
 
 
+def test_a_run_folder_stands_for_its_last_checkpoint(tmp_path, capsys):
+    run = _train(tmp_path, "agent.max_iterations=3")
+    (run / "model_x.pt").write_text("not numbered: ignored")
+    cfg = load_run_cfg(["task=velocity-go1", f"checkpoint={run}"])
+    assert cfg.checkpoint == str(run / "model_2.pt")
+    (run / "model_10.pt").write_bytes((run / "model_0.pt").read_bytes())
+    assert load_run_cfg(["task=velocity-go1", f"resume={run}"]).resume == str(run / "model_10.pt")  # 10 > 2, not as text
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", "steps=2", f"checkpoint={tmp_path}"]) == 2
+    assert "holds no model_N.pt" in capsys.readouterr().err
+
+
 def test_a_checkpoint_says_what_it_was_trained_on(tmp_path, capsys):
     run = _train(tmp_path)
     infos = torch.load(run / "model_1.pt", weights_only=False)["infos"]
