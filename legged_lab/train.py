@@ -3,7 +3,7 @@
 Trains a registered task with rsl-rl PPO. Any config field can be overridden, e.g.
 ``env.num_envs=64 agent.max_iterations=2 device=cpu seed=1 robot.calibration=out/calibrated.yaml``.
 Writes TensorBoard logs, checkpoints, ``policy.onnx`` and ``summary.json`` under
-``logs/TASK/DATE_RUN/``; ``resume=PATH`` continues from a checkpoint.
+``logs/TASK/DATE_RUN/``; ``resume=PATH`` continues from a checkpoint (or a run folder's last).
 """
 
 from __future__ import annotations
