@@ -1,9 +1,10 @@
 """python -m legged_lab.play task=NAME checkpoint=PATH [video=out.mp4] [record=out.mcap] [key=value ...]
 
 Rolls a policy out: a trained checkpoint (``checkpoint=.../model_N.pt``, or a run folder for its
-last one), or ``policy=zero`` / ``policy=random``, which need none. ``video=`` renders world 0 headless (EGL, else OSMesa);
-``record=`` writes world 0 as an MCAP recording in the format of specs/recording.md, with joint
-states, IMU and base pose at the physics rate and the driver commands at the control rate.
+last one), or ``policy=zero`` / ``policy=random``, which need none. ``video=`` renders world 0
+headless (EGL, else OSMesa); ``record=`` writes world 0 as an MCAP recording in the format of
+specs/recording.md, with joint states, IMU and base pose at the physics rate and the driver
+commands at the control rate.
 """
 
 from __future__ import annotations
