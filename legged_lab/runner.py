@@ -23,7 +23,7 @@ from legged_lab.envs.cfg import EnvCfg, config_error
 from legged_lab.envs.env import LeggedEnv
 from legged_lab.envs.vecenv import RslRlVecEnv
 from legged_lab.sim.simulation import resolve_device
-from legged_lab.utils.torch_file import READ_ERRORS, load_torch_file
+from legged_lab.utils.torch_file import READ_ERRORS, first_line, load_torch_file
 
 # Per-policy-step command change (m/s, rad/s) above which evaluate_tracking counts a new command.
 _COMMAND_JUMP = 0.05
@@ -367,10 +367,9 @@ def load_checkpoint(runner: Runner, path: str, device: str, key: str) -> None:
     try:
         infos = runner.load(path, map_location=device)
     except READ_ERRORS as e:  # torch's own messages are deep
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ConfigError(f"{key}: {path!r} is not a checkpoint of task {runner.task!r} with these "
                           f"observation/action sizes ({runner.legged_env.observations.group_dim('policy')} obs, "
-                          f"{runner.legged_env.num_actions} actions): {first}") from None
+                          f"{runner.legged_env.num_actions} actions): {first_line(e)}") from None
     trained_on = (infos or {}).get("task") if isinstance(infos, dict) else None
     if trained_on is not None and trained_on != runner.task:
         # The sizes fit, so this may be meant (a sim-to-sim check, a warm start); say it rather than refuse.

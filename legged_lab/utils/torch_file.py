@@ -12,6 +12,12 @@ READ_ERRORS = (RuntimeError, KeyError, EOFError, OSError, pickle.UnpicklingError
 """What ``torch.load`` raises on a file that is not one of its own (truncated, text, another format)."""
 
 
+def first_line(error: BaseException) -> str:
+    """The first line of an exception's message (torch's run on over many), or its type's name."""
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
 def load_torch_file(path: str | os.PathLike, expected: str, key: str = "", error: type[ValueError] = ValueError,
                     map_location: str | torch.device = "cpu") -> Any:
     """``torch.load(path)``, or ``error`` saying that ``path`` (the value of ``key``, when given) is
@@ -19,6 +25,5 @@ def load_torch_file(path: str | os.PathLike, expected: str, key: str = "", error
     try:
         return torch.load(path, map_location=map_location, weights_only=False)
     except READ_ERRORS as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise error(f"{key + ': ' if key else ''}{str(path)!r} is not {expected} (torch could not read it: "
-                    f"{type(e).__name__}: {first})") from None
+                    f"{type(e).__name__}: {first_line(e)})") from None
