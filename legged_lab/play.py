@@ -129,11 +129,13 @@ def play(cfg: RunCfg) -> dict:
             raise ConfigError(f"{what}: {path!r} exists; choose a new file name (nothing is overwritten)")
         if path:
             check_creatable(path, what, error=ConfigError)
-            # As the other outputs do (train's log folder, the tools' out=): made before the rollout, which
-            # would otherwise run to its end and fail at the first write.
-            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     env = make_env(cfg)
     policy = _policy(cfg, env)
+    for path in (cfg.video, cfg.record):
+        # Made once the env and the policy stand (a refused checkpoint leaves no empty folder behind), and
+        # before the rollout, which would otherwise run to its end and fail at the first write.
+        if path:
+            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     recorder = _Recorder(env, cfg.record, cfg.record_encoding) if cfg.record else None
     video = _Video(env, cfg.video) if cfg.video else None
     if recorder:

@@ -179,6 +179,18 @@ def test_play_rejects_a_foreign_checkpoint(tmp_path, capsys):
     assert "checkpoint: checkpoint file" in err and "not found" in err
 
 
+def test_play_refused_for_its_checkpoint_makes_no_output_folder(tmp_path, capsys):
+    """video=/record= folders are made only once the policy loads: a bad checkpoint leaves none."""
+    bogus = tmp_path / "model_0.pt"
+    torch.save({"actor_state_dict": {"mlp.0.weight": torch.zeros(3, 3)}, "iter": 0, "infos": None}, bogus)
+    for key, name in (("video", "roll.mp4"), ("record", "log.mcap")):
+        out = tmp_path / "new" / key / name
+        assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", f"checkpoint={bogus}",
+                          f"{key}={out}"]) == 2
+        assert "was trained with 3 observations" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()
+
+
 def test_resume_from_another_task_s_checkpoint_writes_no_log_folder(tmp_path, capsys):
     run = _train(tmp_path / "first")
     args = ["task=mimoc-go1", "device=cpu", "env.num_envs=2", "agent.max_iterations=1", f"log_root={tmp_path / 'logs'}",
