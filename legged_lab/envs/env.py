@@ -33,6 +33,8 @@ _BLOWUP_SPEED = 1.0e3
 _EPISODE_STAT_DECAY = 0.99
 # Eager steps before the step is captured: kernels compile and the allocator warms up first.
 _CAPTURE_AFTER_STEPS = 3
+# The pure-torch parts of the step that ``compile_step`` fuses with torch.compile, one graph each.
+COMPILED_PARTS = ("_pre_physics", "_actuator_substep", "_evaluate_step", "_reset_state", "_prepare_next_step")
 # Tensors that ``update_state`` recomputes from scratch every step; any other tensor attribute
 # must be updated in place, or a captured step would keep reading the tensor of the capture.
 _DERIVED_STATE = ("base_pos_w", "base_quat_w", "base_lin_vel_w", "base_lin_vel_b", "base_ang_vel_b",
@@ -349,7 +351,7 @@ class LeggedEnv:
             except ImportError:
                 log.info("triton is not installed; the step's terms run unfused")
                 return
-        for name in ("_pre_physics", "_actuator_substep", "_evaluate_step", "_reset_state", "_prepare_next_step"):
+        for name in COMPILED_PARTS:
             setattr(self, name, _compiled_or_eager(getattr(self, name)))
 
     def _pre_physics(self) -> None:

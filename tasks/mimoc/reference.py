@@ -153,14 +153,14 @@ class ReferenceMotion:
     def field(self, rows: torch.Tensor, name: str) -> torch.Tensor:
         """(n, *shape) values of ``name`` at global rows ``rows`` (n,) long."""
         col, shape = self.slices[name]
-        width = int(np.prod(shape)) if shape else 1
+        width = math.prod(shape)
         out = self.frames[rows, col : col + width]
         return out.reshape(rows.shape[0], *shape) if shape else out[:, 0]
 
     def view(self, frame: torch.Tensor, name: str) -> torch.Tensor:
         """(n, *shape) view of field ``name`` in gathered frames ``frame`` (n, F)."""
         col, shape = self.slices[name]
-        width = int(np.prod(shape)) if shape else 1
+        width = math.prod(shape)
         out = frame[:, col : col + width]
         return out.reshape(frame.shape[0], *shape) if shape else out[:, 0]
 

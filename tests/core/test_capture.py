@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from legged_lab import registry
-from legged_lab.envs.env import _DERIVED_STATE, LeggedEnv, _tensor_attributes
+from legged_lab.envs.env import _DERIVED_STATE, COMPILED_PARTS, LeggedEnv, _tensor_attributes
 
 
 def _env(task: str, num_envs: int, device: str, capture: bool = True) -> LeggedEnv:
@@ -35,6 +35,26 @@ def test_step_keeps_state_tensors_in_place(task):
     rebound = sorted(k for k, v in _tensor_attributes(env).items()
                      if k in before and v is not before[k] and k.split(".")[-1] not in derived)
     assert rebound == [], f"{task}: the step rebinds state tensors {rebound}; update them in place"
+
+
+@pytest.mark.parametrize("task", [t for t in registry.names() if t.endswith("go1")])
+def test_compiled_parts_trace_as_one_graph_each(task):
+    """Each part that ``compile_step`` hands to torch.compile traces whole (no graph break) and once
+    (no recompile), resets included. A graph break inside a term that is called with several names
+    (a string branch, a ``.item()``) splits the part into resumed pieces that Dynamo specializes per
+    name; past its recompile limit it runs them eagerly, which made mimoc-go1's compiled bench row
+    time out on the H100 (2026-12-21). Dynamo's own tracer (the "eager" backend) is enough to see
+    that, and needs no compiler."""
+    env = _env(task, 4, "cpu", capture=False)
+    torch._dynamo.reset()
+    for name in COMPILED_PARTS:
+        setattr(env, name, torch.compile(getattr(env, name), backend="eager", fullgraph=True, dynamic=False))
+    with torch._dynamo.config.patch(error_on_recompile=True):
+        env.step(torch.zeros(env.num_envs, env.num_actions))
+        env.episode_length_buf = torch.tensor([env.max_episode_length] * 2 + [0] * 2)
+        for _ in range(3):
+            env.step(0.3 * torch.randn(env.num_envs, env.num_actions))
+    torch._dynamo.reset()
 
 
 class _HostTensorCreations(torch.utils._python_dispatch.TorchDispatchMode):
@@ -163,7 +183,7 @@ def test_compiled_step_matches_eager_step_on_cpu():
         for group in env.cfg.observations.values():
             group.noise = False
     compiled._compile_pure_torch_parts()
-    parts = ("_pre_physics", "_actuator_substep", "_evaluate_step", "_reset_state", "_prepare_next_step")
+    parts = COMPILED_PARTS
     torch.manual_seed(0)
     reset_step, resetting = 3, torch.arange(n) < n // 2
     for i in range(6):
