@@ -62,8 +62,10 @@ def _tensor_attributes(env) -> dict[str, torch.Tensor]:
 def _compiled_or_eager(fn):
     """``torch.compile(fn)`` that falls back to ``fn`` for good if its first call fails to compile
     (a missing compiler or an unsupported op must cost speed, not the run). Compilation happens
-    before anything runs, so the eager retry does not repeat side effects."""
-    compiled = torch.compile(fn, dynamic=False)
+    before anything runs, so the eager retry does not repeat side effects. ``fullgraph``: a graph
+    break is such a failure too, since the pieces around it would be specialized per call site's
+    constants and, past Dynamo's recompile limit, run slower than eager."""
+    compiled = torch.compile(fn, dynamic=False, fullgraph=True)
     chosen = [compiled]
 
     def call():
