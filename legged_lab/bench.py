@@ -26,6 +26,7 @@ from pathlib import Path
 import torch
 
 from legged_lab.config import ConfigError, parse_overrides
+from legged_lab.envs.env import COMPILED_PARTS
 from legged_lab.runner import Runner, help_text, load_run_cfg, make_env
 from legged_lab.utils.cli_args import check_creatable, number
 
@@ -258,6 +259,8 @@ def main(argv: list[str] | None = None) -> int:
         "overhead_ratio_method": "median over repeats of env physics / in-env raw physics, adjacent blocks of one rollout",
         "step_captured": env._step_graph is not None,
         "capture_mode": env._step_graph.mode if env._step_graph is not None else None,
+        # the parts torch.compile fused (compile_step=true on CUDA); one that fell back to eager is missing
+        "step_compiled": [p for p in COMPILED_PARTS if getattr(getattr(env, p), "ok", False)],
         "physics_ms_per_env_step": 1e3 * env.num_envs * env.decimation / raw,
         "env_ms_per_env_step": 1e3 * env.num_envs / env_rate,
         "torch_graphs_ms_per_env_step": statistics.median(graph_ms) if graph_ms else None,
@@ -276,8 +279,10 @@ def main(argv: list[str] | None = None) -> int:
     }
     out = Path(str(bench_keys["out"]))
     out.mkdir(parents=True, exist_ok=True)
-    stem = (f"bench_{cfg.task}_{env.num_envs}_{dev.type}" + ("" if env.cfg.capture_step else "_eager")
-            + ("_split" if env.cfg.capture_step and env.cfg.capture_mode == "split" else ""))
+    # named after what ran (capture is CUDA-only, and a failed one falls back), not what was asked
+    captured = env._step_graph is not None
+    stem = (f"bench_{cfg.task}_{env.num_envs}_{dev.type}" + ("" if captured else "_eager")
+            + ("_split" if captured and env._step_graph.mode == "split" else ""))
     (out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
     table = "\n".join(f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
                       for k, v in result.items() if k not in ("repeats", "versions"))

@@ -25,6 +25,7 @@ def test_bench_writes_consistent_figures(tmp_path):
     # the env step contains its physics launches, so it cannot be faster than them
     assert max(pairs) < 1.0
     assert "velocity-go1" in result["command"] and result["versions"]["torch"]
+    assert result["step_compiled"] == []  # torch.compile fuses the step only on CUDA
     # the env's steps are part of the collection, which is more than them (the policy runs too)
     assert 0 < result["ppo_collect_env_step_s"] < result["ppo_collect_s"]
     assert abs(result["ppo_env_ms_per_env_step"] - 1e3 * result["ppo_collect_env_step_s"] / 4) < 1e-9
