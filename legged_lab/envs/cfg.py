@@ -109,18 +109,19 @@ class EnvCfg:
     """A geom counts as touching the ground below this signed distance, m."""
     capture_graph: bool = True
     """Replay the physics step as a captured Warp graph (CUDA and CPU)."""
-    capture_step: bool = False
+    capture_step: bool = True
     """On CUDA, also capture the rest of the step (actions, actuator law, terms, masked resets) as
-    CUDA graphs, after a few eager steps. Needs ``capture_graph``. Opt-in until its CUDA test
-    passes on a GPU (experiments/bench/README.md says why)."""
+    CUDA graphs, after a few eager steps; a capture that fails leaves the step eager, with a
+    warning. Needs ``capture_graph``; no effect on CPU. Measured in experiments/bench/README.md."""
     capture_mode: str = "whole"
     """How ``capture_step`` records the step: "whole" (one CUDA graph: the torch work and MuJoCo
     Warp's physics, its solver loop a conditional node, one launch per step; falls back to "split"
     if the capture fails) or "split" (three torch graphs replayed around Warp's physics graph,
     ``2 + 2 * decimation`` launches per step)."""
-    compile_step: bool = False
+    compile_step: bool = True
     """On CUDA, fuse the step's pure-torch parts (actuator law, terms) with ``torch.compile``
-    (Inductor + Triton), compiled during the first eager steps, before capture. Opt-in, as above."""
+    (Inductor + Triton), compiled during the first eager steps, before capture; a part that does not
+    compile whole runs eagerly, with a warning. No effect on CPU."""
 
 
 _CHOICES = {"capture_mode": ("whole", "split"), "actuator.type": ("ideal_pd", "dc_motor"), "terrain.type": ("plane",)}

@@ -14,6 +14,11 @@ from legged_lab import registry
 from legged_lab.envs.env import _DERIVED_STATE, COMPILED_PARTS, LeggedEnv, _tensor_attributes
 
 
+CUDA_EQUIVALENCE_TASKS = ("velocity-go1", "mimoc-go1", "jump-go1")
+"""Tasks whose captured step the CUDA test compares with the eager one: their step draws no random
+numbers between resets, so the graph's random stream (not eager's) changes nothing else."""
+
+
 def _env(task: str, num_envs: int, device: str, capture: bool = True) -> LeggedEnv:
     cfg = registry.get(task).env_cfg()
     cfg.num_envs = num_envs
@@ -95,11 +100,11 @@ def test_feet_timers_accumulate_across_steps():
     assert torch.all(env.feet_air_time >= first) and torch.all(env.feet_air_time[first > 0] > first[first > 0])
 
 
-@pytest.mark.parametrize("mode", ["whole", "split"])
-def test_replayed_step_is_the_eager_step_on_cpu(mode):
+@pytest.mark.parametrize("task,mode", [("velocity-go1", "split")] + [(t, "whole") for t in CUDA_EQUIVALENCE_TASKS])
+def test_replayed_step_is_the_eager_step_on_cpu(task, mode):
     """The captured step's control flow (when capture happens, one step per call, the parts in
     order, derived state pointed back after an eager reset), with the parts replayed as functions."""
-    replayed, eager = _env("velocity-go1", 6, "cpu"), _env("velocity-go1", 6, "cpu")
+    replayed, eager = _env(task, 6, "cpu"), _env(task, 6, "cpu")
     replayed.cfg.capture_mode = mode
     replayed._capture_wanted, replayed._capture_record = True, False
     torch.manual_seed(0)
@@ -157,18 +162,23 @@ def _copy_state(dst: LeggedEnv, src: LeggedEnv) -> None:
                 tensor.copy_(src_tensors[name])
 
 
-def test_copied_state_steps_the_same_on_cpu():
+@pytest.mark.parametrize("task", CUDA_EQUIVALENCE_TASKS)
+def test_copied_state_steps_the_same_on_cpu(task):
     """The CUDA test's premise, on the CPU: two envs holding the same state step to the same result."""
-    a, b = _env("velocity-go1", 4, "cpu", capture=False), _env("velocity-go1", 4, "cpu", capture=False)
-    b.cfg.observations["policy"].noise = a.cfg.observations["policy"].noise = False
+    a, b = _env(task, 4, "cpu", capture=False), _env(task, 4, "cpu", capture=False)
+    for env in (a, b):
+        for group in env.cfg.observations.values():
+            group.noise = False
     torch.manual_seed(1)
     for _ in range(3):
         a.step(0.3 * torch.randn(4, a.num_actions))  # a drifts away from b's start
     _copy_state(b, a)
-    actions = 0.3 * torch.randn(4, a.num_actions)
-    out_a, out_b = a.step(actions), b.step(actions)
-    assert torch.equal(a.sim.qpos, b.sim.qpos)
-    assert torch.equal(out_a[0]["critic"], out_b[0]["critic"]) and torch.equal(out_a[1], out_b[1])
+    for _ in range(2):
+        actions = 0.3 * torch.randn(4, a.num_actions)
+        out_a, out_b = a.step(actions), b.step(actions)
+        assert torch.equal(a.sim.qpos, b.sim.qpos)
+        assert out_a[0].keys() == out_b[0].keys()
+        assert all(torch.equal(out_a[0][k], out_b[0][k]) for k in out_a[0]) and torch.equal(out_a[1], out_b[1])
 
 
 @pytest.mark.skipif(shutil.which("c++") is None and shutil.which("g++") is None,
@@ -224,9 +234,11 @@ def test_uncaptured_stepping_pauses_the_graph_and_resumes_it():
 
 
 @pytest.mark.cuda
-@pytest.mark.parametrize("mode,compile_step", [("split", True), ("whole", False), ("whole", True)],
-                         ids=["split+compiled", "whole", "whole+compiled"])
-def test_captured_step_matches_eager_step(mode, compile_step):
+@pytest.mark.parametrize("task,mode,compile_step",
+                         [("velocity-go1", "split", True), ("velocity-go1", "whole", False)]
+                         + [(task, "whole", True) for task in CUDA_EQUIVALENCE_TASKS],
+                         ids=lambda v: v if isinstance(v, str) else ("compiled" if v else "uncompiled"))
+def test_captured_step_matches_eager_step(task, mode, compile_step):
     """Each step of the captured env, started from the eager env's exact state, gives the eager
     step's result: before the capture (steps 0-2), at it (3) and replayed (4-), with resets in
     some worlds on one step. Reset worlds draw new random start states (the graph's random stream
@@ -234,7 +246,7 @@ def test_captured_step_matches_eager_step(mode, compile_step):
     n = 64
     envs = []
     for capture in (True, False):
-        cfg = registry.get("velocity-go1").env_cfg()
+        cfg = registry.get(task).env_cfg()
         cfg.num_envs = n
         cfg.capture_step, cfg.compile_step = capture, capture and compile_step
         cfg.capture_mode = mode
@@ -256,9 +268,9 @@ def test_captured_step_matches_eager_step(mode, compile_step):
         obs_c, rew_c, done_c, extras_c = captured.step(actions)
         obs_e, rew_e, done_e, extras_e = eager.step(actions)
         keep = ~resetting if i == reset_step else torch.ones(n, dtype=torch.bool, device="cuda")
-        for name, c, e in (("policy obs", obs_c["policy"], obs_e["policy"]), ("critic obs", obs_c["critic"], obs_e["critic"]),
-                           ("reward", rew_c, rew_e), ("qpos", captured.sim.qpos, eager.sim.qpos),
-                           ("feet_air_time", captured.feet_air_time, eager.feet_air_time)):
+        compared = [(f"{group} obs", obs_c[group], obs_e[group]) for group in obs_c]
+        for name, c, e in compared + [("reward", rew_c, rew_e), ("qpos", captured.sim.qpos, eager.sim.qpos),
+                                      ("feet_air_time", captured.feet_air_time, eager.feet_air_time)]:
             err = (c[keep] - e[keep]).abs().max().item()
             assert torch.allclose(c[keep], e[keep], **tol), f"step {i}: {name} differs by up to {err:.3g}"
         assert torch.equal(done_c, done_e), f"step {i}: dones differ"
