@@ -13,6 +13,8 @@ import json
 import sys
 from pathlib import Path
 
+from legged_lab.envs.env import COMPILED_PARTS
+
 HERE = Path(__file__).parent
 ISSUE_RATIO, ISSUE_MJLAB_FACTOR, ISSUE_TRAIN_S = 0.85, 1.5, 300.0
 
@@ -34,7 +36,13 @@ def main(dirs: list[Path]) -> dict:
     dirs = [Path(d) for d in dirs]
     rows = []
     for r in runs:
-        rows.append({k: r.get(k) for k in (
+        # files before 2026-12-21 have no step_compiled; their command says whether compile_step was on
+        compiled = r.get("step_compiled")
+        if compiled is None:
+            compiled = "all" if "env.compile_step=true" in r["command"] else "none"
+        else:
+            compiled = {0: "none", len(COMPILED_PARTS): "all"}.get(len(compiled), ",".join(compiled))
+        rows.append({"torch_compile": compiled} | {k: r.get(k) for k in (
             "task", "num_envs", "step_captured", "capture_mode", "decimation", "raw_physics_steps_per_s", "raw_physics_method",
             "raw_physics_standalone_steps_per_s", "env_steps_per_s",
             "env_physics_steps_per_s", "overhead_ratio", "physics_ms_per_env_step", "env_ms_per_env_step",
@@ -50,6 +58,8 @@ def main(dirs: list[Path]) -> dict:
         result["mjlab_env_steps_per_s"] = m["mjlab_env_steps_per_s"]
         result["mjlab"] = {k: m[k] for k in ("task", "num_envs", "decimation", "physics_timestep_s", "versions",
                                              "command", "repeats", "gpu")}
+        result["mjlab"]["folder"] = str(mjlab_dirs[-1].resolve().relative_to(HERE.resolve())) if \
+            mjlab_dirs[-1].resolve().is_relative_to(HERE.resolve()) else str(mjlab_dirs[-1])
         if ours_4096:
             result["velocity_go1_over_mjlab_env_steps"] = ours_4096[-1]["env_steps_per_s"] / m["mjlab_env_steps_per_s"]
     train = json.loads((HERE.parent / "velocity" / "results.json").read_text())
@@ -61,12 +71,12 @@ def main(dirs: list[Path]) -> dict:
     (HERE / "results.json").write_text(json.dumps(result, indent=2) + "\n")
 
     lines = [f"# GPU speed ({gpu})", "",
-             "| task | envs | step | raw physics steps/s | env-steps/s | implied physics steps/s | ratio | "
+             "| task | envs | step | torch.compile | raw physics steps/s | env-steps/s | implied physics steps/s | ratio | "
              "physics ms / step | env ms / step | torch graphs ms / step | PPO env-steps/s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         graphs = f"{r['torch_graphs_ms_per_env_step']:.2f}" if r["torch_graphs_ms_per_env_step"] else "-"
-        lines.append(f"| {r['task']} | {r['num_envs']} | {(r.get('capture_mode') or 'captured') if r['step_captured'] else 'eager'} | "
+        lines.append(f"| {r['task']} | {r['num_envs']} | {(r.get('capture_mode') or 'captured') if r['step_captured'] else 'eager'} | {r['torch_compile']} | "
                      f"{r['raw_physics_steps_per_s']:.3g} | {r['env_steps_per_s']:.3g} | "
                      f"{r['env_physics_steps_per_s']:.3g} | {r['overhead_ratio']:.2f} | "
                      f"{r['physics_ms_per_env_step']:.2f} | {r['env_ms_per_env_step']:.2f} | {graphs} | "
@@ -74,7 +84,8 @@ def main(dirs: list[Path]) -> dict:
     if mjlab:
         lines += ["", f"mjlab {result['mjlab']['task']} at 4096 envs: {result['mjlab_env_steps_per_s']:.3g} env-steps/s"
                   + (f"; velocity-go1 / mjlab = {result['velocity_go1_over_mjlab_env_steps']:.2f}"
-                     if "velocity_go1_over_mjlab_env_steps" in result else "")]
+                     if "velocity_go1_over_mjlab_env_steps" in result else "")
+                  + f" (`{result['mjlab']['folder']}`: mjlab's run and ours right after it, on that machine)"]
     (HERE / "results.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return result
