@@ -13,7 +13,6 @@ import torch
 from legged_lab import registry
 from legged_lab.envs.env import _DERIVED_STATE, COMPILED_PARTS, LeggedEnv, _tensor_attributes
 
-
 CUDA_EQUIVALENCE_TASKS = ("velocity-go1", "mimoc-go1", "jump-go1")
 """Tasks whose captured step the CUDA test compares with the eager one: their step draws no random
 numbers between resets, so the graph's random stream (not eager's) changes nothing else."""
