@@ -44,11 +44,10 @@ def test_step_keeps_state_tensors_in_place(task):
 @pytest.mark.parametrize("task", [t for t in registry.names() if t.endswith("go1")])
 def test_compiled_parts_trace_as_one_graph_each(task):
     """Each part that ``compile_step`` hands to torch.compile traces whole (no graph break) and once
-    (no recompile), resets included. A graph break inside a term that is called with several names
-    (a string branch, a ``.item()``) splits the part into resumed pieces that Dynamo specializes per
-    name; past its recompile limit it runs them eagerly, which made mimoc-go1's compiled bench row
-    time out on the H100 (2026-12-21). Dynamo's own tracer (the "eager" backend) is enough to see
-    that, and needs no compiler."""
+    (no recompile), resets included. A graph break (there, an ``.item()``) inside a helper called with
+    several field names splits the part into resumed pieces, which Dynamo then specializes per name;
+    that made mimoc-go1's compiled bench rows time out on the H100 (2026-12-21). Dynamo's own tracer
+    (the "eager" backend) is enough to see it, and needs no compiler."""
     env = _env(task, 4, "cpu", capture=False)
     torch._dynamo.reset()
     for name in COMPILED_PARTS:
