@@ -4,6 +4,7 @@ checkpoint + ONNX export, and the velocity-tracking evaluation."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import sys
@@ -332,15 +333,29 @@ def check_checkpoint_file(path: str, key: str) -> None:
 
     Read here rather than first at ``runner.load`` so that a wrong path stops the run before the
     runner prints its model summary and before train writes a log folder. Whether the networks'
-    sizes fit the task is still checked by :func:`load_checkpoint`.
+    sizes fit the task is checked by :func:`check_checkpoint_fits` and :func:`load_checkpoint`.
     """
     if not Path(path).is_file():
         raise ConfigError(f"{key}: checkpoint file {path!r} not found")
+    stat = os.stat(path)
+    _checkpoint_facts(path, key, stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _checkpoint_facts(path: str, key: str, mtime_ns: int, size: int) -> tuple[tuple[int, int] | None, str | None]:
+    """(actor input and output widths, or None where it has no rsl-rl MLP; the task it was trained
+    on, or None) of a training checkpoint, or the ``ConfigError`` for one that is not. Keyed on the
+    file's time and size, so that the config check and :func:`check_checkpoint_fits` read it once."""
     state = load_torch_file(path, "a training checkpoint (a model_N.pt written by legged_lab.train)", key, ConfigError)
     if not isinstance(state, dict) or "iter" not in state:
         found = sorted(state)[:6] if isinstance(state, dict) else type(state).__name__
         raise ConfigError(f"{key}: {path!r} is not a training checkpoint (expected a dict with the models' "
                           f"state dicts and 'iter', as legged_lab.train writes; found {found})")
+    actor = state.get("actor_state_dict", {})
+    layers = [v for k, v in actor.items() if k.startswith("mlp.") and k.endswith(".weight") and v.dim() == 2]
+    widths = (int(layers[0].shape[1]), int(layers[-1].shape[0])) if layers else None
+    infos = state.get("infos") if isinstance(state.get("infos"), dict) else {}
+    return widths, infos.get("task")
 
 
 def check_checkpoint_fits(path: str, env: LeggedEnv, task: str, key: str) -> None:
@@ -348,16 +363,11 @@ def check_checkpoint_fits(path: str, env: LeggedEnv, task: str, key: str) -> Non
     action sizes before a runner is built, so that a checkpoint of another task is refused in one
     line (rsl-rl would print its model summary first). Checkpoints whose widths it cannot find
     pass on to :func:`load_checkpoint`, which checks every tensor."""
-    state = load_torch_file(path, "a training checkpoint", key, ConfigError)
-    actor = state.get("actor_state_dict", {}) if isinstance(state, dict) else {}
-    layers = [v for k, v in actor.items() if k.startswith("mlp.") and k.endswith(".weight") and v.dim() == 2]
-    if not layers:
-        return
-    saved = (int(layers[0].shape[1]), int(layers[-1].shape[0]))
+    stat = os.stat(path)
+    saved, trained_on = _checkpoint_facts(path, key, stat.st_mtime_ns, stat.st_size)
     wanted = (env.observations.group_dim("policy"), env.num_actions)
-    if saved != wanted:
-        infos = state.get("infos") if isinstance(state.get("infos"), dict) else {}
-        origin = f" on task {infos['task']!r}" if "task" in infos else ""
+    if saved is not None and saved != wanted:
+        origin = f" on task {trained_on!r}" if trained_on else ""
         raise ConfigError(f"{key}: {path!r} was trained{origin} with {saved[0]} observations and {saved[1]} "
                           f"actions; task {task!r} has {wanted[0]} and {wanted[1]}")
 

@@ -179,6 +179,15 @@ def test_play_rejects_a_foreign_checkpoint(tmp_path, capsys):
     assert "checkpoint: checkpoint file" in err and "not found" in err
 
 
+def test_play_reads_its_checkpoint_once_to_check_it_and_once_to_load_it(tmp_path, monkeypatch):
+    run = _train(tmp_path)
+    checkpoint = str(run / "model_1.pt")
+    reads, load = [], torch.load
+    monkeypatch.setattr(torch, "load", lambda f, *a, **k: (reads.append(str(f)), load(f, *a, **k))[1])
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", "steps=2", f"checkpoint={checkpoint}"]) == 0
+    assert reads.count(checkpoint) == 2  # the config-time check (sizes and task from the same read), then rsl-rl's load
+
+
 def test_play_refused_for_its_checkpoint_makes_no_output_folder(tmp_path, capsys):
     """video=/record= folders are made only once the policy loads: a bad checkpoint leaves none."""
     bogus = tmp_path / "model_0.pt"
