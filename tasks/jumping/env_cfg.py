@@ -6,7 +6,7 @@ with a jump library.
   it executed it (states and torques at the policy rate).
 * Episode: starts at take-off preparation (frame 0, standing before the push) of a random jump of
   the library, with that jump's obstacle box in the world, and ends at the jump's last frame (the
-  plan plus a hold) or at an unsafe event.
+  plan plus a hold), at an unsafe event, or once the base is ``MAX_BASE_POS_ERROR`` from the plan.
 * Policy: proprioception, the 5-parameter command and the jump clock (progress and the plan's
   contact flags); it never sees the reference states.
 * Rewards: squared exponentials of the tracking errors of the reference's joint positions,
@@ -59,6 +59,10 @@ TRACKING = {
     "feet_pos": (1.0, 0.08),  # m
 }
 ORIENTATION = (1.0, 0.3)  # importance per second, std rad
+# m: an episode ends once the base is this far from the plan's base (mdp.off_reference). Several
+# times the base_pos std and twice the landing tolerance, so imperfect tracking goes on; short of
+# the 0.3 m of the shortest jump, so standing still through any jump ends the episode.
+MAX_BASE_POS_ERROR = 0.25
 
 
 def with_obstacle(robot: RobotCfg) -> RobotCfg:
@@ -115,8 +119,11 @@ def jump_env_cfg(robot: RobotCfg, library: str, added_mass_kg: tuple[float, floa
         observations={"policy": policy_observations(noise=True), "critic": critic},
         rewards=reward_terms,
         terminations={
-            "jump_end": TerminationTermCfg(mdp.jump_end, time_out=True),
+            "jump_end": TerminationTermCfg(mdp.jump_end, time_out=True,
+                                           params={"max_base_pos_error": MAX_BASE_POS_ERROR}),
             "unsafe": TerminationTermCfg(mdp.unsafe_end),
+            "off_reference": TerminationTermCfg(mdp.off_reference_end,
+                                                params={"max_base_pos_error": MAX_BASE_POS_ERROR}),
         },
         events={
             "ground_friction": EventTermCfg(events.randomize_ground_friction, mode="startup",

@@ -96,6 +96,18 @@ def _unsafe(env: LeggedEnv, limit_angle: float) -> torch.Tensor:
     return illegal | tilted | obstacle_contact(env)
 
 
+def off_reference(env: LeggedEnv, max_base_pos_error: float) -> torch.Tensor:
+    """The base is more than ``max_base_pos_error`` (m) from the reference's base position.
+
+    Without it, standing still is a local optimum: every frame pays some tracking reward, while a
+    jump that clips the obstacle ends the episode at once, so a young policy learns to stay put on
+    obstacle jumps (the H100 run of 2026-12-21: 0 of 1602 obstacle episodes, all 2494 flat ones).
+    Ending an episode once the robot falls this far behind its plan removes that option.
+    """
+    ref, x = _reference(env, "base_pos")
+    return (ref - x).norm(dim=-1) > max_base_pos_error
+
+
 def landed(env: LeggedEnv, landing_tol: float, yaw_tol: float, min_height: float) -> torch.Tensor:
     """At rest in the landing zone: base xy within ``landing_tol`` (m, per axis) of where the verified
     jump's base came to rest, heading within ``yaw_tol`` (rad) of the final yaw, base above
@@ -107,15 +119,18 @@ def landed(env: LeggedEnv, landing_tol: float, yaw_tol: float, min_height: float
 
 
 def jump_end(env: LeggedEnv, landing_tol: float = 0.12, yaw_tol: float = 0.35, min_height: float = 0.15,
-             limit_angle: float = 0.5) -> torch.Tensor:
+             limit_angle: float = 0.5, max_base_pos_error: float | None = None) -> torch.Tensor:
     """Time-out at the jump's last frame; records every ended episode's verdict in ``env.command``.
 
     An episode succeeds when it reaches its last frame safely (no illegal or obstacle contact, base
     tilt below ``limit_angle`` rad) and ``landed``; it fails when it ends earlier by an unsafe event
-    (``unsafe_end``) or ends at the last frame outside the landing zone.
+    (``unsafe_end``), by straying ``max_base_pos_error`` (m) from the plan (``off_reference_end``, when
+    set: give both terms the same value), or ends at the last frame outside the landing zone.
     """
     end = env.command.at_end()
     unsafe = _unsafe(env, limit_angle)
+    if max_base_pos_error is not None:
+        unsafe = unsafe | off_reference(env, max_base_pos_error)
     ended = end | unsafe
     success = end & ~unsafe & landed(env, landing_tol, yaw_tol, min_height)
     env.command.record(ended, success)
@@ -126,3 +141,8 @@ def unsafe_end(env: LeggedEnv, limit_angle: float = 0.5) -> torch.Tensor:
     """A body other than the feet and lower legs touched the ground, a body touched the obstacle, or
     the base tilted more than ``limit_angle`` (rad)."""
     return _unsafe(env, limit_angle)
+
+
+def off_reference_end(env: LeggedEnv, max_base_pos_error: float) -> torch.Tensor:
+    """The base strayed more than ``max_base_pos_error`` (m) from the plan (``off_reference``)."""
+    return off_reference(env, max_base_pos_error)

@@ -69,6 +69,32 @@ def test_episode_ends_at_the_jump_end(env):
     assert not math.isnan(counts["success_rate"])
 
 
+def test_standing_still_through_a_jump_ends_the_episode_as_a_failure(env):
+    """A robot that stays at the start while its plan moves on strays past MAX_BASE_POS_ERROR; the
+    episode ends there (not as a time-out) and counts as a failed jump."""
+    from tasks.jumping.env_cfg import MAX_BASE_POS_ERROR
+
+    ref = env.command
+    env.reset()
+    assert not mdp.off_reference(env, MAX_BASE_POS_ERROR).any()  # at frame 0 the robot is on its plan
+    ref.read_success(clear=True)
+    start_qpos = env.sim.qpos.clone()
+    ended_off_plan = torch.zeros(env.num_envs, dtype=torch.bool)
+    for _ in range(int(ref.length.max())):
+        env.sim.qpos.copy_(torch.where(ended_off_plan.unsqueeze(-1), env.sim.qpos, start_qpos))
+        env.sim.qvel.zero_()
+        env.update_state(contacts=False)
+        off = mdp.off_reference(env, MAX_BASE_POS_ERROR) & ~ended_off_plan
+        _, _, done, extras = env.step(torch.zeros(env.num_envs, env.num_actions))
+        assert torch.all(done[off]) and not extras["time_outs"][off].any()
+        ended_off_plan |= off
+        if ended_off_plan.all():
+            break
+    assert ended_off_plan.all(), "every jump moves the base more than MAX_BASE_POS_ERROR"
+    counts = ref.read_success()
+    assert counts["episodes"] >= env.num_envs and counts["successes"] == 0
+
+
 def test_go1_builds_and_steps():
     cfg = load_run_cfg(["task=jump-go1", "env.num_envs=2", "device=cpu"])
     go1 = make_env(cfg)
