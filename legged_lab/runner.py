@@ -283,7 +283,8 @@ class Runner(OnPolicyRunner):
                            policy_metadata(self.legged_env, self.task))
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None):
-        infos = super().load(path, load_cfg, strict, map_location)
+        # A checkpoint saved on a GPU loads onto the runner's own device unless told otherwise.
+        infos = super().load(path, load_cfg, strict, map_location or self.device)
         saved = (infos or {}).get("env_learners", {})
         for name, learner in self.legged_env.learners.items():
             # A checkpoint from before the learner existed restarts it; play never trains it anyway.
