@@ -14,16 +14,19 @@ T0=$(date +%s)
 # (experiments/gpu/h100_2026-12-12_concurrent), so give each a call of its own: ONLY=mimoc RUNS=go1 ...
 ONLY=${ONLY:-mimoc jump latent dist}
 on() { [[ " $ONLY " == *" $1 "* ]]; }
-on mimoc && { BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 & }
-on jump && { BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 & }
-on latent && { LIMIT=$((WALL_S - 120)) OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 & }
+pids=()
+on mimoc && { BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 & pids+=($!); }
+on jump && { BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 & pids+=($!); }
+on latent && { LIMIT=$((WALL_S - 120)) OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 & pids+=($!); }
 on latent_amp && { TASK=latent-style-go1-amp LIMIT=$((WALL_S - 120)) OUT=$W/latent_amp bash experiments/latent/gpu_run.sh \
-    > $W/latent_amp/stdout.txt 2>&1 & }
-on dist && ( timeout $((WALL_S - 30)) python3 -m torch.distributed.run --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
+    > $W/latent_amp/stdout.txt 2>&1 & pids+=($!); }
+on dist && { ( timeout $((WALL_S - 30)) python3 -m torch.distributed.run --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
     distributed=true env.num_envs=1024 agent.max_iterations=40 seed=1 log_root=$W/dist/logs run_name=dist1 \
-    > $W/dist/train.txt 2>&1; cp $W/dist/logs/velocity-go1/*/summary.json $W/dist/ 2>/dev/null ) &
-wait
+    > $W/dist/train.txt 2>&1; cp $W/dist/logs/velocity-go1/*/summary.json $W/dist/ 2>/dev/null ) & pids+=($!); }
+status=0  # the call's exit status is the runs', not the closing tail's (it may name an absent log)
+for pid in "${pids[@]}"; do wait "$pid" || status=1; done
 echo "all done after $(( $(date +%s) - T0 )) s"
 # mimoc's per-10-iteration actor snapshots go in last, as space allows (64 MiB come back in all)
 DROP_LAST='*snapshots*' bash experiments/gpu/pack.sh $W trainings
-tail -n 3 $W/*/stdout.txt $W/dist/train.txt 2>/dev/null
+tail -n 3 $W/*/stdout.txt $W/dist/train.txt 2>/dev/null || true
+exit $status
