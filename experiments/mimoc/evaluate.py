@@ -67,6 +67,35 @@ def snapshot_curve(results: Path, tag: str, task: str, robot: str, duration: flo
     return curve
 
 
+EQUAL_ITERATIONS = "mimoc_torque_term_at_equal_iterations"
+
+
+def equal_iteration_snapshot(results: Path, training: dict, robot: str) -> dict | None:
+    """The torque-term run's snapshot at the no-torque run's iteration count, when the two differ.
+
+    The ablation is only fair at equal samples: when the runs got different shares of the GPU (or
+    different budgets), their final policies saw different numbers of iterations. Returns None when
+    the counts already agree within one snapshot interval or a run or its snapshots are missing.
+    """
+    by_variant = {r["variant"]: (tag, r) for tag, r in training.items() if r["robot"] == robot}
+    if "torque_term" not in by_variant or "no_torque_term" not in by_variant:
+        return None
+    tag, run = by_variant["torque_term"]
+    target = by_variant["no_torque_term"][1]["iterations_total"]
+    path = results / f"{tag}_snapshots.pt"
+    if not path.is_file():
+        return None
+    import torch
+
+    snaps = torch.load(path, map_location="cpu", weights_only=False)["snapshots"]
+    nearest = min(snaps, key=lambda it: abs(it + 1 - target))
+    if abs(run["iterations_total"] - target) <= abs(nearest + 1 - target) + 1:
+        return None
+    make_for, _ = sim2sim.snapshot_factory(run["task"], snaps[nearest]["state"])
+    return {"factory": make_for(snaps[nearest]["state"]), "run": tag, "iterations": nearest + 1,
+            "wall_time_s": snaps[nearest]["wall_time_s"], "no_torque_iterations": target}
+
+
 def compare(robot: str, factories: dict, duration: float, push: float, seeds: list[int]) -> dict:
     """{setting: {controller: metrics averaged over seeds (falls summed), and per-seed}}."""
     out = {}
@@ -101,22 +130,31 @@ def plots(dest: Path, results: dict, metrics: dict) -> list[str]:
 
     (dest / "plots").mkdir(parents=True, exist_ok=True)
     written = []
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    # By wall time (what the issue asks) and by iteration (equal samples: runs that shared the GPU
+    # have longer wall times for the same learning).
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4))
     for tag, rows in metrics.items():
-        ax[0].plot([r["wall_time_s"] for r in rows], [r["vel_rms_error_mps"] for r in rows], label=f"{tag} (training rollouts)")
+        line, = ax[0].plot([r["wall_time_s"] for r in rows], [r["vel_rms_error_mps"] for r in rows],
+                           label=f"{tag} (training rollouts)")
+        ax[1].plot([r["iteration"] for r in rows], [r["vel_rms_error_mps"] for r in rows], color=line.get_color(),
+                   label=f"{tag} (training rollouts)")
         curve = results["training"].get(tag, {}).get("snapshot_curve", [])
         if curve:
             ax[0].plot([c["wall_time_s"] for c in curve], [c["vel_rms_error_mps"] for c in curve], "o--",
-                       label=f"{tag} (deterministic, MuJoCo C)")
-        ax[1].plot([r["iteration"] for r in rows], [r["mean_episode_length"] or 0 for r in rows], label=tag)
-    ax[0].axhline(THRESHOLD, color="k", lw=0.8, ls=":")
-    ax[0].set_xlabel("training wall time, s (device: see results.json)")
-    ax[0].set_ylabel("planar velocity RMS error, m/s")
-    ax[0].set_ylim(0, 0.8)
-    ax[0].legend(fontsize=7)
-    ax[1].set_xlabel("iteration")
-    ax[1].set_ylabel("mean episode length, steps")
-    ax[1].legend(fontsize=7)
+                       color=line.get_color(), label=f"{tag} (deterministic, MuJoCo C)")
+            ax[1].plot([c["iteration"] + 1 for c in curve], [c["vel_rms_error_mps"] for c in curve], "o--",
+                       color=line.get_color(), label=f"{tag} (deterministic, MuJoCo C)")
+        ax[2].plot([r["iteration"] for r in rows], [r["mean_episode_length"] or 0 for r in rows], color=line.get_color(),
+                   label=tag)
+    for a, xlabel in ((ax[0], "training wall time, s (device: see results.json)"), (ax[1], "iteration")):
+        a.axhline(THRESHOLD, color="k", lw=0.8, ls=":")
+        a.set_xlabel(xlabel)
+        a.set_ylabel("planar velocity RMS error, m/s")
+        a.set_ylim(0, 0.8)
+        a.legend(fontsize=6)
+    ax[2].set_xlabel("iteration")
+    ax[2].set_ylabel("mean episode length, steps")
+    ax[2].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(dest / "plots" / "training.png", dpi=110)
     written.append("plots/training.png")
@@ -155,8 +193,15 @@ def main(argv=None) -> int:
     ap.add_argument("--label", default="GPU", help="what the run was (written into results.json)")
     ap.add_argument("--mpc-robots", default="", help="robots to run the MPC comparison for even without a policy")
     ap.add_argument("--note", default="", help="why runs are missing, if any (written for each missing run)")
+    ap.add_argument("--plots-only", action="store_true",
+                    help="redraw plots/ from --dest's results.json and --results' metrics; no rollouts")
     a = ap.parse_args(argv)
     results_dir, dest = Path(a.results), Path(a.dest)
+    if a.plots_only:
+        done = json.loads((dest / "results.json").read_text())
+        metrics = {tag: read_metrics(results_dir / f"{tag}_metrics.jsonl") for tag in done["training"]}
+        print("\n".join(plots(dest, done, metrics)))
+        return 0
     found = [t for t in a.tags.split(",") if (results_dir / f"{t}_summary.json").is_file()]
     if not found and not a.mpc_robots:  # would replace the committed tables with empty ones
         print(f"error: --results: no {{tag}}_summary.json for any of --tags {a.tags} in {results_dir} "
@@ -207,6 +252,10 @@ def main(argv=None) -> int:
         for tag in tags:
             if RUNS[tag][0] == robot:
                 factories[f"mimoc_{RUNS[tag][2]}"] = sim2sim.policy_factory(str(policies[tag]))[0]
+        matched = equal_iteration_snapshot(results_dir, out["training"], robot)
+        if matched:
+            factories[EQUAL_ITERATIONS] = matched["factory"]
+            out.setdefault("ablation_equal_iterations", {})[robot] = {k: v for k, v in matched.items() if k != "factory"}
         factories["mpc"] = lambda model, rb, dt: sim2sim.MPCController(model, rb, "trot", dt)
         out["comparison"][robot] = compare(robot, factories, a.duration, a.push, list(range(a.seeds)))
     # The same numbers under keys that say what they are.
@@ -228,7 +277,7 @@ def main(argv=None) -> int:
                           "torque_rate_rms_Nm_per_s": c["no_push"]["torque_rate_rms_Nm_per_s"],
                           "torque_rms_Nm": c["no_push"]["torque_rms_Nm"],
                           "grf_z_peak_N": c["no_push"]["grf_z_peak_N"]}
-                for variant, c in ctrls.items() if variant in ("mimoc_torque_term", "mimoc_no_torque_term")}
+                for variant, c in ctrls.items() if variant in ("mimoc_torque_term", "mimoc_no_torque_term", EQUAL_ITERATIONS)}
         for sname, ctrls in go1.items()}
     out["mpc_comparison"] = {
         robot: {sname: {name: {"vel_rms_error_mps": c["no_push"]["vel_rms_error_mps"],
@@ -267,6 +316,10 @@ def tables(out: dict) -> str:
                 lines.append(f"| {robot} | {sname} | {cname} | {fmt(n['vel_rms_error_mps'])} | {fmt(n['yaw_rate_rms_error_radps'])} | "
                              f"{p['falls']} ({fmt(p['falls_per_min'], 2)}) | {fmt(p['vel_rms_error_mps'])} | {fmt(n['torque_rms_Nm'], 2)} | "
                              f"{fmt(n['torque_rate_rms_Nm_per_s'], 0)} | {fmt(float(max(n['grf_z_peak_N'])), 0)} |")
+    for robot, m in out.get("ablation_equal_iterations", {}).items():
+        lines += ["", f"{robot}: `{EQUAL_ITERATIONS}` is run `{m['run']}` at its snapshot of iteration {m['iterations']} "
+                  f"({fmt(m['wall_time_s'], 1)} s of its training), to match the no-torque run's {m['no_torque_iterations']} "
+                  "iterations: the ablation at equal samples."]
     return "\n".join(lines) + "\n"
 
 
