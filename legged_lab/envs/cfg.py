@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -183,6 +184,42 @@ def _positive_params_error(where: str, params: dict | None) -> str | None:
     return None
 
 
+def _term_signature_error(where: str, func: Callable[..., Any] | None, params: dict | None, passed: tuple[str, ...]) -> str | None:
+    """A term's ``params`` against its function: the managers call ``func(*passed, **params)``
+    (``passed`` = ("env",) or ("env", "mask") for events), so a misspelt or missing parameter would
+    otherwise surface as a TypeError from inside the first step."""
+    if func is None:
+        return f"{where}.func: expected a function, got None"
+    try:
+        sig = inspect.signature(func)
+    except (TypeError, ValueError):  # a builtin or C callable: nothing to check against
+        return None
+    accepted = [n for n, q in sig.parameters.items() if q.kind in (q.POSITIONAL_OR_KEYWORD, q.KEYWORD_ONLY)]
+    takes_any = any(q.kind is q.VAR_KEYWORD for q in sig.parameters.values())
+    named = f"{getattr(func, '__module__', '')}.{getattr(func, '__name__', repr(func))}".lstrip(".")
+    unknown = [k for k in (params or {}) if k not in accepted[len(passed):] and not takes_any]
+    if unknown:
+        return (f"{where}.params: {unknown[0]!r} is not a parameter of {named}; "
+                f"it takes {accepted[len(passed):] or 'none'} after {', '.join(passed)}")
+    missing = [n for n in accepted[len(passed):] if sig.parameters[n].default is inspect.Parameter.empty
+               and n not in (params or {})]
+    if missing:
+        return f"{where}.params: {named} needs {missing[0]!r}, which is not set"
+    return None
+
+
+def _terms_signature_error(cfg: EnvCfg) -> str | None:
+    groups = [(f"env.rewards.{n}", t, ("env",)) for n, t in cfg.rewards.items()]
+    groups += [(f"env.terminations.{n}", t, ("env",)) for n, t in cfg.terminations.items()]
+    groups += [(f"env.events.{n}", t, ("env", "mask")) for n, t in cfg.events.items()]
+    groups += [(f"env.observations.{g}.terms.{n}", t, ("env",)) for g, grp in cfg.observations.items()
+               for n, t in grp.terms.items()]
+    for where, term, passed in groups:
+        if error := _term_signature_error(where, term.func, term.params, passed):
+            return error
+    return None
+
+
 def _event_error(events: dict[str, EventTermCfg]) -> str | None:
     """Modes, intervals, and the ``*_range``/``*_scale`` parameters of the randomization terms: a pair
     is ``[low, high]`` with low <= high, a single ``*_range`` number a half-width >= 0."""
@@ -246,6 +283,8 @@ def config_error(cfg: EnvCfg) -> str | None:
             return f"env.rewards.{term_name}.weight: expected a finite number, got {term.weight!r}"
         if error := _positive_params_error(f"env.rewards.{term_name}.params", term.params):
             return error
+    if error := _terms_signature_error(cfg):
+        return error
     for group_name, group in cfg.observations.items():
         for term_name, term in group.terms.items():
             if not (math.isfinite(term.noise) and term.noise >= 0):

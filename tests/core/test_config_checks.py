@@ -83,3 +83,33 @@ def test_task_command_settings_are_config_errors(task, override, message, tmp_pa
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"error: {message}") and len(err.splitlines()) == 1, err
     assert not list(tmp_path.iterdir())
+
+
+def test_a_term_whose_params_do_not_fit_its_function_is_a_config_error():
+    """A task author's misspelt or missing term parameter is named at the config check, not raised as a
+    TypeError from inside the first step."""
+    import dataclasses
+
+    from legged_lab.envs.cfg import EventTermCfg, RewardTermCfg
+    from legged_lab.mdp import events, rewards
+
+    def scaled_height(env, scale):
+        return env.base_pos_w[:, 2] * scale
+
+    cfg = registry.get("velocity-go1").env_cfg()
+
+    def with_rewards(**terms):
+        return dataclasses.replace(cfg, rewards={**cfg.rewards, **terms})
+
+    misspelt = RewardTermCfg(rewards.track_lin_vel_xy_exp, weight=1.0, params={"stdd": 0.5})
+    assert config_error(with_rewards(track_lin_vel_xy=misspelt)) == (
+        "env.rewards.track_lin_vel_xy.params: 'stdd' is not a parameter of legged_lab.mdp.rewards.track_lin_vel_xy_exp; "
+        "it takes ['std'] after env")
+    missing = RewardTermCfg(scaled_height, weight=1.0)
+    assert config_error(with_rewards(height=missing)).endswith("scaled_height needs 'scale', which is not set")
+    assert config_error(with_rewards(height=dataclasses.replace(missing, params={"scale": 2.0}))) is None
+    event = EventTermCfg(events.randomize_ground_friction, mode="startup", params={"friction": (0.5, 1.0)})
+    assert config_error(dataclasses.replace(cfg, events={"friction": event})) == (
+        "env.events.friction.params: 'friction' is not a parameter of legged_lab.mdp.events.randomize_ground_friction; "
+        "it takes ['friction_range'] after env, mask")
+    assert config_error(with_rewards(x=RewardTermCfg(None, weight=1.0))) == "env.rewards.x.func: expected a function, got None"
