@@ -122,7 +122,7 @@ def jump_env_cfg(robot: RobotCfg, library: str, added_mass_kg: tuple[float, floa
             "jump_end": TerminationTermCfg(mdp.jump_end, time_out=True,
                                            params={"max_base_pos_error": MAX_BASE_POS_ERROR}),
             "unsafe": TerminationTermCfg(mdp.unsafe_end),
-            "off_reference": TerminationTermCfg(mdp.off_reference_end,
+            "off_reference": TerminationTermCfg(mdp.off_reference,
                                                 params={"max_base_pos_error": MAX_BASE_POS_ERROR}),
         },
         events={

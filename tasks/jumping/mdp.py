@@ -124,7 +124,7 @@ def jump_end(env: LeggedEnv, landing_tol: float = 0.12, yaw_tol: float = 0.35, m
 
     An episode succeeds when it reaches its last frame safely (no illegal or obstacle contact, base
     tilt below ``limit_angle`` rad) and ``landed``; it fails when it ends earlier by an unsafe event
-    (``unsafe_end``), by straying ``max_base_pos_error`` (m) from the plan (``off_reference_end``, when
+    (``unsafe_end``), by straying ``max_base_pos_error`` (m) from the plan (``off_reference``, when
     set: give both terms the same value), or ends at the last frame outside the landing zone.
     """
     end = env.command.at_end()
@@ -141,8 +141,3 @@ def unsafe_end(env: LeggedEnv, limit_angle: float = 0.5) -> torch.Tensor:
     """A body other than the feet and lower legs touched the ground, a body touched the obstacle, or
     the base tilted more than ``limit_angle`` (rad)."""
     return _unsafe(env, limit_angle)
-
-
-def off_reference_end(env: LeggedEnv, max_base_pos_error: float) -> torch.Tensor:
-    """The base strayed more than ``max_base_pos_error`` (m) from the plan (``off_reference``)."""
-    return off_reference(env, max_base_pos_error)
