@@ -1,0 +1,40 @@
+"""experiments/jump_warmstart/diagnose_policy.py: one verdict per world, and a clear refusal."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("diagnose_policy", ROOT / "experiments/jump_warmstart/diagnose_policy.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_diagnosis_accounts_for_every_world(tmp_path):
+    from legged_lab.runner import Runner, load_run_cfg, make_env
+
+    torch.manual_seed(0)
+    cfg = load_run_cfg(["task=jump-mini_cheetah", "env.num_envs=2", "device=cpu", "seed=0"])
+    runner = Runner(make_env(cfg), cfg.agent, str(tmp_path / "logs"), "cpu", cfg.task)
+    checkpoint = tmp_path / "logs" / "model_0.pt"
+    checkpoint.parent.mkdir()
+    runner.save(str(checkpoint))  # an untrained policy: it lands nothing
+    out = tmp_path / "diagnosis.json"
+    assert _script().main(["--checkpoint", str(checkpoint), "--num-envs", "6", "--out", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert len(d["episodes"]) == 6
+    assert d["obstacle_jumps"]["episodes"] + d["flat_jumps"]["episodes"] == 6
+    for e in d["episodes"]:
+        assert e["end_step"] >= 0 and not e["landed"]  # every world ended its first episode, none landed
+        assert e["first_step"] and min(e["first_step"].values()) <= e["end_step"]  # and a reason was seen
+
+
+def test_diagnosis_refuses_a_missing_checkpoint(tmp_path, capsys):
+    assert _script().main(["--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "d.json")]) == 2
+    assert "--checkpoint: " in capsys.readouterr().err and not (tmp_path / "d.json").exists()
