@@ -18,6 +18,7 @@ Writes ``results.json``, ``results.md`` (the tables) and ``plots/*.png`` under `
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -51,10 +52,16 @@ def first_below(rows, key, threshold=THRESHOLD):
     return None
 
 
-def snapshot_curve(results: Path, tag: str, task: str, robot: str, duration: float, every: int) -> list[dict]:
+@functools.lru_cache(maxsize=4)
+def load_snapshots(path: Path) -> dict:
+    """{iteration: {"wall_time_s", "state"}} of a run (tens of MB: the curve and the ablation share one read)."""
     import torch
 
-    snaps = torch.load(results / f"{tag}_snapshots.pt", map_location="cpu", weights_only=False)["snapshots"]
+    return torch.load(path, map_location="cpu", weights_only=False)["snapshots"]
+
+
+def snapshot_curve(results: Path, tag: str, task: str, robot: str, duration: float, every: int) -> list[dict]:
+    snaps = load_snapshots(results / f"{tag}_snapshots.pt")
     make_for, _ = sim2sim.snapshot_factory(task, next(iter(snaps.values()))["state"])
     its = sorted(snaps)
     chosen = [it for i, it in enumerate(its) if i % every == 0 or it == its[-1]]
@@ -85,9 +92,7 @@ def equal_iteration_snapshot(results: Path, training: dict, robot: str) -> dict 
     path = results / f"{tag}_snapshots.pt"
     if not path.is_file():
         return None
-    import torch
-
-    snaps = torch.load(path, map_location="cpu", weights_only=False)["snapshots"]
+    snaps = load_snapshots(path)
     nearest = min(snaps, key=lambda it: abs(it + 1 - target))
     if abs(run["iterations_total"] - target) <= abs(nearest + 1 - target) + 1:
         return None

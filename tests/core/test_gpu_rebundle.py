@@ -1,21 +1,11 @@
 """experiments/gpu/rebundle.py: repacked bundles stay under the limit and hold the same wheels."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = "experiments/gpu/rebundle.py"
 
 
-def _rebundle():
-    spec = importlib.util.spec_from_file_location("rebundle", ROOT / "experiments/gpu/rebundle.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_rebundle_keeps_every_byte_under_the_limit(tmp_path):
+def test_rebundle_keeps_every_byte_under_the_limit(tmp_path, experiment_script):
     rng = np.random.default_rng(0)
     big = rng.bytes(900)
     small = {"a-1.0-py3-none-any.whl": rng.bytes(300), "b-1.0-py3-none-any.whl": rng.bytes(120)}
@@ -25,7 +15,7 @@ def test_rebundle_keeps_every_byte_under_the_limit(tmp_path):
     (tmp_path / "b2/big-1.0-py3-none-any.whl.part.01").write_bytes(big[500:])
     (tmp_path / "b1/a-1.0-py3-none-any.whl").write_bytes(small["a-1.0-py3-none-any.whl"])
     (tmp_path / "b2/b-1.0-py3-none-any.whl").write_bytes(small["b-1.0-py3-none-any.whl"])
-    assert _rebundle().main([str(tmp_path), "--max-bytes", "350"]) == 0
+    assert experiment_script(SCRIPT).main([str(tmp_path), "--max-bytes", "350"]) == 0
     bundles = sorted(tmp_path.glob("b*"), key=lambda p: int(p.name[1:]))
     assert [b.name for b in bundles] == [f"b{i + 1}" for i in range(len(bundles))]
     assert all(sum(f.stat().st_size for f in b.iterdir()) <= 350 for b in bundles)
@@ -36,9 +26,9 @@ def test_rebundle_keeps_every_byte_under_the_limit(tmp_path):
     assert b"".join(p.read_bytes() for p in parts) == big
 
 
-def test_rebundle_refuses_a_wheel_larger_than_a_bundle(tmp_path, capsys):
+def test_rebundle_refuses_a_wheel_larger_than_a_bundle(tmp_path, capsys, experiment_script):
     (tmp_path / "b1").mkdir()
     (tmp_path / "b1/a-1.0-py3-none-any.whl").write_bytes(b"x" * 400)
-    assert _rebundle().main([str(tmp_path), "--max-bytes", "350"]) == 2
+    assert experiment_script(SCRIPT).main([str(tmp_path), "--max-bytes", "350"]) == 2
     assert "a-1.0-py3-none-any.whl: 400 bytes" in capsys.readouterr().err
     assert (tmp_path / "b1/a-1.0-py3-none-any.whl").read_bytes() == b"x" * 400  # left as it was

@@ -1,22 +1,13 @@
 """experiments/jump_warmstart/diagnose_policy.py: one verdict per world, and a clear refusal."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import torch
 
-ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = "experiments/jump_warmstart/diagnose_policy.py"
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location("diagnose_policy", ROOT / "experiments/jump_warmstart/diagnose_policy.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_diagnosis_accounts_for_every_world(tmp_path):
+def test_diagnosis_accounts_for_every_world(tmp_path, experiment_script):
     from legged_lab.runner import Runner, load_run_cfg, make_env
 
     torch.manual_seed(0)
@@ -26,7 +17,7 @@ def test_diagnosis_accounts_for_every_world(tmp_path):
     checkpoint.parent.mkdir()
     runner.save(str(checkpoint))  # an untrained policy: it lands nothing
     out = tmp_path / "diagnosis.json"
-    assert _script().main(["--checkpoint", str(checkpoint), "--num-envs", "6", "--out", str(out)]) == 0
+    assert experiment_script(SCRIPT).main(["--checkpoint", str(checkpoint), "--num-envs", "6", "--out", str(out)]) == 0
     d = json.loads(out.read_text())
     assert len(d["episodes"]) == 6
     assert d["obstacle_jumps"]["episodes"] + d["flat_jumps"]["episodes"] == 6
@@ -35,6 +26,6 @@ def test_diagnosis_accounts_for_every_world(tmp_path):
         assert e["first_step"] and min(e["first_step"].values()) <= e["end_step"]  # and a reason was seen
 
 
-def test_diagnosis_refuses_a_missing_checkpoint(tmp_path, capsys):
-    assert _script().main(["--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "d.json")]) == 2
+def test_diagnosis_refuses_a_missing_checkpoint(tmp_path, capsys, experiment_script):
+    assert experiment_script(SCRIPT).main(["--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "d.json")]) == 2
     assert "--checkpoint: " in capsys.readouterr().err and not (tmp_path / "d.json").exists()

@@ -1,21 +1,11 @@
 """The option scan counts MUMPS calls from IPOPT's own log: the count must match the solve."""
 
-import importlib.util
-from pathlib import Path
-
 import casadi as ca
 
-SCRIPT = Path(__file__).resolve().parents[2] / "experiments" / "jump_warmstart" / "ipopt_option_scan.py"
+SCRIPT = "experiments/jump_warmstart/ipopt_option_scan.py"
 
 
-def _scan_module():
-    spec = importlib.util.spec_from_file_location("ipopt_option_scan", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_counts_one_factorization_per_iteration_or_more(tmp_path):
+def test_counts_one_factorization_per_iteration_or_more(tmp_path, experiment_script):
     # Rosenbrock under a circle constraint: a handful of iterations, each with at least one
     # factorization of the KKT matrix and at least one back-solve
     x = ca.SX.sym("x", 2)
@@ -25,7 +15,7 @@ def test_counts_one_factorization_per_iteration_or_more(tmp_path):
                                            "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
     solver(x0=[-1.0, 1.0], lbg=-ca.inf, ubg=1.5)
     iterations = solver.stats()["iter_count"]
-    factorizations, back_solves = _scan_module().count_calls(log.read_text())
+    factorizations, back_solves = experiment_script(SCRIPT).count_calls(log.read_text())
     assert iterations >= 3
     assert iterations <= factorizations < 10 * (iterations + 1)
     assert back_solves >= factorizations
@@ -33,6 +23,6 @@ def test_counts_one_factorization_per_iteration_or_more(tmp_path):
     # counts only what was added
     before = len(log.read_text())
     solver(x0=[0.5, 0.5], lbg=-ca.inf, ubg=1.5)
-    added, _ = _scan_module().count_calls(log.read_text()[before:])
+    added, _ = experiment_script(SCRIPT).count_calls(log.read_text()[before:])
     again = solver.stats()["iter_count"]
     assert again <= added < 10 * (again + 1)
