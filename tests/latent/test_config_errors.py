@@ -15,6 +15,10 @@ from tools.latent.config import make_config
     ({"entropy_weight": -0.1}, "entropy_weight: expected a value >= 0, got -0.1"),
     ({"val_frac": 1.5}, "val_frac: expected a fraction in [0, 1), got 1.5"),
     ({"hard": "maybe"}, "hard: expected true or false, got 'maybe'"),
+    ({"feature_weights": "foot_contact=0"}, "feature_weights: expected NAME=WEIGHT with a weight > 0 "
+                                            "(comma-separated), got 'foot_contact=0'"),
+    ({"feature_weights": "foot_contact"}, "feature_weights: expected NAME=WEIGHT with a weight > 0 "
+                                          "(comma-separated), got 'foot_contact'"),
 ])
 def test_make_config_names_the_bad_key(override, message):
     with pytest.raises(ValueError) as e:

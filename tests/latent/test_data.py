@@ -98,3 +98,22 @@ def test_episode_split_is_by_whole_episode(toy_arrays):
     assert len(tr) + len(va) == len(eps) and len(va) >= 1
     ids = {id(f) for f in tr.feats}
     assert not any(id(f) in ids for f in va.feats)
+
+
+def test_feature_weights_scale_a_group_after_the_z_score(tmp_path):
+    from tools.latent.config import parse_feature_weights
+
+    a = _steps_arrays([40])
+    eps = load_episodes(None, "pos,base_pos", label_key=None, arrays=[a])
+    plain = Normalizer.fit(eps)
+    weighted = Normalizer.fit(eps, parse_feature_weights("base_pos=3"))
+    x = np.concatenate(eps.feats)
+    z, zw = plain.normalize(x), weighted.normalize(x)
+    np.testing.assert_allclose(zw[:, :6], z[:, :6], rtol=1e-6)  # pos (6 columns) untouched
+    np.testing.assert_allclose(zw[:, 6:], 3 * z[:, 6:], rtol=1e-5)  # base_pos 3x: its squared error counts 9x
+    weighted.save(tmp_path / "normalization.json")
+    back = Normalizer.load(tmp_path / "normalization.json")
+    assert back.feature_weights == {"base_pos": 3.0}
+    np.testing.assert_array_equal(back.std, weighted.std)
+    with pytest.raises(ValueError, match=r"feature_weights: \['foot_contact'\] not among the features"):
+        Normalizer.fit(eps, {"foot_contact": 2.0})

@@ -10,6 +10,10 @@ DEFAULTS = {
     "data": "",  # PATH[,PATH]: .npz/.pt files or folders; "toy" = synthetic multi-gait set (tools/latent/toy.py)
     "out": "logs/latent/run",
     "features": "default",  # comma list of per-step array names, or "default"
+    # "NAME=W[,NAME=W]": feature group NAME counts W^2 times as much in the reconstruction loss (its
+    # columns are scaled by W after the z-score); "" = every group 1. The style model's encoder then
+    # has to carry that group (e.g. foot_contact, which otherwise is 4 of 35 columns).
+    "feature_weights": "",
     "label_key": "gait",  # per-step labels used only by evaluation
     "command_key": "",  # optional command fed to the prior (e.g. "command")
     "window": 16,  # T
@@ -79,6 +83,7 @@ def make_config(overrides: dict | None = None) -> dict:
     for k, (low, above) in _LOWER_BOUNDS.items():
         if cfg[k] < low or (above and cfg[k] == low):
             raise ValueError(f"{k}: expected a value {'>' if above else '>='} {low:g}, got {cfg[k]!r}")
+    parse_feature_weights(cfg["feature_weights"])
     for k in ("val_frac", "ood_quantile"):
         if not 0.0 <= cfg[k] < 1.0:
             raise ValueError(f"{k}: expected a fraction in [0, 1), got {cfg[k]!r}")
@@ -119,6 +124,21 @@ def _typed(key: str, value, default):
     if isinstance(value, (tuple, list)):
         return ",".join(map(str, value))
     return str(value)
+
+
+def parse_feature_weights(spec: str) -> dict[str, float]:
+    """``"foot_contact=3,joint_vel=0.5"`` -> {name: weight}; a ``ValueError`` naming ``feature_weights``."""
+    out: dict[str, float] = {}
+    for part in filter(None, (p.strip() for p in str(spec).split(","))):
+        name, eq, value = part.partition("=")
+        try:
+            weight = float(value) if eq else math.nan
+        except ValueError:
+            weight = math.nan
+        if not name.strip() or not (math.isfinite(weight) and weight > 0):
+            raise ValueError(f"feature_weights: expected NAME=WEIGHT with a weight > 0 (comma-separated), got {part!r}")
+        out[name.strip()] = weight
+    return out
 
 
 def parse_value(s: str):

@@ -210,19 +210,34 @@ def load_episodes(paths, features="default", label_key: str | None = "gait", com
 class Normalizer:
     """Per-dimension mean/std of features (and of the optional command), saved as JSON beside the model."""
 
-    def __init__(self, mean, std, feature_names, feature_dims, cmd_mean=None, cmd_std=None, eps: float = 1e-3):
+    def __init__(self, mean, std, feature_names, feature_dims, cmd_mean=None, cmd_std=None, eps: float = 1e-3,
+                 feature_weights: dict[str, float] | None = None):
         self.mean = np.asarray(mean, np.float32)
         self.std = np.maximum(np.asarray(std, np.float32), eps)
         self.feature_names, self.feature_dims = list(feature_names), [int(v) for v in feature_dims]
         self.cmd_mean = None if cmd_mean is None else np.asarray(cmd_mean, np.float32)
         self.cmd_std = None if cmd_std is None else np.maximum(np.asarray(cmd_std, np.float32), eps)
+        self.feature_weights = dict(feature_weights or {})
+        """Weights already folded into ``std`` (kept to say how the normalization was made)."""
 
     @classmethod
-    def fit(cls, eps: Episodes) -> Normalizer:
+    def fit(cls, eps: Episodes, feature_weights: dict[str, float] | None = None) -> Normalizer:
+        """Mean and std per column; ``feature_weights`` {name: W} divides that group's std by W, so its
+        normalized values are W times larger and its squared reconstruction error counts W^2 as much."""
         x = np.concatenate(eps.feats)
         c = np.concatenate(eps.commands) if eps.commands else None
-        return cls(x.mean(0), x.std(0), eps.feature_names, eps.feature_dims,
-                   None if c is None else c.mean(0), None if c is None else c.std(0))
+        std = np.maximum(x.std(0).astype(np.float32), 1e-3)
+        weights = dict(feature_weights or {})
+        unknown = sorted(set(weights) - set(eps.feature_names))
+        if unknown:
+            raise ValueError(f"feature_weights: {unknown} not among the features {list(eps.feature_names)}")
+        o = 0
+        for name, d in zip(eps.feature_names, eps.feature_dims):
+            std[o : o + d] /= weights.get(name, 1.0)
+            o += d
+        return cls(x.mean(0), std, eps.feature_names, eps.feature_dims,
+                   None if c is None else c.mean(0), None if c is None else np.maximum(c.std(0), 1e-3), eps=0.0,
+                   feature_weights=weights)
 
     def normalize(self, x):
         return (x - _like(self.mean, x)) / _like(self.std, x)
@@ -243,7 +258,8 @@ class Normalizer:
     def to_dict(self) -> dict:
         tl = lambda a: None if a is None else a.tolist()
         return {"feature_names": self.feature_names, "feature_dims": self.feature_dims, "mean": tl(self.mean),
-                "std": tl(self.std), "cmd_mean": tl(self.cmd_mean), "cmd_std": tl(self.cmd_std)}
+                "std": tl(self.std), "cmd_mean": tl(self.cmd_mean), "cmd_std": tl(self.cmd_std),
+                "feature_weights": self.feature_weights}
 
     def save(self, path):
         Path(path).write_text(json.dumps(self.to_dict(), indent=1))
@@ -251,7 +267,8 @@ class Normalizer:
     @classmethod
     def load(cls, path) -> Normalizer:
         d = json.loads(Path(path).read_text())
-        return cls(d["mean"], d["std"], d["feature_names"], d["feature_dims"], d.get("cmd_mean"), d.get("cmd_std"), eps=0.0)
+        return cls(d["mean"], d["std"], d["feature_names"], d["feature_dims"], d.get("cmd_mean"), d.get("cmd_std"), eps=0.0,
+                   feature_weights=d.get("feature_weights"))
 
 
 def _like(a: np.ndarray, x):

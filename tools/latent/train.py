@@ -16,7 +16,7 @@ import torch
 
 from legged_lab.utils.torch_file import load_torch_file
 
-from .config import make_config
+from .config import make_config, parse_feature_weights
 from .data import Episodes, Normalizer, WindowDataset, load_episodes
 from .models import build_model
 
@@ -51,7 +51,7 @@ def load_data(cfg: dict, data=None) -> Episodes:
 def make_datasets(cfg: dict, device) -> tuple[WindowDataset, WindowDataset | None, Normalizer]:
     eps = load_data(cfg)
     tr, va = eps.split(cfg["val_frac"], cfg["seed"])
-    norm = Normalizer.fit(tr)
+    norm = Normalizer.fit(tr, parse_feature_weights(cfg.get("feature_weights", "")))
     ds_tr = WindowDataset(tr, cfg["window"], norm, cfg["stride"], device)
     ds_va = None
     if len(va):
