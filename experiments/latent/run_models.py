@@ -3,8 +3,8 @@
     python experiments/latent/make_data.py && python experiments/latent/make_data.py --seed 1 --duration 32 --sweep 0 --skip 2 --split test
     python experiments/latent/run_models.py [--steps 4000] [--out logs/latent/mimoc] [--device cpu]
 
-Trains ``ae``, ``vae``, ``vqvae`` and ``cvae_prior`` (categorical VAE + co-trained prior, the prior seeing
-m_0 and the velocity command) on ``data/train`` with ``tools.latent.train`` (same settings for all:
+Trains ``ae``, ``vae``, ``vqvae``, ``cvae_prior`` (categorical VAE + co-trained prior, the prior seeing
+m_0 and the velocity command) and ``cvae_prior_contacts`` (the same, foot contacts weighted) on ``data/train`` with ``tools.latent.train`` (same settings for all:
 window T = 24 steps = 0.48 s at 50 Hz, features measurable in the env), evaluates each on the held-out
 ``data/test`` set (another seed of the generator, random commands only: no window repeats training, see ``test_overlap``) with ``tools.latent.evaluate``,
 fits the foot-contact gait classifier on the train data and scores it on the test data, and writes
@@ -12,8 +12,9 @@ fits the foot-contact gait classifier on the train data and scores it on the tes
 - ``results.json`` (``models`` per type: recon_mse, perplexity, dead_codes, nmi, ari, ...; ``planner``:
   best-of-K vs K=1; ``gait_classifier``; ``policy`` is filled in by ``process_gpu.py``),
 - ``plots/<model>_*.png`` (latent clusters, reconstruction, losses; decoded plans for cvae_prior),
-- ``style_go1.pt`` (the cvae_prior packed with normalization, gait code libraries and the classifier:
-  what ``latent-style-go1`` loads) and ``gait_classifier.json``.
+- ``style_go1.pt`` (``STYLE_SOURCE``, the cvae_prior trained with the foot contacts weighted 3x, packed
+  with normalization, gait code libraries and the classifier: what ``latent-style-go1`` loads) and
+  ``gait_classifier.json``.
 """
 
 from __future__ import annotations
@@ -37,7 +38,12 @@ MODELS = {
     "vae": {"latent_dim": 16, "beta": 1e-2, "beta_anneal_steps": 1000},
     "vqvae": {"n_tokens": 2, "code_dim": 16, "n_embed": 64},
     "cvae_prior": {"n_codes": 4, "n_classes": 8, "command_key": "command", "tau_anneal_steps": 2000},
+    # The same model with the foot contacts weighted 3x (9x in the loss): without it the encoder names a
+    # gait from the joints and the trunk and all but ignores the contacts (README, "Style model").
+    "cvae_prior_contacts": {"model": "cvae_prior", "n_codes": 4, "n_classes": 8, "command_key": "command",
+                            "tau_anneal_steps": 2000, "feature_weights": "foot_contact=3"},
 }
+STYLE_SOURCE = "cvae_prior_contacts"  # the model packed into style_go1.pt for latent-style-go1
 CLASSIFIER_WINDOW = 50  # steps = 1 s at 50 Hz: three or more cycles of every gait
 
 
@@ -58,8 +64,11 @@ def contact_windows(paths, T: int) -> dict[str, torch.Tensor]:
 def style_reward_oracle(style_file, data_dir, draws: int = 32) -> dict:
     """What the task's style reward would pay motion that is exactly the held-out data: for windows of
     gait g and codes drawn from gait h's library, the mean of ``tasks.latent_style.mdp.style_agreement``'s
-    value (encoder probability of the commanded class, averaged over slots). A usable style reward
-    pays g == h clearly more than g != h. Returns {"g/h": value}."""
+    value (encoder probability of the commanded class, averaged over slots), and, as ``cluster/g/h``,
+    the task's reward now (``style_cluster_agreement`` without the gate: the best code of h's library,
+    geometric mean over slots). A usable style reward pays g == h clearly more than g != h. Returns
+    {"g/h": value, "cluster/g/h": value, "stand/h": value}."""
+    from tasks.latent_style.mdp import best_code_agreement
     from tools.latent.data import load_episodes
     from tools.latent.style import StyleModel
 
@@ -78,6 +87,10 @@ def style_reward_oracle(style_file, data_dir, draws: int = 32) -> dict:
             vals = [(probs * m.sample_library(torch.full((len(win),), m.gait_index(h)), gen)).sum(-1).mean().item()
                     for _ in range(draws // 8)]
             out[f"{g}/{h}"] = float(np.mean(vals))
+            hi = m.gait_index(h)
+            codes = m.library[hi].expand(len(win), -1, -1)
+            valid = (m.library_weights[hi] > 0).expand(len(win), -1)
+            out[f"cluster/{g}/{h}"] = float(best_code_agreement(probs.log(), codes, valid).mean())
         if g == m.gait_names[0]:
             stand = standing_window(eps, m)
     # A robot standing still (the first frame of the data held, no velocity, four feet down), which
@@ -171,7 +184,7 @@ def main(argv=None) -> int:
         t0 = time.time()
         previous = json.loads(results_path.read_text()).get("models", {}).get(name, {}) if results_path.exists() else {}
         if not args.eval_only:
-            train({**COMMON, **MODELS[name], "model": name, "data": str(train_dir), "out": str(ckpt),
+            train({**COMMON, "model": name, **MODELS[name], "data": str(train_dir), "out": str(ckpt),
                    "steps": args.steps, "device": args.device, "threads": args.threads, "seed": args.seed}, log)
         m = evaluate(ckpt, str(test_dir), ckpt / "eval", {"K": args.K, "device": args.device, "threads": args.threads,
                                                          "eval_windows": 6000, "plan_states": 1024}, log)
@@ -183,11 +196,12 @@ def main(argv=None) -> int:
             shutil.copy(png, plots / f"{name}_{png.name}")
         log(f"{name}: recon {m['recon_mse']:.4f}, nmi {m.get('nmi', float('nan')):.3f}, "
             f"perplexity {m.get('perplexity', '-')}, dead {m.get('dead_codes', '-')}")
-        if name == "cvae_prior":
+        if name == STYLE_SOURCE:
             stats = export_style(ckpt, str(train_dir), HERE / "style_go1.pt", classifier=clf)
-            results["style_library"] = stats
+            results["style_library"] = {"model": name, **stats}
             results["style_reward_oracle"] = style_reward_oracle(HERE / "style_go1.pt", test_dir)
             log(f"style reward of held-out data windows vs library codes: {results['style_reward_oracle']}")
+        if name == "cvae_prior":
             keys = [k for k in m if k.startswith(("plan_", "ood_", "mismatch_", "distinct_", "prior_"))]
             results["planner"] = {k: m[k] for k in ["K"] + keys}
     results["settings"] = {"common": COMMON, "models": MODELS, "steps": args.steps, "seed": args.seed,

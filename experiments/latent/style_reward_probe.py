@@ -14,8 +14,14 @@ scores three candidates on the same windows, each against every gait's code libr
   window (``style_agreement(stepping_gate=True)``, the task's reward since 2026-12-17);
 - ``best_code``: the same agreement with the library code that fits the window best (the commanded
   gait with its phase tracked);
+- ``cluster_code`` / ``cluster_code_gated``: the task's reward since session 33
+  (``style_cluster_agreement``, without / with the stepping gate): the best-fitting library code
+  again, but its agreement is the geometric mean over slots, so every slot has to agree;
 - ``motion_distance``: the mean squared distance, each feature group weighted equally, from the
   window to the nearest decoded library window of the gait (normalized units; lower is closer).
+
+``contact_swap`` asks whether the model reads the feet: the reward (``cluster_code``) of held-out
+windows of gait g whose foot contacts are replaced by those of gait h's windows (``g_joints+h_contacts``).
 
 Windows: the held-out test data of each gait (every 4th start), the env standing still under zero
 actions, and the session-7 CPU policy (``cpu_results/latent_style_go1_cpu.pt``, which learned to
@@ -68,7 +74,7 @@ def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_
 
 @torch.no_grad()
 def score(m, windows: torch.Tensor) -> dict:
-    from tasks.latent_style.mdp import stepping_share
+    from tasks.latent_style.mdp import best_code_agreement, stepping_share
     from tools.latent.models.cvae import one_hot
 
     weight = torch.cat([torch.full((d,), 1.0 / d) for d in m.feature_dims])
@@ -85,8 +91,11 @@ def score(m, windows: torch.Tensor) -> dict:
         decoded = m.model.decode(codes)  # (M, T, D)
         dist = torch.stack([(((xi[None] - decoded) ** 2) * weight).sum(-1).mean(-1) for xi in x])  # (N, M)
         held = (agree * w).sum(1)
+        cluster = best_code_agreement(probs.log(), m.library[g][keep].expand(len(windows), -1, -1),
+                                      torch.ones(len(windows), int(keep.sum()), dtype=torch.bool))
         out[name] = {"held_code": float(held.mean()), "held_code_gated": float((held * stepping).mean()),
                      "best_code": float(agree.max(1).values.mean()),
+                     "cluster_code": float(cluster.mean()), "cluster_code_gated": float((cluster * stepping).mean()),
                      "motion_distance": float(dist.min(1).values.mean())}
     return out
 
@@ -105,11 +114,23 @@ def main(argv=None) -> int:
     sets = {f"data_{g}": data_windows(m, HERE / "data" / "test" / f"go1_{g}.npz") for g in m.gait_names}
     sets["env_standing"] = env_windows(None, steps=120)
     sets["cpu_policy_shuffle"] = env_windows(args.policy)
+    contact = m.feature_slice("foot_contact")
+    swapped = {}
+    for g in m.gait_names:
+        for h in m.gait_names:
+            if g != h:
+                a, b = sets[f"data_{g}"], sets[f"data_{h}"]
+                k = min(len(a), len(b))
+                x = a[:k].clone()
+                x[:, :, contact] = b[:k, :, contact]
+                swapped[f"{g}_joints+{h}_contacts"] = {lib: v["cluster_code"] for lib, v in score(m, x).items()}
     result = {"style_file": Path(args.style).name, "windows": {k: len(v) for k, v in sets.items()},
-              "scores": {k: score(m, v) for k, v in sets.items()}}
+              "scores": {k: score(m, v) for k, v in sets.items()}, "contact_swap": swapped}
     Path(args.out).write_text(json.dumps(result, indent=1))
     for k, per_gait in result["scores"].items():
         print(f"{k:20s} " + "  ".join(f"{g}: " + " ".join(f"{v:.2f}" for v in s.values()) for g, s in per_gait.items()))
+    for k, per_gait in swapped.items():
+        print(f"{k:26s} " + "  ".join(f"{g}: {v:.2f}" for g, v in per_gait.items()))
     print(f"wrote {args.out}")
     return 0
 

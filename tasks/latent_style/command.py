@@ -245,6 +245,21 @@ class LatentStyleCommand:
         hold = lo + (hi - lo) * torch.rand(self.env.num_envs, device=self.env.device)
         self.next_draw.copy_(torch.where(take, hold, self.next_draw))
 
+    def style_cluster(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """The commanded style as a set of codes: (codes (num_envs, M, n_codes) class ids, valid (num_envs, M)).
+
+        A library world's set is its gait's library, so any code of that cluster fits; a planner
+        world's is its planned code alone (valid only in column 0)."""
+        gait = self.gait.clamp_min(0)
+        library = self.model.library[gait]  # (n, M, n_codes)
+        valid = self.model.library_weights[gait] > 0
+        planner = self.gait == PLANNER
+        planned = self.style.argmax(-1)[:, None].expand_as(library)
+        first = torch.zeros_like(valid)
+        first[:, 0] = True
+        codes = torch.where(planner[:, None, None], planned, library)
+        return codes, torch.where(planner[:, None], first, valid)
+
     def step(self, dt: float) -> None:
         env = self.env
         self.velocity.step(dt)

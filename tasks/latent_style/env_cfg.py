@@ -65,8 +65,9 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
         command_class=LatentStyleCommand,
         observations={"policy": policy, "critic": critic},
         rewards={
-            # Gated by stepping: the encoder pays standing still more than bounding (see mdp.style_agreement).
-            "style": RewardTermCfg(mdp.style_agreement, weight=4.0, params={"stepping_gate": True}),
+            # The best code of the commanded cluster (a held code cannot follow a gait's phase), gated by
+            # stepping: the encoder pays standing still more than bounding (see mdp.style_agreement).
+            "style": RewardTermCfg(mdp.style_cluster_agreement, weight=4.0, params={"stepping_gate": True}),
             "track_lin_vel_xy": RewardTermCfg(rewards.track_lin_vel_xy_exp, weight=1.5, params={"std": 0.5}),
             "track_ang_vel_z": RewardTermCfg(rewards.track_ang_vel_z_exp, weight=0.75, params={"std": 0.5}),
             "joint_torques": RewardTermCfg(rewards.joint_torques_l2, weight=-2.0e-4),

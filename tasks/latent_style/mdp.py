@@ -48,6 +48,39 @@ def style_agreement(env: LeggedEnv, stepping_gate: bool = False) -> torch.Tensor
     return agree * (cmd.valid >= cmd.T - 1)
 
 
+def best_code_agreement(log_probs: torch.Tensor, codes: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """(num_envs,) in [0, 1]: the encoder's agreement with the code of ``codes`` it fits best.
+
+    ``log_probs`` (num_envs, n_codes, n_classes) encoder log-probabilities, ``codes`` (num_envs, M, n_codes)
+    class ids of each world's candidate codes, ``valid`` (num_envs, M) which candidates count (at least
+    one per world). Agreement with one code is the geometric mean over slots of the probabilities of its
+    classes: every slot has to agree, so two slots of another gait's code earn little."""
+    per_slot = log_probs.gather(2, codes.transpose(1, 2))  # (n, n_codes, M)
+    mean_log = per_slot.mean(1).masked_fill(~valid, float("-inf"))
+    return mean_log.max(-1).values.exp()
+
+
+def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True) -> torch.Tensor:
+    """(num_envs,) in [0, 1]: agreement of the encoder's code of the world's own last T steps with the
+    best-fitting code of the commanded style's cluster (``LatentStyleCommand.style_cluster``: the
+    library of the gait the commanded code was drawn from, or the planner's code alone). Zero until the
+    window holds T steps of the current episode.
+
+    A library code names a gait at one phase and speed; a held code cannot match a gait through its
+    cycle, so the best code of the cluster is taken. With the committed style model, on held-out data
+    this pays the right gait 0.85-0.98 and a wrong one at most 0.0003, against 0.22-0.26 and 0.08-0.11
+    for the held code's mean over slots (``experiments/latent/style_reward_probe.json``).
+    ``stepping_gate`` as in ``style_agreement``."""
+    cmd = env.command
+    window = cmd.window_with_current()
+    log_probs = torch.log_softmax(cmd.model.encode_logits(window), -1)
+    codes, valid = cmd.style_cluster()
+    agree = best_code_agreement(log_probs, codes, valid)
+    if stepping_gate:
+        agree = agree * stepping_share(window, cmd.model.feature_slice("foot_contact"))
+    return agree * (cmd.valid >= cmd.T - 1)
+
+
 def style_match(env: LeggedEnv) -> torch.Tensor:
     """(num_envs,) share of slots where the encoder's argmax equals the commanded class (for logs and tests)."""
     cmd = env.command

@@ -191,3 +191,56 @@ def test_motion_prior_scores_the_end_of_the_style_window(style_file, frames):
     snippet, valid = prior.current()
     assert torch.equal(snippet, cmd.window_with_current()[:, -frames:])
     assert valid.all()
+
+
+def test_best_code_agreement_is_the_geometric_mean_of_the_best_valid_code():
+    probs = torch.tensor([[[0.7, 0.2, 0.1], [0.1, 0.8, 0.1]]])  # 1 world, 2 slots, 3 classes
+    codes = torch.tensor([[[0, 1], [2, 2], [0, 0]]])  # candidates: (0, 1), (2, 2), (0, 0)
+    valid = torch.tensor([[True, True, True]])
+    got = mdp.best_code_agreement(probs.log(), codes, valid)
+    assert torch.allclose(got, torch.tensor([(0.7 * 0.8) ** 0.5]))
+    # An invalid candidate never counts, however well it fits.
+    got = mdp.best_code_agreement(probs.log(), codes, torch.tensor([[False, True, True]]))
+    assert torch.allclose(got, torch.tensor([(0.7 * 0.1) ** 0.5]))
+
+
+def test_cluster_reward_takes_the_best_code_of_the_gait_library_or_the_planned_code(style_file):
+    env = make(style_file, "env.commands.planner_fraction=0.5", n=6)
+    cmd, m = env.command, env.command.model
+    for _ in range(m.T + 2):
+        env.step(0.3 * torch.randn(6, 12))
+    planner = cmd.gait == PLANNER
+    assert planner.any() and (~planner).any()
+    log_probs = torch.log_softmax(m.encode_logits(cmd.window_with_current()), -1)  # (n, n_codes, n_classes)
+    got = mdp.style_cluster_agreement(env, stepping_gate=False)
+    for b in range(6):
+        if planner[b]:
+            candidates = cmd.style[b].argmax(-1)[None]  # the planned code alone
+        else:
+            g = int(cmd.gait[b])
+            candidates = m.library[g][m.library_weights[g] > 0]
+        fits = [log_probs[b, torch.arange(m.n_codes), c].mean().exp() for c in candidates]
+        assert torch.isclose(got[b], max(fits), atol=1e-6)
+    assert env.cfg.rewards["style"].func is mdp.style_cluster_agreement
+
+
+def test_cluster_reward_pays_the_right_gait_of_held_out_data_most():
+    """The committed style model on the held-out MIMOC windows: own gait's cluster >> any other's."""
+    from pathlib import Path
+
+    from tools.latent.data import load_episodes
+
+    here = Path(__file__).resolve().parents[2] / "experiments" / "latent"
+    m = StyleModel.load(here / "style_go1.pt")
+    for g, name in enumerate(m.gait_names):
+        eps = load_episodes(str(here / "data" / "test" / f"go1_{name}.npz"), ",".join(m.feature_names), None, None)
+        windows = torch.stack([torch.as_tensor(f[s : s + m.T]) for f in eps.feats
+                               for s in range(0, len(f) - m.T + 1, 8)]).float()
+        log_probs = torch.log_softmax(m.encode_logits(windows), -1)
+        score = []
+        for lib_gait in range(len(m.gait_names)):
+            codes = m.library[lib_gait].expand(len(windows), -1, -1)
+            valid = (m.library_weights[lib_gait] > 0).expand(len(windows), -1)
+            score.append(float(mdp.best_code_agreement(log_probs, codes, valid).mean()))
+        others = max(s for i, s in enumerate(score) if i != g)
+        assert score[g] > 0.5 and score[g] > 3 * others, (name, score)
