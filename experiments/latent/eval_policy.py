@@ -14,8 +14,14 @@ after a command change, worlds that fell excluded from the steps after the fall.
 
 Output (flat JSON): ``gait_recognition_rate/<gait>``, ``vel_error_mps`` (all gaits),
 ``vel_error_mps/<gait>``, ``yaw_rate_error_radps``, ``fall_rate/<gait>``, ``style_agreement/<gait>``
-(mean encoder agreement), ``style_agreement_stepping/<gait>`` (the same times the stepping
-share: the task's style reward since 2026-12-17), ``confusion/<gait>/<classified>`` (share of windows), and the settings.
+(mean encoder agreement with the held code), ``style_agreement_stepping/<gait>`` (the same times
+the stepping share: the task's style reward from 2026-12-17 to session 33),
+``style_cluster_agreement/<gait>`` (the best code of the gait's library, gated: the reward since
+session 33), ``confusion/<gait>/<classified>`` (share of windows), and the settings. Why windows are "none": ``stepping_share/<gait>`` (windows in
+which every foot lifts and lands), ``outside_radius/<gait>`` (stepping windows beyond every gait's
+acceptance radius), ``duty_factor/<gait>/<foot>`` (share of steps in contact), and
+``contact_features/<gait>/<feature>`` (the classifier's pairing correlations, mean over stepping windows,
+beside the data's centroids in ``classifier_centroids/<gait>/<feature>``).
 """
 
 from __future__ import annotations
@@ -43,7 +49,7 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     from legged_lab.runner import Runner, load_checkpoint, load_run_cfg, make_env
     from tasks.latent_style import mdp
-    from tools.latent.gait_classifier import GaitClassifier
+    from tools.latent.gait_classifier import FEATURES, GaitClassifier, contact_features
 
     t0 = time.time()
     cfg = load_run_cfg(["task=latent-style-go1", f"env.num_envs={args.num_envs}", f"device={args.device}",
@@ -73,6 +79,7 @@ def main(argv=None) -> int:
     cnt = torch.zeros(n, device=dev)
     agree_sum = torch.zeros(n, device=dev)
     gated_sum = torch.zeros(n, device=dev)
+    cluster_sum = torch.zeros(n, device=dev)
     contact = style.feature_slice("foot_contact")
     since = torch.zeros(n, device=dev)
     world_gait = env.command.gait.clone()
@@ -87,6 +94,7 @@ def main(argv=None) -> int:
             agree = mdp.style_agreement(env)
             agree_sum += agree
             gated_sum += agree * mdp.stepping_share(env.command.window_with_current(), contact)
+            cluster_sum += mdp.style_cluster_agreement(env, stepping_gate=True)
             changed = (env.command.command != previous).any(-1) | done
             since = torch.where(changed, torch.zeros_like(since), since + env.dt)
             valid = (since >= 1.0) & ~fell
@@ -94,6 +102,11 @@ def main(argv=None) -> int:
             ang_sum += (env.command.command[:, 2] - env.base_ang_vel_b[:, 2]).abs() * valid
             cnt += valid
     label, share = clf.classify_rollout(contacts.float())
+    windows = contacts.float().unfold(1, clf.window, max(1, clf.window // 4)).permute(0, 1, 3, 2)  # (n, nW, T, 4)
+    n_windows = windows.shape[1]
+    features, stepping = contact_features(windows.reshape(-1, clf.window, 4), clf.dt)
+    features, stepping = features.view(n, n_windows, -1), stepping.view(n, n_windows)
+    unlabelled = (clf.predict(windows.reshape(-1, clf.window, 4)) < 0).view(n, n_windows)
     res: dict = {"task": cfg.task, "checkpoint": str(args.checkpoint), "num_envs": n, "steps": L,
                  "rollout_s": L * env.dt, "settle_s": args.settle, "device": str(dev), "gaits": gaits,
                  "gpu": torch.cuda.get_device_name(dev) if dev.type == "cuda" else ""}
@@ -107,16 +120,27 @@ def main(argv=None) -> int:
         res[f"vel_error_mps/{g}"] = float((lin_sum * w).sum() / (cnt * w).sum().clamp_min(1))
         res[f"style_agreement/{g}"] = float((agree_sum * w).sum() / (k * L))
         res[f"style_agreement_stepping/{g}"] = float((gated_sum * w).sum() / (k * L))
+        res[f"style_cluster_agreement/{g}"] = float((cluster_sum * w).sum() / (k * L))
         for ci, c in enumerate(clf.names):
             res[f"confusion/{g}/{c}"] = float((share[:, ci] * w).sum() / k)
         res[f"confusion/{g}/none"] = float(((1 - share.sum(-1)) * w).sum() / k)
+        stepping_w = stepping & w[:, None]
+        res[f"stepping_share/{g}"] = float(stepping_w.float().sum() / (k * n_windows))
+        res[f"outside_radius/{g}"] = float((unlabelled & stepping_w).float().sum() / stepping_w.float().sum().clamp_min(1))
+        for fi, name in enumerate(FEATURES):
+            res[f"contact_features/{g}/{name}"] = float((features[..., fi] * stepping_w).sum()
+                                                        / stepping_w.float().sum().clamp_min(1))
+            res[f"classifier_centroids/{g}/{name}"] = float(clf.centroids[clf_idx[g], fi])
+        for fi, foot in enumerate(("FR", "FL", "RR", "RL")):
+            res[f"duty_factor/{g}/{foot}"] = float((contacts[..., fi].float().mean(1) * w).sum() / k)
     res["vel_error_mps"] = float(lin_sum.sum() / cnt.sum().clamp_min(1))
     res["yaw_rate_error_radps"] = float(ang_sum.sum() / cnt.sum().clamp_min(1))
     res["gait_recognition_rate_min"] = min(res[f"gait_recognition_rate/{g}"] for g in gaits)
     res["eval_wall_s"] = time.time() - t0
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(res, indent=1))
-    print(json.dumps({k: v for k, v in res.items() if not k.startswith("confusion")}, indent=1))
+    detail = ("confusion", "contact_features", "classifier_centroids", "duty_factor")
+    print(json.dumps({k: v for k, v in res.items() if not k.startswith(detail)}, indent=1))
     return 0
 
 

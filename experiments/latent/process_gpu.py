@@ -24,6 +24,8 @@ def main(argv=None) -> int:
     a.add_argument("--results", default=str(HERE / "gpu_results"))
     a.add_argument("--label", default="GPU run: OUT=... bash experiments/latent/gpu_run.sh",
                    help="what run this is (stored as policy.run)")
+    a.add_argument("--key", default="policy", help="results.json key to store it under (e.g. policy_amp for the "
+                                                   "latent-style-go1-amp run)")
     args = a.parse_args(argv)
     d = Path(args.results)
     missing = [name for name in ("policy_eval.json", "summary.json") if not (d / name).is_file()]
@@ -44,8 +46,10 @@ def main(argv=None) -> int:
         "fall_rate": per("fall_rate"),
         "style_agreement": per("style_agreement"),
         "style_agreement_stepping": per("style_agreement_stepping") if f"style_agreement_stepping/{gaits[0]}" in ev else None,
+        "style_cluster_agreement": per("style_cluster_agreement") if f"style_cluster_agreement/{gaits[0]}" in ev else None,
         "confusion": {g: {k.split("/")[2]: v for k, v in ev.items() if k.startswith(f"confusion/{g}/")} for g in gaits},
         "eval": {k: ev[k] for k in ("num_envs", "steps", "rollout_s", "settle_s", "device", "gpu")},
+        "task": summary.get("task", ""),
         "train": {"iterations": summary["iterations"], "wall_time_s": summary["wall_time_s"],
                   "num_envs": summary["num_envs"], "env_steps_per_s": summary["env_steps_per_s"],
                   "gpu": summary.get("gpu", "")},
@@ -57,7 +61,7 @@ def main(argv=None) -> int:
                                      and policy["vel_error_mps"] <= 0.15)
     path = HERE / "results.json"
     results = json.loads(path.read_text()) if path.exists() else {}
-    results["policy"] = policy
+    results[args.key] = policy
     path.write_text(json.dumps(results, indent=1))
     print(json.dumps({k: policy[k] for k in ("gait_recognition_rate", "vel_error_mps", "meets_issue_bar")}, indent=1))
     return 0
