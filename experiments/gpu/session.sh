@@ -2,7 +2,7 @@
 # The steps of one GPU session, each one `run` call, back to back (the machine stays warm 30 s):
 #   bash experiments/gpu/session.sh stage K      # K = 1..9: copy wheel bundle .gpu/bK to /tmp/stage
 #                                                #   (and .gpu_mj/b2, when carried, to /tmp/mjstage)
-#   bash experiments/gpu/session.sh install      # + .gpu/assets (+ .gpu/warpcache.tgz): install ours
+#   bash experiments/gpu/session.sh install      # + .gpu/assets.tgz (+ .gpu/warpcache.tgz): install ours
 #   bash experiments/gpu/session.sh calib        # + experiments/calibration/data/coulomb_friction_60s
 #   bash experiments/gpu/session.sh measure      # + .gpu_mj/b1 (CALIB_S=0 after calib): install mjlab; calibrator timing; bench
 #   bash experiments/gpu/session.sh mjlab        # mjlab's Go1 task and ours, right after the bench
@@ -20,7 +20,9 @@ case $1 in
     [ -d .gpu_mj/b2 ] && cp .gpu_mj/b2/* /tmp/mjstage/; true ;;
   install)
     mkdir -p $WC && { [ -f .gpu/warpcache.tgz ] && tar xzf .gpu/warpcache.tgz -C $WC; compiled_here; }
-    bash /tmp/stage/install.sh | tail -1 && cp -r .gpu/assets/* /tmp/site/ &&
+    # The robot models travel packed (.gpu/assets.tgz, 5.8 MB against 15.9 MB as files).
+    bash /tmp/stage/install.sh | tail -1 && { if [ -f .gpu/assets.tgz ]; then tar xzf .gpu/assets.tgz -C /tmp/site;
+      else cp -r .gpu/assets/* /tmp/site/; fi; } &&
     python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/site --upgrade . 2>&1 | tail -2
     python3 -c "import warp, mujoco_warp, rsl_rl, legged_lab, tasks.mimoc; print('ours ok', warp.__version__)"
     nvidia-smi --query-gpu=name,memory.total --format=csv,noheader ;;
