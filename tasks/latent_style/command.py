@@ -122,6 +122,8 @@ class LatentStyleCommand:
         self.valid = torch.zeros(n, dtype=torch.long, device=dev)
         self.gait = torch.zeros(n, dtype=torch.long, device=dev)
         """(num_envs,) gait whose library the code comes from, or PLANNER."""
+        self._first_code = torch.arange(m.library.shape[1], device=dev) == 0
+        """(M,) True for the first candidate only: a planner world's cluster is its planned code."""
         self.next_draw = torch.zeros(n, device=dev)
         """(num_envs,) time until the next planner call or library draw, s."""
         self.split = cfg.forced_style == "split"
@@ -255,10 +257,8 @@ class LatentStyleCommand:
         valid = self.model.library_weights[gait] > 0
         planner = self.gait == PLANNER
         planned = self.style.argmax(-1)[:, None].expand_as(library)
-        first = torch.zeros_like(valid)
-        first[:, 0] = True
         codes = torch.where(planner[:, None, None], planned, library)
-        return codes, torch.where(planner[:, None], first, valid)
+        return codes, torch.where(planner[:, None], self._first_code, valid)
 
     def step(self, dt: float) -> None:
         env = self.env
