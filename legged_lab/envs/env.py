@@ -257,7 +257,10 @@ class LeggedEnv:
         self.nonfinite_count = torch.zeros((), device=dev)
         self._overflowed = torch.zeros(n, dtype=torch.bool, device=dev)
         self.overflow_count = torch.zeros((), device=dev)
-        """World-steps whose contact or constraint buffers overflowed (reset clears MuJoCo Warp's flags)."""
+        """World-steps whose contact or constraint buffers overflowed (the flags are cleared every step)."""
+        self._solver_limited = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.solver_limit_count = torch.zeros((), device=dev)
+        """World-steps in which the constraint solver stopped at its iteration limit (not an overflow)."""
         self._lin_err_window = torch.zeros(2, device=dev)
         self.all_worlds = torch.ones(n, dtype=torch.bool, device=dev)
         self._reset_mask_wp = wp.from_torch(self.reset_buf, dtype=wp.bool)
@@ -379,6 +382,9 @@ class LeggedEnv:
         nonfinite = self._nonfinite_worlds()
         self._overflowed.copy_(self.sim.overflowed())
         self.overflow_count += self._overflowed.sum()
+        self._solver_limited.copy_(self.sim.solver_limited())
+        self.solver_limit_count += self._solver_limited.sum()
+        self.sim.clear_overflow()
         self.update_state()
         self._update_feet_timers()
         self._episode_length_buf += 1
@@ -582,6 +588,7 @@ class LeggedEnv:
         logs["Metrics/ang_vel_error_radps"] = (cmd[:, 2] - self.base_ang_vel_b[:, 2]).abs().mean()
         logs["Health/nonfinite_resets"] = self.nonfinite_count.float()
         logs["Health/overflow_worlds"] = self._overflowed.float().sum()
+        logs["Health/solver_limit_worlds"] = self._solver_limited.float().sum()
         return logs
 
     # --- helpers for terms and tools ----------------------------------------------------------------
@@ -597,7 +604,9 @@ class LeggedEnv:
     def check_health(self) -> dict[str, int]:
         """Host-side check, for reset boundaries and logging only (it synchronizes).
 
-        ``overflow_worlds`` counts world-steps with overflowed buffers since construction."""
+        ``overflow_worlds`` counts world-steps with overflowed buffers since construction,
+        ``solver_limit_worlds`` world-steps whose solver stopped at its iteration limit."""
         overflow = int(self.overflow_count.item())
-        return {"overflow_worlds": overflow, "nonfinite_resets": int(self.nonfinite_count.item()),
+        return {"overflow_worlds": overflow, "solver_limit_worlds": int(self.solver_limit_count.item()),
+                "nonfinite_resets": int(self.nonfinite_count.item()),
                 "max_contacts": int(self.sim.nacon.max().item()), "contact_capacity": self.sim.contact_dist.shape[0]}

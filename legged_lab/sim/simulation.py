@@ -15,6 +15,11 @@ import mujoco_warp as mjw
 import torch
 import warp as wp
 
+SOLVER_LIMIT_BITS = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
+"""Flag bits of a solver that ran out of iterations (the step is still complete)."""
+BUFFER_OVERFLOW_BITS = int(mjw.OverflowType.ALL) & ~SOLVER_LIMIT_BITS
+"""Flag bits of a buffer (contacts, constraint rows, broadphase, ...) that overflowed: data was dropped."""
+
 # Module-load timing lines would drown the training log.
 wp.config.log_level = wp.LOG_WARNING
 
@@ -170,5 +175,18 @@ class Simulation:
         return touch[:cells].view(self.num_worlds, self.mj_model.nbody)
 
     def overflowed(self) -> torch.Tensor:
-        """(num_worlds,) bool: contact or constraint buffers overflowed in the last step."""
-        return self.overflow != 0
+        """(num_worlds,) bool: contact or constraint buffers overflowed since the flags were last cleared.
+
+        MuJoCo Warp's per-world flags also mark a solver that stopped at its iteration limit; those
+        bits are ``solver_limited``, not an overflow (nothing is dropped)."""
+        return (self.overflow & BUFFER_OVERFLOW_BITS) != 0
+
+    def solver_limited(self) -> torch.Tensor:
+        """(num_worlds,) bool: the constraint solver or its line search stopped at its iteration limit
+        since the flags were last cleared."""
+        return (self.overflow & SOLVER_LIMIT_BITS) != 0
+
+    def clear_overflow(self) -> None:
+        """Zero the per-world flags. MuJoCo Warp only ORs into them (and ``reset_data`` clears a reset
+        world's), so without this one event would mark every later step of the episode."""
+        self.overflow.zero_()

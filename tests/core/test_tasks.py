@@ -125,3 +125,24 @@ def test_contact_overflow_is_detected_and_reported():
             vec.step(torch.zeros(2, env.num_actions))
     assert env.check_health()["overflow_worlds"] > 0
     assert any("raise robot.nconmax" in str(w.message) for w in caught)
+
+
+def test_a_solver_at_its_iteration_limit_is_not_reported_as_an_overflow():
+    from legged_lab.sim.simulation import SOLVER_LIMIT_BITS
+
+    def one_solver_iteration(spec):
+        spec.option.iterations = 1
+        spec.option.ls_iterations = 1
+
+    cfg = registry.get("velocity-go1").env_cfg()
+    cfg.num_envs = 2
+    cfg.robot.spec_edit = one_solver_iteration
+    env = LeggedEnv(cfg, device="cpu", seed=0)
+    for _ in range(10):  # past the drop from the spawn height onto the four feet
+        env.step(torch.zeros(2, env.num_actions))
+    health = env.check_health()
+    assert health["solver_limit_worlds"] > 0 and health["overflow_worlds"] == 0
+    # The flags are cleared every step: an event counts in its own step, not in every later one.
+    assert (env.sim.overflow == 0).all()
+    env.sim.overflow.fill_(SOLVER_LIMIT_BITS)
+    assert env.sim.solver_limited().all() and not env.sim.overflowed().any()
