@@ -82,7 +82,8 @@ def style_reward_oracle(style_file, data_dir, draws: int = 32) -> dict:
         starts = torch.cat([torch.arange(0, len(f) - m.T + 1) + o for f, o in
                             zip(eps.feats, np.cumsum([0] + [len(f) for f in eps.feats[:-1]]))])
         win = x[starts[:, None] + torch.arange(m.T)]
-        probs = torch.softmax(m.encode_logits(win), -1)  # (N, n_codes, n_classes)
+        log_probs = torch.log_softmax(m.encode_logits(win), -1)  # (N, n_codes, n_classes)
+        probs = log_probs.exp()
         for h in m.gait_names:
             vals = [(probs * m.sample_library(torch.full((len(win),), m.gait_index(h)), gen)).sum(-1).mean().item()
                     for _ in range(draws // 8)]
@@ -90,7 +91,7 @@ def style_reward_oracle(style_file, data_dir, draws: int = 32) -> dict:
             hi = m.gait_index(h)
             codes = m.library[hi].expand(len(win), -1, -1)
             valid = (m.library_weights[hi] > 0).expand(len(win), -1)
-            out[f"cluster/{g}/{h}"] = float(best_code_agreement(probs.log(), codes, valid).mean())
+            out[f"cluster/{g}/{h}"] = float(best_code_agreement(log_probs, codes, valid).mean())
         if g == m.gait_names[0]:
             stand = standing_window(eps, m)
     # A robot standing still (the first frame of the data held, no velocity, four feet down), which

@@ -79,7 +79,8 @@ def score(m, windows: torch.Tensor) -> dict:
 
     weight = torch.cat([torch.full((d,), 1.0 / d) for d in m.feature_dims])
     weight = weight / weight.sum()
-    probs = torch.softmax(m.encode_logits(windows), -1)  # (N, n_codes, n_classes)
+    log_probs = torch.log_softmax(m.encode_logits(windows), -1)  # (N, n_codes, n_classes)
+    probs = log_probs.exp()
     x = m.normalize(windows)
     stepping = stepping_share(windows, m.feature_slice("foot_contact"))  # (N,)
     out = {}
@@ -91,7 +92,7 @@ def score(m, windows: torch.Tensor) -> dict:
         decoded = m.model.decode(codes)  # (M, T, D)
         dist = torch.stack([(((xi[None] - decoded) ** 2) * weight).sum(-1).mean(-1) for xi in x])  # (N, M)
         held = (agree * w).sum(1)
-        cluster = best_code_agreement(probs.log(), m.library[g][keep].expand(len(windows), -1, -1),
+        cluster = best_code_agreement(log_probs, m.library[g][keep].expand(len(windows), -1, -1),
                                       torch.ones(len(windows), int(keep.sum()), dtype=torch.bool))
         out[name] = {"held_code": float(held.mean()), "held_code_gated": float((held * stepping).mean()),
                      "best_code": float(agree.max(1).values.mean()),
