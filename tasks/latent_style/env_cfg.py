@@ -15,7 +15,7 @@ Per-robot files in ``robots/`` take this config and change what their robot need
 
 from __future__ import annotations
 
-from legged_lab.agent import AgentCfg
+from legged_lab.agent import AgentCfg, PpoCfg
 from legged_lab.envs.cfg import (
     EnvCfg,
     EventTermCfg,
@@ -82,4 +82,10 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
 
 
 def latent_style_agent_cfg(experiment_name: str) -> AgentCfg:
-    return AgentCfg(max_iterations=1500, num_steps_per_env=24, save_interval=50, experiment_name=experiment_name)
+    # Since session 34: under rsl-rl's defaults (std 1.0, entropy 0.01) the action std grew every
+    # iteration, to 1.84-1.93 by the end of both GPU runs, and 30-47 % of their episodes ended on a knee
+    # or trunk contact. The style reward, judged over 24-step windows, says little about any one
+    # action, so the entropy bonus outweighed it. MIMOC's settings (std 0.5, entropy 0.005) let its
+    # std rise and then fall (experiments/latent/README.md, session 34).
+    return AgentCfg(max_iterations=1500, num_steps_per_env=24, save_interval=50, experiment_name=experiment_name,
+                    init_noise_std=0.5, algorithm=PpoCfg(entropy_coef=0.005))
