@@ -77,7 +77,9 @@ def train(cfg: RunCfg) -> dict:
     summary = {
         "task": cfg.task, "num_envs": env.num_envs, "world_size": world, "device": str(env.device), "seed": cfg.seed,
         "gpu": torch.cuda.get_device_name(env.device) if env.device.type == "cuda" else "",
-        "iterations": iterations, "wall_time_s": wall, "env_steps_per_s": steps / wall,
+        # A resumed run counts its own iterations; start_iteration is the checkpoint's.
+        "iterations": iterations, "start_iteration": start_it, "resumed_from": cfg.resume or "",
+        "wall_time_s": wall, "env_steps_per_s": steps / wall,
         "history": runner.history, "health": env.check_health(), "log_dir": str(log_dir),
     }
     if rank != 0:

@@ -8,7 +8,10 @@ set -uo pipefail
 : "${OUT:?set OUT}"
 WALL_S=${WALL_S:-400}
 export MUJOCO_GL=${MUJOCO_GL:-glfw}
-W=/tmp/trainings; rm -rf $W; mkdir -p $W/mimoc $W/latent $W/latent_amp $W/jump $W/dist
+# CONTINUE=1 keeps the last call's folders, so that latent training goes on from its checkpoint
+# (experiments/latent/gpu_run.sh RESUME=1); EVAL=0 skips that training's evaluation, for a call to be continued.
+CONTINUE=${CONTINUE:-0}; EVAL=${EVAL:-1}
+W=/tmp/trainings; [[ "$CONTINUE" == "1" ]] || rm -rf $W; mkdir -p $W/mimoc $W/latent $W/latent_amp $W/jump $W/dist
 T0=$(date +%s)
 # ONLY picks which run (mimoc, jump, latent, latent_amp, dist); sharing the GPU seven ways starved them all
 # (experiments/gpu/h100_2026-12-12_concurrent), so give each a call of its own: ONLY=mimoc RUNS=go1 ...
@@ -17,8 +20,10 @@ on() { [[ " $ONLY " == *" $1 "* ]]; }
 pids=()
 on mimoc && { BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 & pids+=($!); }
 on jump && { BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 & pids+=($!); }
-on latent && { LIMIT=$((WALL_S - 120)) OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 & pids+=($!); }
-on latent_amp && { TASK=latent-style-go1-amp LIMIT=$((WALL_S - 120)) OUT=$W/latent_amp bash experiments/latent/gpu_run.sh \
+# Start-up takes ~40 s and the evaluation 45-65 s (session 34, H200).
+LATENT_LIMIT=$(( WALL_S - (EVAL == 1 ? 120 : 60) ))
+on latent && { RESUME=$CONTINUE EVAL=$EVAL LIMIT=$LATENT_LIMIT OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 & pids+=($!); }
+on latent_amp && { RESUME=$CONTINUE EVAL=$EVAL TASK=latent-style-go1-amp LIMIT=$LATENT_LIMIT OUT=$W/latent_amp bash experiments/latent/gpu_run.sh \
     > $W/latent_amp/stdout.txt 2>&1 & pids+=($!); }
 on dist && { ( timeout $((WALL_S - 30)) python3 -m torch.distributed.run --standalone --nproc_per_node=1 -m legged_lab.train task=velocity-go1 device=cuda \
     distributed=true env.num_envs=1024 agent.max_iterations=40 seed=1 log_root=$W/dist/logs run_name=dist1 \

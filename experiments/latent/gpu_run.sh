@@ -3,6 +3,9 @@
 #   OUT=/path bash experiments/latent/gpu_run.sh            # the GPU run (~400 s wall, shares the GPU)
 #   OUT=/tmp/t SMOKE=1 bash experiments/latent/gpu_run.sh   # CPU smoke test of the same commands
 #   TASK=latent-style-go1-amp OUT=/path bash ...            # the variant with the adversarial motion prior
+#   EVAL=0 OUT=/path bash ...; RESUME=1 OUT=/path bash ...  # one training over several calls: the first
+#       skips the evaluation, the next continues from $OUT/latent_style_go1.pt (the machine keeps /tmp
+#       while it is warm), each call's summary kept as summary_partK.json and its log appended
 # Needs experiments/latent/style_go1.pt (committed; written by experiments/latent/run_models.py).
 # Writes FLAT into $OUT: latent_style_go1.pt (checkpoint), policy.onnx, summary.json, config.yaml,
 # train.log, policy_eval.json (gait_recognition_rate/<gait>, vel_error_mps, ...), eval.log, timing.json.
@@ -20,16 +23,29 @@ fi
 LOGS=$(mktemp -d /tmp/latent_style_logs.XXXX)
 T0=$(date +%s)
 TASK=${TASK:-latent-style-go1}
+RESUME_ARG=""; TEE="tee"
+if [[ "${RESUME:-0}" == "1" ]]; then
+  [[ -f "$OUT/latent_style_go1.pt" ]] || { echo "RESUME=1: $OUT/latent_style_go1.pt is missing (no earlier call on this machine)" >&2; exit 2; }
+  PART=1; while [[ -f "$OUT/summary_part$PART.json" ]]; do PART=$((PART + 1)); done
+  mv "$OUT/summary.json" "$OUT/summary_part$PART.json"
+  [[ -f "$OUT/timing.json" ]] && mv "$OUT/timing.json" "$OUT/timing_part$PART.json"
+  cp "$OUT/latent_style_go1.pt" "$LOGS/resume_from.pt"
+  RESUME_ARG="resume=$LOGS/resume_from.pt"; TEE="tee -a"
+fi
 $PY -m legged_lab.train task=$TASK device=$DEV seed=0 env.num_envs=$ENVS agent.max_iterations=$ITERS \
-    time_limit_s=$LIMIT eval_steps=0 log_root="$LOGS" run_name=gpu 2>&1 | tee "$OUT/train.log"
+    time_limit_s=$LIMIT eval_steps=0 log_root="$LOGS" run_name=gpu $RESUME_ARG 2>&1 | $TEE "$OUT/train.log"
 T1=$(date +%s)
 RUN=$(ls -d "$LOGS"/$TASK/*/ | head -n 1)
 CKPT=$(ls "$RUN"model_*.pt | sed 's/.*model_\([0-9]*\)\.pt/\1 &/' | sort -n | tail -n 1 | cut -d' ' -f2)
 cp "$CKPT" "$OUT/latent_style_go1.pt"
 cp "$RUN"summary.json "$RUN"config.yaml "$OUT/"
 [[ -f "$RUN"policy.onnx ]] && cp "$RUN"policy.onnx "$OUT/"
-$PY experiments/latent/eval_policy.py --checkpoint "$OUT/latent_style_go1.pt" --out "$OUT/policy_eval.json" \
-    --num-envs $EVAL_ENVS --steps $EVAL_STEPS --settle $SETTLE --device $DEV 2>&1 | tee "$OUT/eval.log"
+if [[ "${EVAL:-1}" == "1" ]]; then
+  $PY experiments/latent/eval_policy.py --checkpoint "$OUT/latent_style_go1.pt" --out "$OUT/policy_eval.json" \
+      --num-envs $EVAL_ENVS --steps $EVAL_STEPS --settle $SETTLE --device $DEV 2>&1 | tee "$OUT/eval.log"
+else
+  rm -f "$OUT/policy_eval.json" "$OUT/eval.log"  # an earlier call's would describe an older checkpoint
+fi
 T2=$(date +%s)
 echo "{\"train_wall_s\": $((T1 - T0)), \"eval_wall_s\": $((T2 - T1)), \"total_wall_s\": $((T2 - T0)), \"checkpoint\": \"$(basename "$CKPT")\"}" > "$OUT/timing.json"
 cat "$OUT/timing.json"

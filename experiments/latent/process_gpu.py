@@ -19,6 +19,20 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
+def train_totals(d: Path, summary: dict) -> dict:
+    """The training over all of its calls: ``gpu_run.sh`` RESUME=1 keeps the earlier calls' summaries
+    as ``summary_partK.json``, and each call counts its own iterations and wall time."""
+    parts = [json.loads(p.read_text()) for p in sorted(d.glob("summary_part*.json"),
+                                                        key=lambda p: int(p.stem.removeprefix("summary_part")))]
+    calls = parts + [summary]
+    iterations = sum(c["iterations"] for c in calls)
+    wall = sum(c["wall_time_s"] for c in calls)
+    return {"iterations": iterations, "wall_time_s": wall, "num_envs": summary["num_envs"],
+            "env_steps_per_s": sum(c["env_steps_per_s"] * c["wall_time_s"] for c in calls) / wall,
+            "gpu": summary.get("gpu", ""), "calls": len(calls),
+            "iterations_per_call": [c["iterations"] for c in calls]}
+
+
 def main(argv=None) -> int:
     a = argparse.ArgumentParser(description=__doc__)
     a.add_argument("--results", default=str(HERE / "gpu_results"))
@@ -50,9 +64,7 @@ def main(argv=None) -> int:
         "confusion": {g: {k.split("/")[2]: v for k, v in ev.items() if k.startswith(f"confusion/{g}/")} for g in gaits},
         "eval": {k: ev[k] for k in ("num_envs", "steps", "rollout_s", "settle_s", "device", "gpu")},
         "task": summary.get("task", ""),
-        "train": {"iterations": summary["iterations"], "wall_time_s": summary["wall_time_s"],
-                  "num_envs": summary["num_envs"], "env_steps_per_s": summary["env_steps_per_s"],
-                  "gpu": summary.get("gpu", "")},
+        "train": train_totals(d, summary),
         "timing": timing,
         "run": args.label,
         "results_dir": str(d.resolve().relative_to(HERE.parents[1]) if d.resolve().is_relative_to(HERE.parents[1]) else d),

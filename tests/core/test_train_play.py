@@ -41,6 +41,9 @@ def test_train_then_resume(tmp_path):
     assert resumed != run
     # rsl-rl continues counting from the loaded iteration: 2 more iterations are 1 and 2.
     assert sorted(c.name for c in resumed.glob("model_*.pt")) == ["model_1.pt", "model_2.pt"]
+    resumed_summary = json.loads((resumed / "summary.json").read_text())
+    assert resumed_summary["start_iteration"] == 1 and resumed_summary["iterations"] == 2
+    assert resumed_summary["resumed_from"].endswith("model_1.pt") and summary["resumed_from"] == ""
     first = torch.load(run / "model_1.pt", weights_only=False)
     again = torch.load(resumed / "model_1.pt", weights_only=False)
     assert again["iter"] == 1 and torch.load(resumed / "model_2.pt", weights_only=False)["iter"] == 2

@@ -22,3 +22,20 @@ def test_latent_process_gpu_leaves_results_json_alone(tmp_path, capsys, experime
     assert process_gpu.main(["--results", str(tmp_path)]) == 2
     assert "lacks policy_eval.json, summary.json" in capsys.readouterr().err
     assert committed.read_bytes() == before
+
+
+def test_latent_process_gpu_adds_up_a_training_continued_over_calls(tmp_path, experiment_script):
+    import json
+
+    process_gpu = experiment_script("experiments/latent/process_gpu.py")
+    calls = [(650, 480.0, 130e3), (600, 430.0, 140e3), (10, 8.0, 100e3)]
+    names = ["summary_part1.json", "summary_part2.json", "summary.json"]
+    for name, (iterations, wall, rate) in zip(names, calls):
+        (tmp_path / name).write_text(json.dumps({"iterations": iterations, "wall_time_s": wall,
+                                                 "env_steps_per_s": rate, "num_envs": 4096, "gpu": "X"}))
+    totals = process_gpu.train_totals(tmp_path, json.loads((tmp_path / "summary.json").read_text()))
+    assert totals["iterations"] == 1260 and totals["calls"] == 3
+    assert totals["iterations_per_call"] == [650, 600, 10]
+    assert abs(totals["wall_time_s"] - 918.0) < 1e-9
+    steps = 480.0 * 130e3 + 430.0 * 140e3 + 8.0 * 100e3
+    assert abs(totals["env_steps_per_s"] - steps / 918.0) < 1e-6
