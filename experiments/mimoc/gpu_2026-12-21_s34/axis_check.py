@@ -2,12 +2,19 @@
 
 Snapshots read from /tmp/s34eval (links to both runs' *_snapshots.pt, not in git). Output: axis_check.txt.
 """
-import sys, json
-sys.path.insert(0, "experiments/mimoc"); sys.path.insert(0, ".")
-import evaluate as ev, sim2sim
-from pathlib import Path
-from tools.reference.commands import ROBOT_RANGES
+import json
+import sys
+
+sys.path.insert(0, "experiments/mimoc")
+sys.path.insert(0, ".")
 import dataclasses
+from pathlib import Path
+
+import evaluate as ev
+import sim2sim
+
+from tools.reference.commands import ROBOT_RANGES
+
 full = ROBOT_RANGES["go1"]
 print(full)
 res = {}

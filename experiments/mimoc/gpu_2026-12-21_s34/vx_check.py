@@ -2,11 +2,18 @@
 
 Snapshots read from /tmp/s34eval (not in git). Output: axis_check.txt.
 """
-import sys, json, dataclasses
-sys.path.insert(0, "experiments/mimoc"); sys.path.insert(0, ".")
-import evaluate as ev, sim2sim
+import dataclasses
+import sys
+
+sys.path.insert(0, "experiments/mimoc")
+sys.path.insert(0, ".")
 from pathlib import Path
+
+import evaluate as ev
+import sim2sim
+
 from tools.reference.commands import ROBOT_RANGES
+
 full = ROBOT_RANGES["go1"]
 for tag, task, it in (("go1", "mimoc-go1", 640), ("go1_no_torque", "mimoc-go1-no_torque", 639)):
     snaps = ev.load_snapshots(Path(f"/tmp/s34eval/{tag}_snapshots.pt"))
