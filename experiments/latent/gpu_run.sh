@@ -32,6 +32,9 @@ if [[ "${RESUME:-0}" == "1" ]]; then
   cp "$OUT/latent_style_go1.pt" "$LOGS/resume_from.pt"
   RESUME_ARG="resume=$LOGS/resume_from.pt"; TEE="tee -a"
 fi
+# What the planner costs on this device (a few seconds; the first call of a training only).
+[[ "${RESUME:-0}" == "1" ]] || $PY experiments/latent/bench_planner.py --device $DEV --num-envs $ENVS --out "$OUT/bench_planner.json" \
+    > /dev/null 2>&1 || echo "bench_planner.py failed (training goes on)"
 $PY -m legged_lab.train task=$TASK device=$DEV seed=0 env.num_envs=$ENVS agent.max_iterations=$ITERS \
     time_limit_s=$LIMIT eval_steps=0 log_root="$LOGS" run_name=gpu $RESUME_ARG 2>&1 | $TEE "$OUT/train.log"
 T1=$(date +%s)

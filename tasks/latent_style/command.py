@@ -23,6 +23,7 @@ Forcing (``forced_style``): "" = training mix (each episode is a planner world w
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -57,6 +58,12 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     """Prior logits / temperature while planning (>1 samples more diverse styles)."""
     planner_fraction: float = 0.25
     """Share of training episodes whose style comes from the planner; the rest draw library codes."""
+    planner_batch: float = 0.1
+    """Most worlds the planner serves in one step, as a share of all worlds (1.0: every world that is
+    due). The worlds due beyond it wait for a later step, the most overdue first. Planning every
+    world costs about 15 encoder passes (K decodes per world; ``experiments/latent/bench_planner.py``),
+    while in the training mix about 1 % of the worlds are due per step (a quarter of them are planner
+    worlds, each due once per ``planning_interval_s``)."""
     library_hold_s: tuple[float, float] = (2.0, 4.0)
     """How long a library code is held before the next one is drawn from the same gait, s."""
     forced_style: str = ""
@@ -144,6 +151,11 @@ class LatentStyleCommand:
         if not cfg.planner_temperature > 0:
             raise ConfigError(f"env.commands.planner_temperature: expected a positive number, "
                               f"got {cfg.planner_temperature!r}")
+        if not 0.0 < cfg.planner_batch <= 1.0:
+            raise ConfigError(f"env.commands.planner_batch: expected a share of the worlds in (0, 1], "
+                              f"got {cfg.planner_batch}")
+        self.planner_batch = min(n, math.ceil(cfg.planner_batch * n))
+        """Worlds the planner serves per step."""
         if cfg.planning_interval_s <= 0:
             raise ConfigError(f"env.commands.planning_interval_s: expected > 0 s, got {cfg.planning_interval_s}")
         if not 0.0 <= cfg.start_from_data <= 1.0:
@@ -163,9 +175,14 @@ class LatentStyleCommand:
             env.learners["motion_prior"] = self.motion_prior
         self.schedule_t = None if self.schedule is None else torch.tensor([t for t, _ in self.schedule], device=dev)
         self.schedule_g = None if self.schedule is None else torch.tensor([g for _, g in self.schedule], device=dev)
-        # Until the first step plans, every world holds a library code of its gait (never an all-zero code).
+        # Every world holds a library code from the start (never an all-zero code): its gait's, or for a
+        # planner world, which may wait a few steps for its first plan (planner_batch), a random gait's.
         self.resample(torch.ones(n, dtype=torch.bool, device=dev))
         self._draw_library(torch.ones(n, dtype=torch.bool, device=dev))
+        if self._uses_planner:
+            waiting = (self.gait == PLANNER)[:, None, None]
+            code = m.sample_library(torch.randint(len(m.gait_names), (n,), device=dev))
+            self.style.copy_(torch.where(waiting, code, self.style))
 
     def _build_motion_prior(self, cfg: LatentStyleCommandCfg, env: LeggedEnv) -> MotionPrior:
         from tools.latent.data import DataError, load_episodes
@@ -281,12 +298,24 @@ class LatentStyleCommand:
         self._draw_library(due)
         if self._uses_planner:
             # Reset worlds wait one step: their env state is refreshed only after this call.
-            plan_now = due & (self.gait == PLANNER) & ~env.reset_buf
-            code = self.model.plan(feat, self.command, K=self.cfg.planner_k,
-                                   temperature=self.cfg.planner_temperature)
-            self.style.copy_(torch.where(plan_now[:, None, None], code, self.style))
-            self.next_draw.copy_(torch.where(plan_now, torch.full_like(self.next_draw, self.cfg.planning_interval_s),
-                                             self.next_draw))
+            self._plan(due & (self.gait == PLANNER) & ~env.reset_buf, feat)
+
+    def _plan(self, plan_now: torch.Tensor, feat: torch.Tensor) -> None:
+        """New planned codes for up to ``planner_batch`` worlds of ``plan_now`` (num_envs,), the most
+        overdue first; ``feat`` (num_envs, D) the current features. A fixed number of worlds is planned
+        whether or not that many are due, so the step has the same shapes every time and needs no
+        host sync to know how many are."""
+        if self.planner_batch < self.env.num_envs:
+            overdue = torch.where(plan_now, -self.next_draw, torch.full_like(self.next_draw, -math.inf))
+            worlds = torch.topk(overdue, self.planner_batch, sorted=False).indices  # (planner_batch,)
+        else:
+            worlds = torch.arange(self.env.num_envs, device=feat.device)
+        chosen = plan_now[worlds]
+        code = self.model.plan(feat[worlds], self.command[worlds], K=self.cfg.planner_k,
+                               temperature=self.cfg.planner_temperature)
+        self.style[worlds] = torch.where(chosen[:, None, None], code, self.style[worlds])
+        interval = torch.full_like(self.next_draw[worlds], self.cfg.planning_interval_s)
+        self.next_draw[worlds] = torch.where(chosen, interval, self.next_draw[worlds])
 
     def ranges(self) -> dict:
         r = self.velocity.ranges()

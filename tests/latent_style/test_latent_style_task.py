@@ -244,3 +244,38 @@ def test_cluster_reward_pays_the_right_gait_of_held_out_data_most():
             score.append(float(mdp.best_code_agreement(log_probs, codes, valid).mean()))
         others = max(s for i, s in enumerate(score) if i != g)
         assert score[g] > 0.5 and score[g] > 3 * others, (name, score)
+
+
+def test_the_planner_serves_at_most_its_batch_per_step_most_overdue_first(style_file):
+    env = make(style_file, "env.commands.forced_style=planner", "env.commands.planner_batch=0.25", n=8)
+    cmd = env.command
+    assert cmd.planner_batch == 2
+    interval = env.cfg.commands.planning_interval_s
+    feat = cmd.features()
+    due = torch.tensor([True, True, True, True, False, True, False, True])
+    cmd.next_draw.copy_(torch.tensor([-0.1, -0.5, -0.3, 0.0, 0.2, -0.4, 0.3, -0.2]))
+    cmd._plan(due, feat)
+    # the two most overdue due worlds (1 and 5) are planned; the rest keep their timers
+    planned = torch.isclose(cmd.next_draw, torch.full((8,), interval))
+    assert planned.tolist() == [False, True, False, False, False, True, False, False]
+    assert torch.equal(cmd.next_draw[~planned], torch.tensor([-0.1, -0.3, 0.0, 0.2, 0.3, -0.2]))
+    assert torch.equal(cmd.style.sum(-1), torch.ones(8, cmd.model.n_codes))
+    # from the first step every world is due; two are served per step, so all four steps' worth
+    env2 = make(style_file, "env.commands.forced_style=planner", "env.commands.planner_batch=0.25", n=8)
+    for step in range(1, 5):
+        env2.step(torch.zeros(8, 12))
+        served = (env2.command.next_draw > 0).sum().item()
+        assert served == min(8, 2 * step)
+
+
+def test_a_planner_batch_of_all_worlds_plans_every_due_world_at_once(style_file):
+    env = make(style_file, "env.commands.forced_style=planner", "env.commands.planner_batch=1.0", n=8)
+    env.step(torch.zeros(8, 12))
+    assert (env.command.next_draw > 0).all()
+
+
+def test_planner_batch_outside_0_1_is_refused(style_file):
+    from legged_lab.config import ConfigError
+
+    with pytest.raises(ConfigError, match="env.commands.planner_batch: expected a share of the worlds in"):
+        make(style_file, "env.commands.planner_batch=0")
