@@ -32,6 +32,9 @@ class AgentCfg:
     critic_hidden_dims: list[int] = field(default_factory=lambda: [512, 256, 128])
     activation: str = "elu"
     init_noise_std: float = 1.0
+    max_noise_std: float | None = None
+    """Upper bound of the action noise std, in action units (None: unbounded). rsl-rl clamps the
+    learned std, so once the bound is reached the std stays there: a ceiling, not a target."""
     obs_normalization: bool = True
     algorithm: PpoCfg = field(default_factory=PpoCfg)
     logger: str = "tensorboard"
@@ -49,6 +52,8 @@ class AgentCfg:
 
         actor = model(self.actor_hidden_dims)
         actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": self.init_noise_std}
+        if self.max_noise_std is not None:
+            actor["distribution_cfg"]["std_range"] = (1e-6, float(self.max_noise_std))
         return {
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,
@@ -89,6 +94,9 @@ def agent_error(cfg: AgentCfg) -> str | None:
         return f"agent.algorithm.schedule: expected 'adaptive' or 'fixed', got {ppo.schedule!r}"
     if not (math.isfinite(cfg.init_noise_std) and cfg.init_noise_std > 0):
         return f"agent.init_noise_std: expected a positive number, got {cfg.init_noise_std!r}"
+    if cfg.max_noise_std is not None and not (math.isfinite(cfg.max_noise_std) and cfg.max_noise_std >= cfg.init_noise_std):
+        return (f"agent.max_noise_std: expected null or a number >= agent.init_noise_std ({cfg.init_noise_std!r}), "
+                f"got {cfg.max_noise_std!r}")
     for key in ("actor_hidden_dims", "critic_hidden_dims"):
         dims = getattr(cfg, key)
         if not (len(dims) >= 1 and all(isinstance(d, int) and d >= 1 for d in dims)):

@@ -82,10 +82,10 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
 
 
 def latent_style_agent_cfg(experiment_name: str) -> AgentCfg:
-    # Since session 34: under rsl-rl's defaults (std 1.0, entropy 0.01) the action std grew every
-    # iteration, to 1.84-1.93 by the end of both GPU runs, and 30-47 % of their episodes ended on a knee
-    # or trunk contact. The style reward, judged over 24-step windows, says little about any one
-    # action, so the entropy bonus outweighed it. MIMOC's settings (std 0.5, entropy 0.005) let its
-    # std rise and then fall (experiments/latent/README.md, session 34).
+    # Since session 34: under rsl-rl's defaults (std 1.0, entropy 0.01, no ceiling) the action std grew
+    # all run, to 1.84-1.93 in both GPU runs, while 32-43 % of their episodes ended on a knee or trunk
+    # contact and velocity tracking fell behind session 33's. Random stepping also earns part of the
+    # gated style reward, so noise may pay for itself; the ceiling keeps it at most at rsl-rl's usual
+    # start. Std 0.5 and entropy 0.005 are MIMOC's (experiments/latent/README.md, session 34).
     return AgentCfg(max_iterations=1500, num_steps_per_env=24, save_interval=50, experiment_name=experiment_name,
-                    init_noise_std=0.5, algorithm=PpoCfg(entropy_coef=0.005))
+                    init_noise_std=0.5, max_noise_std=1.0, algorithm=PpoCfg(entropy_coef=0.005))
