@@ -9,7 +9,8 @@ set -uo pipefail
 WALL_S=${WALL_S:-400}
 export MUJOCO_GL=${MUJOCO_GL:-glfw}
 # CONTINUE=1 keeps the last call's folders, so that latent training goes on from its checkpoint
-# (experiments/latent/gpu_run.sh RESUME=1); EVAL=0 skips that training's evaluation, for a call to be continued.
+# (experiments/latent/gpu_run.sh RESUME=1; on a fresh machine RESUME_FROM=CKPT, carried in, instead);
+# EVAL=0 skips that training's evaluation, for a call to be continued.
 CONTINUE=${CONTINUE:-0}; EVAL=${EVAL:-1}
 W=/tmp/trainings; [[ "$CONTINUE" == "1" ]] || rm -rf $W; mkdir -p $W/mimoc $W/latent $W/latent_amp $W/jump $W/dist
 T0=$(date +%s)

@@ -24,11 +24,17 @@ LOGS=$(mktemp -d /tmp/latent_style_logs.XXXX)
 T0=$(date +%s)
 TASK=${TASK:-latent-style-go1}
 RESUME_ARG=""; TEE="tee"
+# RESUME_FROM=CKPT (with RESUME=1): continue from a checkpoint carried in, when the machine that
+# trained it is gone (its summaries stay with the earlier call's results).
+if [[ "${RESUME:-0}" == "1" && -n "${RESUME_FROM:-}" && ! -f "$OUT/latent_style_go1.pt" ]]; then
+  [[ -f "$RESUME_FROM" ]] || { echo "RESUME_FROM=$RESUME_FROM: no such checkpoint" >&2; exit 2; }
+  cp "$RESUME_FROM" "$OUT/latent_style_go1.pt"
+fi
 if [[ "${RESUME:-0}" == "1" ]]; then
-  [[ -f "$OUT/latent_style_go1.pt" ]] || { echo "RESUME=1: $OUT/latent_style_go1.pt is missing (no earlier call on this machine)" >&2; exit 2; }
+  [[ -f "$OUT/latent_style_go1.pt" ]] || { echo "RESUME=1: $OUT/latent_style_go1.pt is missing (no earlier call on this machine; RESUME_FROM=CKPT carries one in)" >&2; exit 2; }
   PART=1; while [[ -f "$OUT/summary_part$PART.json" ]]; do PART=$((PART + 1)); done
-  mv "$OUT/summary.json" "$OUT/summary_part$PART.json"
-  [[ -f "$OUT/timing.json" ]] && mv "$OUT/timing.json" "$OUT/timing_part$PART.json"
+  if [[ -f "$OUT/summary.json" ]]; then mv "$OUT/summary.json" "$OUT/summary_part$PART.json"; fi
+  if [[ -f "$OUT/timing.json" ]]; then mv "$OUT/timing.json" "$OUT/timing_part$PART.json"; fi
   cp "$OUT/latent_style_go1.pt" "$LOGS/resume_from.pt"
   RESUME_ARG="resume=$LOGS/resume_from.pt"; TEE="tee -a"
 fi
