@@ -20,7 +20,7 @@ else
   # leaves room for start-up and the evaluation inside 420 s while another job shares the GPU.
   DEV=cuda; ENVS=${ENVS:-4096}; ITERS=${ITERS:-1500}; LIMIT=${LIMIT:-300}; EVAL_ENVS=768; EVAL_STEPS=500; SETTLE=2.0
 fi
-LOGS=$(mktemp -d /tmp/latent_style_logs.XXXX)
+LOGS=$(mktemp -d "${TMPDIR:-/tmp}/latent_style_logs.XXXX")
 T0=$(date +%s)
 TASK=${TASK:-latent-style-go1}
 RESUME_ARG=""; TEE="tee"
