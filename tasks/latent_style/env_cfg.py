@@ -84,8 +84,9 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
 def latent_style_agent_cfg(experiment_name: str) -> AgentCfg:
     # Since session 34: under rsl-rl's defaults (std 1.0, entropy 0.01, no ceiling) the action std grew
     # all run, to 1.84-1.93 in both GPU runs, while 32-43 % of their episodes ended on a knee or trunk
-    # contact and velocity tracking fell behind session 33's. Random stepping also earns part of the
-    # gated style reward, so noise may pay for itself; the ceiling keeps it at most at rsl-rl's usual
-    # start. Std 0.5 and entropy 0.005 are MIMOC's (experiments/latent/README.md, session 34).
+    # contact and velocity tracking fell behind session 33's. Starting lower (0.5) learned the style
+    # reward several times slower on the CPU (random stepping passes the stepping gate), so the std
+    # starts where it did and may fall but not rise past it, and the entropy bonus is halved
+    # (experiments/latent/README.md, session 34; cpu_noise_ab.json).
     return AgentCfg(max_iterations=1500, num_steps_per_env=24, save_interval=50, experiment_name=experiment_name,
-                    init_noise_std=0.5, max_noise_std=1.0, algorithm=PpoCfg(entropy_coef=0.005))
+                    init_noise_std=1.0, max_noise_std=1.0, algorithm=PpoCfg(entropy_coef=0.005))
