@@ -17,7 +17,11 @@ Output (flat JSON): ``gait_recognition_rate/<gait>``, ``vel_error_mps`` (all gai
 (mean encoder agreement with the held code), ``style_agreement_stepping/<gait>`` (the same times
 the stepping share: the task's style reward from 2026-12-17 to session 33),
 ``style_cluster_agreement/<gait>`` (the best code of the gait's library, gated: the reward since
-session 33), ``confusion/<gait>/<classified>`` (share of windows), and the settings. Why windows are "none": ``stepping_share/<gait>`` (windows in
+session 33), ``motion_distance/<gait>`` (mean distance of full windows to the nearest decoded window
+of the gait's library, ``LatentStyleCommand.style_motion_distance``; the data's own: 0.46-1.0),
+``style_reward/<gait>`` (the task's style term as configured, unweighted: since session 35 the gated
+cluster agreement times the closeness to the decoded motion),
+``confusion/<gait>/<classified>`` (share of windows), and the settings. Why windows are "none": ``stepping_share/<gait>`` (windows in
 which every foot lifts and lands), ``outside_radius/<gait>`` (stepping windows beyond every gait's
 acceptance radius), ``duty_factor/<gait>/<foot>`` (share of steps in contact), and
 ``contact_features/<gait>/<feature>`` (the classifier's pairing correlations, mean over stepping windows,
@@ -80,6 +84,10 @@ def main(argv=None) -> int:
     agree_sum = torch.zeros(n, device=dev)
     gated_sum = torch.zeros(n, device=dev)
     cluster_sum = torch.zeros(n, device=dev)
+    reward_sum = torch.zeros(n, device=dev)
+    motion_sum = torch.zeros(n, device=dev)
+    full_cnt = torch.zeros(n, device=dev)
+    style_term = cfg.env.rewards["style"]
     contact = style.feature_slice("foot_contact")
     since = torch.zeros(n, device=dev)
     world_gait = env.command.gait.clone()
@@ -95,6 +103,10 @@ def main(argv=None) -> int:
             agree_sum += agree
             gated_sum += agree * mdp.stepping_share(env.command.window_with_current(), contact)
             cluster_sum += mdp.style_cluster_agreement(env, stepping_gate=True)
+            reward_sum += style_term.func(env, **style_term.params)
+            full = env.command.valid >= env.command.T - 1
+            motion_sum += env.command.style_motion_distance(env.command.window_with_current()) * full
+            full_cnt += full
             changed = (env.command.command != previous).any(-1) | done
             since = torch.where(changed, torch.zeros_like(since), since + env.dt)
             valid = (since >= 1.0) & ~fell
@@ -121,6 +133,8 @@ def main(argv=None) -> int:
         res[f"style_agreement/{g}"] = float((agree_sum * w).sum() / (k * L))
         res[f"style_agreement_stepping/{g}"] = float((gated_sum * w).sum() / (k * L))
         res[f"style_cluster_agreement/{g}"] = float((cluster_sum * w).sum() / (k * L))
+        res[f"style_reward/{g}"] = float((reward_sum * w).sum() / (k * L))
+        res[f"motion_distance/{g}"] = float((motion_sum * w).sum() / (full_cnt * w).sum().clamp_min(1))
         for ci, c in enumerate(clf.names):
             res[f"confusion/{g}/{c}"] = float((share[:, ci] * w).sum() / k)
         res[f"confusion/{g}/none"] = float(((1 - share.sum(-1)) * w).sum() / k)

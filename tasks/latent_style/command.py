@@ -129,6 +129,8 @@ class LatentStyleCommand:
         self.valid = torch.zeros(n, dtype=torch.long, device=dev)
         self.gait = torch.zeros(n, dtype=torch.long, device=dev)
         """(num_envs,) gait whose library the code comes from, or PLANNER."""
+        self.planned_motion = torch.zeros(n, self.T, self.D, device=dev)
+        """(num_envs, T, D) the decoded window of a planner world's code (normalized features)."""
         self._first_code = torch.arange(m.library.shape[1], device=dev) == 0
         """(M,) True for the first candidate only: a planner world's cluster is its planned code."""
         self.next_draw = torch.zeros(n, device=dev)
@@ -183,6 +185,7 @@ class LatentStyleCommand:
             waiting = (self.gait == PLANNER)[:, None, None]
             code = m.sample_library(torch.randint(len(m.gait_names), (n,), device=dev))
             self.style.copy_(torch.where(waiting, code, self.style))
+            self.planned_motion.copy_(m.decode(self.style))
 
     def _build_motion_prior(self, cfg: LatentStyleCommandCfg, env: LeggedEnv) -> MotionPrior:
         from tools.latent.data import DataError, load_episodes
@@ -277,6 +280,18 @@ class LatentStyleCommand:
         codes = torch.where(planner[:, None, None], planned, library)
         return codes, torch.where(planner[:, None], self._first_code, valid)
 
+    def style_motion_distance(self, window: torch.Tensor) -> torch.Tensor:
+        """(num_envs,) ``StyleModel.motion_distance`` from raw windows (num_envs, T, D) to the nearest
+        decoded window of the commanded style's cluster (``style_cluster``): a library world's nearest
+        decoded library code of its gait, a planner world's decoded planned code."""
+        m = self.model
+        gait = self.gait.clamp_min(0)
+        per_code = m.library_motion_distance(window)  # (n, G, M)
+        per_code = per_code.gather(1, gait[:, None, None].expand(-1, 1, per_code.shape[2])).squeeze(1)
+        library = per_code.masked_fill(m.library_weights[gait] <= 0, math.inf).min(-1).values
+        planned = m.motion_distance(window, self.planned_motion)
+        return torch.where(self.gait == PLANNER, planned, library)
+
     def step(self, dt: float) -> None:
         env = self.env
         self.velocity.step(dt)
@@ -314,6 +329,8 @@ class LatentStyleCommand:
         code = self.model.plan(feat[worlds], self.command[worlds], K=self.cfg.planner_k,
                                temperature=self.cfg.planner_temperature)
         self.style[worlds] = torch.where(chosen[:, None, None], code, self.style[worlds])
+        motion = self.model.decode(code)
+        self.planned_motion[worlds] = torch.where(chosen[:, None, None], motion, self.planned_motion[worlds])
         interval = torch.full_like(self.next_draw[worlds], self.cfg.planning_interval_s)
         self.next_draw[worlds] = torch.where(chosen, interval, self.next_draw[worlds])
 

@@ -3,7 +3,7 @@
 The style comes from data, not from reward terms: ``LatentStyleCommand`` holds a style code per world
 (from the best-of-K planner of a categorical VAE + prior trained on MIMOC multi-gait data, or from a
 gait's code library), and the policy earns the style reward when the model's encoder, run on the
-policy's own last T steps, gives that code. The rest is velocity tracking and regularization that
+policy's own last T steps, gives that code and those steps look like what the decoder makes of it. The rest is velocity tracking and regularization that
 favours no gait: torque, joint acceleration, action rate, joint limits, no knee or trunk contact. There
 is no foot-air-time, gait-clock or orientation term; the style reward counts only the feet that lift
 and land within its window, which every gait of the data does and standing still does not. A share
@@ -67,7 +67,10 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
         rewards={
             # The best code of the commanded cluster (a held code cannot follow a gait's phase), gated by
             # stepping: the encoder pays standing still more than bounding (see mdp.style_agreement).
-            "style": RewardTermCfg(mdp.style_cluster_agreement, weight=4.0, params={"stepping_gate": True}),
+            # Since session 35, times the window's closeness to the cluster's decoded motion: that run's
+            # policy had the encoder agree 0.87-0.93 while crouched, far from every decoded window.
+            "style": RewardTermCfg(mdp.style_cluster_agreement, weight=4.0,
+                                   params={"stepping_gate": True, "motion_scale": 2.0}),
             "track_lin_vel_xy": RewardTermCfg(rewards.track_lin_vel_xy_exp, weight=1.5, params={"std": 0.5}),
             "track_ang_vel_z": RewardTermCfg(rewards.track_ang_vel_z_exp, weight=0.75, params={"std": 0.5}),
             "joint_torques": RewardTermCfg(rewards.joint_torques_l2, weight=-2.0e-4),

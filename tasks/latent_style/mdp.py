@@ -60,7 +60,7 @@ def best_code_agreement(log_probs: torch.Tensor, codes: torch.Tensor, valid: tor
     return mean_log.max(-1).values.exp()
 
 
-def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True) -> torch.Tensor:
+def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True, motion_scale: float | None = None) -> torch.Tensor:
     """(num_envs,) in [0, 1]: agreement of the encoder's code of the world's own last T steps with the
     best-fitting code of the commanded style's cluster (``LatentStyleCommand.style_cluster``: the
     library of the gait the commanded code was drawn from, or the planner's code alone). Zero until the
@@ -70,7 +70,14 @@ def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True) -> torch
     cycle, so the best code of the cluster is taken. With the committed style model, on held-out data
     this pays the right gait 0.85-0.98 and a wrong one at most 0.0003, against 0.22-0.26 and 0.08-0.11
     for the held code's mean over slots (``experiments/latent/style_reward_probe.json``).
-    ``stepping_gate`` as in ``style_agreement``."""
+    ``stepping_gate`` as in ``style_agreement``.
+
+    ``motion_scale`` (normalized squared feature units; None: off): times ``exp(-d / motion_scale)``,
+    ``d`` the distance from the window to the nearest decoded window of the cluster
+    (``LatentStyleCommand.style_motion_distance``). The encoder alone can be fooled: session 35's
+    policy earned agreement 0.87-0.93 (the data: 0.85-0.98) with windows 6-14 from every decoded
+    library window (the data's: 0.46-1.0), crouched and with none of the gait's foot pattern. A code
+    names a motion the decoder can show; this asks the window to look like it."""
     cmd = env.command
     window = cmd.window_with_current()
     log_probs = torch.log_softmax(cmd.model.encode_logits(window), -1)
@@ -78,6 +85,8 @@ def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True) -> torch
     agree = best_code_agreement(log_probs, codes, valid)
     if stepping_gate:
         agree = agree * stepping_share(window, cmd.model.feature_slice("foot_contact"))
+    if motion_scale is not None:
+        agree = agree * torch.exp(-cmd.style_motion_distance(window) / motion_scale)
     return agree * (cmd.valid >= cmd.T - 1)
 
 

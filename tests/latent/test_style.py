@@ -61,3 +61,27 @@ def test_min_purity_filters_shared_codes(style):
         export_style(d / "ck", str(d / "toy.npz"), d / "p.pt", min_purity=1.01)
     stats = export_style(d / "ck", str(d / "toy.npz"), d / "p.pt", min_purity=0.9)
     assert all(s["library_purity"] >= 0.9 for s in stats.values())
+
+
+def test_motion_distance_is_zero_on_a_decoded_window_and_the_library_form_matches_it(style):
+    m = style[0]
+    G, M = m.library_motion.shape[:2]
+    assert torch.isclose(m.feature_weight.sum(), torch.tensor(1.0))
+    # each feature group weighs alike: a group's weights sum to 1 / n_groups whatever its width
+    start = 0
+    for d in m.feature_dims:
+        assert torch.isclose(m.feature_weight[start : start + d].sum(), torch.tensor(1.0 / len(m.feature_dims)))
+        start += d
+    # a raw window that is exactly library code (1, 2)'s decoded motion is at distance 0 from it
+    decoded = m.library_motion[1, 2]
+    raw = decoded * m.std + m.mean
+    assert float(m.motion_distance(raw[None], decoded[None])) < 1e-9
+    torch.manual_seed(0)
+    windows = torch.cat([raw[None], m.mean + m.std * torch.randn(5, m.T, m.D)])
+    table = m.library_motion_distance(windows)  # (6, G, M)
+    assert table.shape == (6, G, M) and float(table[0, 1, 2]) < 1e-4
+    direct = torch.stack([torch.stack([m.motion_distance(windows, m.library_motion[g, j].expand_as(windows))
+                                       for j in range(M)], -1) for g in range(G)], 1)
+    assert torch.allclose(table, direct, rtol=1e-4, atol=1e-4)
+    # one data standard deviation off in every feature is a distance of 1
+    assert torch.isclose(m.motion_distance(raw[None] + m.std, decoded[None]), torch.tensor([1.0]), atol=1e-5)

@@ -119,7 +119,7 @@ def test_stepping_gate_takes_the_style_reward_from_standing_still(style_file):
     window[:, ::2, contact] = 1.0
     window[:, 1::2, contact] = 0.0
     assert torch.equal(mdp.stepping_share(window, contact), torch.ones(3))
-    assert env.cfg.rewards["style"].params == {"stepping_gate": True}
+    assert env.cfg.rewards["style"].params["stepping_gate"] is True
 
 
 def test_episodes_start_in_frames_of_the_commanded_gait(style_file):
@@ -222,6 +222,44 @@ def test_cluster_reward_takes_the_best_code_of_the_gait_library_or_the_planned_c
         fits = [log_probs[b, torch.arange(m.n_codes), c].mean().exp() for c in candidates]
         assert torch.isclose(got[b], max(fits), atol=1e-6)
     assert env.cfg.rewards["style"].func is mdp.style_cluster_agreement
+
+
+def test_motion_scale_pays_the_cluster_agreement_times_the_closeness_to_the_decoded_motion(style_file):
+    env = make(style_file, "env.commands.planner_fraction=0.5", n=6)
+    cmd, m = env.command, env.command.model
+    for _ in range(m.T + 2):
+        env.step(0.3 * torch.randn(6, 12))
+    planner = cmd.gait == PLANNER
+    assert planner.any() and (~planner).any()
+    # a planner world's decoded motion is its planned code's
+    assert torch.allclose(cmd.planned_motion[planner], m.decode(cmd.style[planner]), atol=1e-6)
+    window = cmd.window_with_current()
+    dist = cmd.style_motion_distance(window)
+    for b in range(6):
+        if planner[b]:
+            want = m.motion_distance(window[b : b + 1], cmd.planned_motion[b : b + 1])[0]
+        else:
+            g = int(cmd.gait[b])
+            keep = m.library_weights[g] > 0
+            want = min(m.motion_distance(window[b : b + 1], mo[None])[0] for mo in m.library_motion[g][keep])
+        assert torch.isclose(dist[b], want, rtol=1e-4, atol=1e-5)
+    plain = mdp.style_cluster_agreement(env, stepping_gate=True)
+    got = mdp.style_cluster_agreement(env, stepping_gate=True, motion_scale=2.0)
+    assert torch.allclose(got, plain * torch.exp(-dist / 2.0), atol=1e-6)
+    # the task's reward uses it
+    assert env.cfg.rewards["style"].params["motion_scale"] > 0
+
+
+def test_motion_scale_pays_a_window_on_its_decoded_motion_in_full(style_file):
+    env = make(style_file, "env.commands.forced_style=trot", n=2)
+    cmd, m = env.command, env.command.model
+    g = m.gait_index("trot")
+    j = int(m.library_weights[g].argmax())
+    raw = m.library_motion[g, j] * m.std + m.mean  # (T, D) the decoded motion as raw features
+    window = torch.stack([raw, raw + 3 * m.std])
+    dist = cmd.style_motion_distance(window)
+    # 3 standard deviations off everywhere: 9 from that code, no nearer than 1 to any other
+    assert float(dist[0]) < 1e-4 and 1.0 < float(dist[1]) <= 9.0 + 1e-3
 
 
 def test_cluster_reward_pays_the_right_gait_of_held_out_data_most():

@@ -8,7 +8,9 @@ gives a module on a device with
 - ``encode_logits(window)``: raw feature windows (B, T, D) -> encoder logits (B, n_codes, n_classes);
 - ``plan(m0, command, K)``: best-of-K planner (``planner.py``) from raw current states (B, D) and,
   when the prior was trained with one, raw commands (B, C) -> one-hot codes (B, n_codes, n_classes);
-- ``sample_library(gait, gen)``: per row a code drawn from gait ``gait[b]``'s library -> one-hot codes.
+- ``sample_library(gait, gen)``: per row a code drawn from gait ``gait[b]``'s library -> one-hot codes;
+- ``motion_distance(window, motion)`` and ``library_motion_distance(window)``: how far raw windows are
+  from decoded motion (one per row, or every gait's decoded library, ``library_motion``).
 
 The library of a gait holds the encoder's codes of that gait's data windows (the most frequent
 ``max_codes`` code tuples, weighted by frequency), keeping only codes of which at least ``min_purity``
@@ -114,6 +116,14 @@ class StyleModel(nn.Module):
         self.T, self.D = int(blob["T"]), int(blob["D"])
         self.n_codes, self.n_classes = self.model.n_codes, self.model.n_classes
         self.command_dim = int(blob["command_dim"])
+        # Each feature group counts alike in a motion distance, whatever its width (12 joint angles, 1 height).
+        weight = torch.cat([torch.full((d,), 1.0 / d) for d in self.feature_dims]) / len(self.feature_dims)
+        self.register_buffer("feature_weight", weight)  # (D,), sums to 1
+        G, M = self.library.shape[:2]
+        with torch.no_grad():
+            decoded = self.model.decode(one_hot(self.library.flatten(0, 1), self.n_classes).float())
+        self.register_buffer("library_motion", decoded.view(G, M, self.T, self.D))
+        """(G, M, T, D) each library code's decoded window, normalized features."""
 
     @classmethod
     def load(cls, path, device="cpu") -> StyleModel:
@@ -144,6 +154,28 @@ class StyleModel(nn.Module):
         out = plan_best_of_k(self.model, self.normalize(m0), cmd, K=K, gen=gen, temperature=temperature)
         ar = torch.arange(m0.shape[0], device=m0.device)
         return one_hot(out["codes"][ar, out["choice"]], self.n_classes)
+
+    def decode(self, code: torch.Tensor) -> torch.Tensor:
+        """One-hot codes (B, n_codes, n_classes) -> decoded windows (B, T, D), normalized features."""
+        return self.model.decode(code)
+
+    def motion_distance(self, window: torch.Tensor, motion: torch.Tensor) -> torch.Tensor:
+        """(B,) mean over the T steps of the squared distance between raw windows (B, T, D) and
+        normalized windows ``motion`` (B, T, D), each feature group weighted alike (normalized units:
+        1 is one data standard deviation in every feature of every group)."""
+        return ((self.normalize(window) - motion) ** 2 * self.feature_weight).sum(-1).mean(-1)
+
+    def library_motion_distance(self, window: torch.Tensor) -> torch.Tensor:
+        """(B, G, M) ``motion_distance`` from raw windows (B, T, D) to every decoded library window.
+
+        Expanded as |x|^2 - 2 x.y + |y|^2 over the weighted features, so the cost is one (B, T*D) x
+        (T*D, G*M) product rather than a (B, G*M, T, D) difference tensor (4096 worlds: 0.9 GB)."""
+        G, M = self.library_motion.shape[:2]
+        w = (self.feature_weight / self.T).repeat(self.T)  # (T*D,) the mean over steps folded in
+        x = self.normalize(window).flatten(1)  # (B, T*D)
+        y = self.library_motion.flatten(2).flatten(0, 1)  # (G*M, T*D)
+        d = (x * x * w).sum(-1, keepdim=True) - 2 * x @ (y * w).T + (y * y * w).sum(-1)
+        return d.clamp_min(0.0).view(-1, G, M)
 
     def sample_library(self, gait: torch.Tensor, gen: torch.Generator | None = None) -> torch.Tensor:
         """``gait`` (B,) long indices into ``gait_names`` -> one-hot codes (B, n_codes, n_classes)."""
