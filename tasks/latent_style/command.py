@@ -5,7 +5,8 @@ yaw rate rad/s), resampled as in velocity tracking. ``style`` (num_envs, n_codes
 commanded style code (one-hot per categorical slot), set from one of two sources per world:
 
 - ``planner``: every ``planning_interval_s`` the style model's best-of-K planner proposes the code of
-  the coming motion window from the world's current state (and its velocity command);
+  the coming motion window from the world's current state (and its velocity command); the reward
+  then takes the library of the gait that code decodes to (``planned_gait``) as the cluster;
 - ``library``: a code drawn from one gait's code library (the encoder's codes of that gait's data
   windows), held for a time drawn from ``library_hold_s``. This is how ``play`` forces a style.
 
@@ -129,10 +130,8 @@ class LatentStyleCommand:
         self.valid = torch.zeros(n, dtype=torch.long, device=dev)
         self.gait = torch.zeros(n, dtype=torch.long, device=dev)
         """(num_envs,) gait whose library the code comes from, or PLANNER."""
-        self.planned_motion = torch.zeros(n, self.T, self.D, device=dev)
-        """(num_envs, T, D) the decoded window of a planner world's code (normalized features)."""
-        self._first_code = torch.arange(m.library.shape[1], device=dev) == 0
-        """(M,) True for the first candidate only: a planner world's cluster is its planned code."""
+        self.planned_gait = torch.zeros(n, dtype=torch.long, device=dev)
+        """(num_envs,) a planner world's gait as its planned code decodes it (``StyleModel.gait_of``)."""
         self.next_draw = torch.zeros(n, device=dev)
         """(num_envs,) time until the next planner call or library draw, s."""
         self.split = cfg.forced_style == "split"
@@ -183,9 +182,9 @@ class LatentStyleCommand:
         self._draw_library(torch.ones(n, dtype=torch.bool, device=dev))
         if self._uses_planner:
             waiting = (self.gait == PLANNER)[:, None, None]
-            code = m.sample_library(torch.randint(len(m.gait_names), (n,), device=dev))
-            self.style.copy_(torch.where(waiting, code, self.style))
-            self.planned_motion.copy_(m.decode(self.style))
+            gait = torch.randint(len(m.gait_names), (n,), device=dev)
+            self.style.copy_(torch.where(waiting, m.sample_library(gait), self.style))
+            self.planned_gait.copy_(gait)
 
     def _build_motion_prior(self, cfg: LatentStyleCommandCfg, env: LeggedEnv) -> MotionPrior:
         from tools.latent.data import DataError, load_episodes
@@ -267,30 +266,33 @@ class LatentStyleCommand:
         hold = lo + (hi - lo) * torch.rand(self.env.num_envs, device=self.env.device)
         self.next_draw.copy_(torch.where(take, hold, self.next_draw))
 
-    def style_cluster(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """The commanded style as a set of codes: (codes (num_envs, M, n_codes) class ids, valid (num_envs, M)).
+    def cluster_gait(self) -> torch.Tensor:
+        """(num_envs,) the gait whose library is the commanded style's cluster: a library world's own,
+        a planner world's planned code's (``planned_gait``)."""
+        return torch.where(self.gait == PLANNER, self.planned_gait, self.gait)
 
-        A library world's set is its gait's library, so any code of that cluster fits; a planner
-        world's is its planned code alone (valid only in column 0)."""
-        gait = self.gait.clamp_min(0)
-        library = self.model.library[gait]  # (n, M, n_codes)
-        valid = self.model.library_weights[gait] > 0
-        planner = self.gait == PLANNER
-        planned = self.style.argmax(-1)[:, None].expand_as(library)
-        codes = torch.where(planner[:, None, None], planned, library)
-        return codes, torch.where(planner[:, None], self._first_code, valid)
+    def style_cluster(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """The commanded style as a set of codes: (codes (num_envs, M, n_codes) class ids, valid (num_envs, M)):
+        the library of ``cluster_gait``, so any code of that gait's cluster fits.
+
+        Until session 35 a planner world's set was its planned code alone. That code describes the
+        window that starts at the planning step, while the reward scores the window that ends now:
+        on the held-out data, followed exactly, the planned code's agreement had a median of 0.00 at 0,
+        12 and 18 steps after the plan and 0.12-0.30 at 23, so planner worlds earned next to no style
+        reward; the planned code's gait earns 0.51-0.79 at every lag
+        (``experiments/latent/planner_reward_probe.json``). The gait keeps what the planner chose and
+        lets the phase be the motion's."""
+        gait = self.cluster_gait()
+        return self.model.library[gait], self.model.library_weights[gait] > 0
 
     def style_motion_distance(self, window: torch.Tensor) -> torch.Tensor:
         """(num_envs,) ``StyleModel.motion_distance`` from raw windows (num_envs, T, D) to the nearest
-        decoded window of the commanded style's cluster (``style_cluster``): a library world's nearest
-        decoded library code of its gait, a planner world's decoded planned code."""
+        decoded window of the commanded style's cluster (``style_cluster``)."""
         m = self.model
-        gait = self.gait.clamp_min(0)
+        gait = self.cluster_gait()
         per_code = m.library_motion_distance(window)  # (n, G, M)
         per_code = per_code.gather(1, gait[:, None, None].expand(-1, 1, per_code.shape[2])).squeeze(1)
-        library = per_code.masked_fill(m.library_weights[gait] <= 0, math.inf).min(-1).values
-        planned = m.motion_distance(window, self.planned_motion)
-        return torch.where(self.gait == PLANNER, planned, library)
+        return per_code.masked_fill(m.library_weights[gait] <= 0, math.inf).min(-1).values
 
     def step(self, dt: float) -> None:
         env = self.env
@@ -329,8 +331,7 @@ class LatentStyleCommand:
         code = self.model.plan(feat[worlds], self.command[worlds], K=self.cfg.planner_k,
                                temperature=self.cfg.planner_temperature)
         self.style[worlds] = torch.where(chosen[:, None, None], code, self.style[worlds])
-        motion = self.model.decode(code)
-        self.planned_motion[worlds] = torch.where(chosen[:, None, None], motion, self.planned_motion[worlds])
+        self.planned_gait[worlds] = torch.where(chosen, self.model.gait_of(code), self.planned_gait[worlds])
         interval = torch.full_like(self.next_draw[worlds], self.cfg.planning_interval_s)
         self.next_draw[worlds] = torch.where(chosen, interval, self.next_draw[worlds])
 

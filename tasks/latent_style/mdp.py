@@ -63,8 +63,8 @@ def best_code_agreement(log_probs: torch.Tensor, codes: torch.Tensor, valid: tor
 def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True, motion_scale: float | None = None) -> torch.Tensor:
     """(num_envs,) in [0, 1]: agreement of the encoder's code of the world's own last T steps with the
     best-fitting code of the commanded style's cluster (``LatentStyleCommand.style_cluster``: the
-    library of the gait the commanded code was drawn from, or the planner's code alone). Zero until the
-    window holds T steps of the current episode.
+    library of the gait the commanded code was drawn from, or of the gait a planner world's planned
+    code decodes to). Zero until the window holds T steps of the current episode.
 
     A library code names a gait at one phase and speed; a held code cannot match a gait through its
     cycle, so the best code of the cluster is taken. With the committed style model, on held-out data

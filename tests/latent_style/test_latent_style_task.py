@@ -1,5 +1,6 @@
 """latent-style-go1: per-world style state, rolling window, planner/library sources, forcing, rewards."""
 
+import numpy as np
 import pytest
 import torch
 
@@ -204,21 +205,20 @@ def test_best_code_agreement_is_the_geometric_mean_of_the_best_valid_code():
     assert torch.allclose(got, torch.tensor([(0.7 * 0.1) ** 0.5]))
 
 
-def test_cluster_reward_takes_the_best_code_of_the_gait_library_or_the_planned_code(style_file):
+def test_cluster_reward_takes_the_best_code_of_the_gait_library_or_the_planned_codes_gait(style_file):
     env = make(style_file, "env.commands.planner_fraction=0.5", n=6)
     cmd, m = env.command, env.command.model
     for _ in range(m.T + 2):
         env.step(0.3 * torch.randn(6, 12))
     planner = cmd.gait == PLANNER
     assert planner.any() and (~planner).any()
+    # a planner world's cluster is the library of the gait its planned code decodes to
+    assert torch.equal(cmd.planned_gait[planner], m.gait_of(cmd.style[planner]))
     log_probs = torch.log_softmax(m.encode_logits(cmd.window_with_current()), -1)  # (n, n_codes, n_classes)
     got = mdp.style_cluster_agreement(env, stepping_gate=False)
     for b in range(6):
-        if planner[b]:
-            candidates = cmd.style[b].argmax(-1)[None]  # the planned code alone
-        else:
-            g = int(cmd.gait[b])
-            candidates = m.library[g][m.library_weights[g] > 0]
+        g = int(cmd.planned_gait[b] if planner[b] else cmd.gait[b])
+        candidates = m.library[g][m.library_weights[g] > 0]
         fits = [log_probs[b, torch.arange(m.n_codes), c].mean().exp() for c in candidates]
         assert torch.isclose(got[b], max(fits), atol=1e-6)
     assert env.cfg.rewards["style"].func is mdp.style_cluster_agreement
@@ -231,23 +231,39 @@ def test_motion_scale_pays_the_cluster_agreement_times_the_closeness_to_the_deco
         env.step(0.3 * torch.randn(6, 12))
     planner = cmd.gait == PLANNER
     assert planner.any() and (~planner).any()
-    # a planner world's decoded motion is its planned code's
-    assert torch.allclose(cmd.planned_motion[planner], m.decode(cmd.style[planner]), atol=1e-6)
     window = cmd.window_with_current()
     dist = cmd.style_motion_distance(window)
     for b in range(6):
-        if planner[b]:
-            want = m.motion_distance(window[b : b + 1], cmd.planned_motion[b : b + 1])[0]
-        else:
-            g = int(cmd.gait[b])
-            keep = m.library_weights[g] > 0
-            want = min(m.motion_distance(window[b : b + 1], mo[None])[0] for mo in m.library_motion[g][keep])
+        g = int(cmd.planned_gait[b] if planner[b] else cmd.gait[b])
+        keep = m.library_weights[g] > 0
+        want = min(m.motion_distance(window[b : b + 1], mo[None])[0] for mo in m.library_motion[g][keep])
         assert torch.isclose(dist[b], want, rtol=1e-4, atol=1e-5)
     plain = mdp.style_cluster_agreement(env, stepping_gate=True)
     got = mdp.style_cluster_agreement(env, stepping_gate=True, motion_scale=2.0)
     assert torch.allclose(got, plain * torch.exp(-dist / 2.0), atol=1e-6)
     # the task's reward uses it
     assert env.cfg.rewards["style"].params["motion_scale"] > 0
+
+
+def test_a_library_code_decodes_to_its_own_gait_and_plans_from_data_to_the_datas():
+    """The committed style model: each library code's gait_of is its gait; best-of-8 plans from held-out
+    states of a gait decode to that gait for most states (92-100 % in planner_reward_probe.json)."""
+    from pathlib import Path
+
+    from tools.latent.data import load_episodes
+    from tools.latent.models.cvae import one_hot
+
+    here = Path(__file__).resolve().parents[2] / "experiments" / "latent"
+    m = StyleModel.load(here / "style_go1.pt")
+    torch.manual_seed(0)
+    for g, name in enumerate(m.gait_names):
+        keep = m.library_weights[g] > 0
+        assert (m.gait_of(one_hot(m.library[g][keep], m.n_classes).float()) == g).all(), name
+        eps = load_episodes(str(here / "data" / "test" / f"go1_{name}.npz"), ",".join(m.feature_names), None, "command")
+        states = torch.as_tensor(np.concatenate([f[::12] for f in eps.feats])).float()
+        commands = torch.as_tensor(np.concatenate([c[::12] for c in eps.commands])).float()
+        planned = m.gait_of(m.plan(states, commands, K=8))
+        assert (planned == g).float().mean() > 0.8, (name, planned.bincount(minlength=len(m.gait_names)))
 
 
 def test_motion_scale_pays_a_window_on_its_decoded_motion_in_full(style_file):

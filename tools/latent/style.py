@@ -10,7 +10,8 @@ gives a module on a device with
   when the prior was trained with one, raw commands (B, C) -> one-hot codes (B, n_codes, n_classes);
 - ``sample_library(gait, gen)``: per row a code drawn from gait ``gait[b]``'s library -> one-hot codes;
 - ``motion_distance(window, motion)`` and ``library_motion_distance(window)``: how far raw windows are
-  from decoded motion (one per row, or every gait's decoded library, ``library_motion``).
+  from decoded motion (one per row, or every gait's decoded library, ``library_motion``);
+- ``gait_of(code)``: the gait whose decoded library windows lie nearest a code's decoded window.
 
 The library of a gait holds the encoder's codes of that gait's data windows (the most frequent
 ``max_codes`` code tuples, weighted by frequency), keeping only codes of which at least ``min_purity``
@@ -22,6 +23,7 @@ Everything is batched tensor work, no host synchronization (for use inside an en
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -176,6 +178,17 @@ class StyleModel(nn.Module):
         y = self.library_motion.flatten(2).flatten(0, 1)  # (G*M, T*D)
         d = (x * x * w).sum(-1, keepdim=True) - 2 * x @ (y * w).T + (y * y * w).sum(-1)
         return d.clamp_min(0.0).view(-1, G, M)
+
+    def gait_of(self, code: torch.Tensor) -> torch.Tensor:
+        """(B,) long: for one-hot codes (B, n_codes, n_classes), the gait whose nearest decoded library
+        window is nearest the code's decoded window (a library code: its own gait, at distance 0).
+
+        On the held-out MIMOC states, the best-of-8 plan's gait found this way is the data's gait for
+        92 % (bound), 99 % (pace) and 100 % (trot) of the states
+        (``experiments/latent/planner_reward_probe.json``)."""
+        decoded = self.decode(code) * self.std + self.mean  # as raw features, which the distance takes
+        d = self.library_motion_distance(decoded).masked_fill(self.library_weights[None] <= 0, math.inf)
+        return d.min(-1).values.argmin(-1)
 
     def sample_library(self, gait: torch.Tensor, gen: torch.Generator | None = None) -> torch.Tensor:
         """``gait`` (B,) long indices into ``gait_names`` -> one-hot codes (B, n_codes, n_classes)."""
