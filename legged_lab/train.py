@@ -65,7 +65,9 @@ def train(cfg: RunCfg) -> dict:
     start_it = runner.current_learning_iteration
     t0 = time.time()
     try:
-        runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=not cfg.resume)
+        # A resumed run starts fresh worlds too: without random episode lengths all of them would
+        # time out together, every episode length, until falls spread them out again.
+        runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=True)
     except TimeLimitReached as stop:
         runner.current_learning_iteration = stop.args[0]
         if rank == 0:

@@ -13,7 +13,7 @@ from legged_lab.io.recording import read_recording
 from legged_lab.play import main as play_main
 from legged_lab.play import play
 from legged_lab.robots import get_robot
-from legged_lab.runner import load_run_cfg
+from legged_lab.runner import Runner, load_run_cfg
 from legged_lab.train import main as train_main
 
 
@@ -25,7 +25,7 @@ def _train(tmp_path: Path, *extra: str) -> Path:
     return runs[-1]
 
 
-def test_train_then_resume(tmp_path):
+def test_train_then_resume(tmp_path, monkeypatch):
     run = _train(tmp_path)
     checkpoints = sorted(run.glob("model_*.pt"))
     assert [c.name for c in checkpoints] == ["model_0.pt", "model_1.pt"]
@@ -37,8 +37,19 @@ def test_train_then_resume(tmp_path):
     assert json.loads(meta["joint_names"])[0] == "FR_hip_joint"
     assert sum(t["dim"] for t in json.loads(meta["observation"])) == 48
 
+    episode_lengths = []
+    learn = Runner.learn
+
+    def learn_and_record(self, *args, **kwargs):
+        learn(self, *args, **kwargs)
+        episode_lengths.append(self.env.episode_length_buf.clone())
+
+    monkeypatch.setattr(Runner, "learn", learn_and_record)
     resumed = _train(tmp_path, f"resume={run / 'model_1.pt'}", "run_name=resumed")
     assert resumed != run
+    # The resumed worlds start at random points of their episodes (1000 steps long here), so after
+    # 2 x 4 steps they do not all share one length: synchronized time-outs would follow otherwise.
+    assert len(set(episode_lengths[0].tolist())) > 1
     # rsl-rl continues counting from the loaded iteration: 2 more iterations are 1 and 2.
     assert sorted(c.name for c in resumed.glob("model_*.pt")) == ["model_1.pt", "model_2.pt"]
     resumed_summary = json.loads((resumed / "summary.json").read_text())
