@@ -34,7 +34,8 @@ class AgentCfg:
     init_noise_std: float = 1.0
     max_noise_std: float | None = None
     """Upper bound of the action noise std, in action units (None: unbounded). rsl-rl clamps the
-    learned std, so once the bound is reached the std stays there: a ceiling, not a target."""
+    std where it uses it; the runner also projects the learned parameter onto the bound after each
+    update, so a std that reaches the ceiling can still come down from it."""
     obs_normalization: bool = True
     algorithm: PpoCfg = field(default_factory=PpoCfg)
     logger: str = "tensorboard"

@@ -208,6 +208,25 @@ def _sync_free_episode_stats(logger) -> None:
     logger.process_env_step, logger.log = process_env_step, log
 
 
+def _project_noise_std(actor: torch.nn.Module) -> None:
+    """Put a learned action std that an update pushed outside its ``std_range`` back on the bound.
+
+    rsl-rl clamps the std only where it uses it, and a clamp passes no gradient beyond its bound:
+    a std parameter that steps past ``agent.max_noise_std`` would stay there for good, its
+    gradient zero, however much the loss asks for less noise. Projected onto the bound after every
+    update it keeps its gradient (a clamp passes it at the bound itself), so the ceiling stays a
+    ceiling and not a trap. Every rank projects the same all-reduced parameters alike."""
+    for module in actor.modules():
+        std_range = getattr(module, "std_range", None)
+        if std_range is None:
+            continue
+        with torch.no_grad():
+            if isinstance(getattr(module, "std_param", None), torch.nn.Parameter):
+                module.std_param.clamp_(std_range[0], std_range[1])
+            if isinstance(getattr(module, "log_std_param", None), torch.nn.Parameter):
+                module.log_std_param.clamp_(*module.log_std_range)
+
+
 class TimeLimitReached(Exception):
     """Raised from inside the training loop when ``time_limit_s`` has passed."""
 
@@ -228,6 +247,8 @@ class Runner(OnPolicyRunner):
         log = self.logger.log
 
         def log_and_record(*args, **kwargs):
+            # Called right after the PPO update, before anything reads the new weights.
+            _project_noise_std(self.alg.actor)
             # The env's own learners train on the rollout just collected; their losses log with PPO's.
             losses = kwargs.get("loss_dict")
             for name, learner in env.learners.items():

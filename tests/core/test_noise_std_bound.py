@@ -1,9 +1,12 @@
-"""agent.max_noise_std reaches rsl-rl's Gaussian action distribution as the ceiling of its learned std."""
+"""agent.max_noise_std reaches rsl-rl's Gaussian action distribution as the ceiling of its learned std,
+and the runner keeps the std's gradient alive at that ceiling."""
 
 import torch
 from rsl_rl.modules.distribution import GaussianDistribution
 
 from legged_lab.agent import AgentCfg
+from legged_lab.runner import Runner, _project_noise_std
+from legged_lab.train import main as train_main
 
 
 def _distribution(cfg: AgentCfg, dim: int = 3) -> GaussianDistribution:
@@ -29,3 +32,34 @@ def test_without_max_noise_std_the_std_is_unbounded():
         dist.std_param.fill_(50.0)
     dist.update(torch.zeros(1, 3))
     assert torch.allclose(dist.std, torch.full((1, 3), 50.0))
+
+
+def test_a_std_projected_onto_the_ceiling_keeps_its_gradient():
+    dist = _distribution(AgentCfg(init_noise_std=0.5, max_noise_std=0.8))
+    with torch.no_grad():
+        dist.std_param.copy_(torch.tensor([0.3, 0.8, 5.0]))
+    _project_noise_std(torch.nn.Sequential(dist))
+    assert torch.equal(dist.std_param.detach(), torch.tensor([0.3, 0.8, 0.8]))
+    dist.update(torch.zeros(2, 3))
+    dist.entropy.sum().backward()  # a loss that asks for less noise everywhere (descent lowers the std)
+    assert (dist.std_param.grad > 0).all()  # at the bound too, where plain clamping had passed none
+
+
+def test_training_brings_a_std_above_the_ceiling_back_under_it(tmp_path, monkeypatch):
+    """A std parameter past max_noise_std (as a checkpoint from before the bound could hold) is
+    put on the bound after the first update and can move below it afterwards."""
+    stds = []
+    learn = Runner.learn
+
+    def learn_from_above(self, *args, **kwargs):
+        with torch.no_grad():
+            self.alg.actor.distribution.std_param.fill_(1.5)
+        learn(self, *args, **kwargs)
+        stds.append(self.alg.actor.distribution.std_param.detach().clone())
+
+    monkeypatch.setattr(Runner, "learn", learn_from_above)
+    assert train_main(["task=velocity-go1", "device=cpu", "env.num_envs=4", "agent.max_iterations=3",
+                       "agent.num_steps_per_env=8", "agent.max_noise_std=1.0", f"log_root={tmp_path}",
+                       "eval_steps=0", "seed=3"]) == 0
+    assert stds[0].max() <= 1.0
+    assert stds[0].min() < 1.0  # without the projection every joint stayed at 1.5, its gradient zero
