@@ -1,0 +1,89 @@
+"""How much constraint-solver work each task's physics step does under the bench's zero policy.
+
+    python experiments/bench/solver_work.py [--tasks velocity-go1 mimoc-go1] [--num-envs 256]
+        [--steps 150] [--device cpu] [--out experiments/bench/solver_work.json]
+
+MuJoCo Warp solves all worlds in one loop that runs until the last world converges, so a
+physics step costs about the *largest* iteration count over the worlds, not the mean. This script
+rolls each task out with zero actions, as ``legged_lab.bench`` does, and records per physics step
+the solver iterations of every world, the active contacts and the constraint rows. It explains a
+raw-physics gap between tasks that share a robot model; it times nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+from pathlib import Path
+
+import torch
+
+from legged_lab.runner import load_run_cfg, make_env
+
+
+def solver_work(task: str, num_envs: int, steps: int, device: str, seed: int = 0) -> dict:
+    """Per-physics-step solver statistics of ``steps`` zero-action env steps of ``task``."""
+    env = make_env(load_run_cfg([f"task={task}", f"device={device}", f"env.num_envs={num_envs}", f"seed={seed}"]))
+    sim = env.sim
+    physics_step = sim.physics_step
+    niter, nefc, nacon = [], [], []
+
+    def recorded_step():
+        physics_step()
+        # Host copies are fine here: this is a diagnostic, not a timed or training step.
+        niter.append(torch.from_numpy(sim.data.solver_niter.numpy().copy()))
+        nefc.append(torch.from_numpy(sim.data.nefc.numpy().copy()))
+        nacon.append(int(sim.data.nacon.numpy()[0]))
+
+    sim.physics_step = recorded_step
+    try:
+        env.reset()
+        actions = torch.zeros(env.num_envs, env.num_actions, device=env.device)
+        for _ in range(steps):
+            env.step(actions)
+    finally:
+        sim.physics_step = physics_step
+    iterations = torch.stack(niter).float()  # (physics steps, num_envs)
+    rows = torch.stack(nefc).float()
+    worst = iterations.max(dim=1).values
+    q = torch.tensor([0.5, 0.9, 0.99])
+
+    def quantiles(x: torch.Tensor) -> dict:
+        return dict(zip(("median", "p90", "p99"), [round(v, 2) for v in torch.quantile(x, q).tolist()]))
+
+    return {
+        "task": task, "num_envs": num_envs, "env_steps": steps, "physics_steps": len(niter),
+        "timestep_s": float(env.mj_model.opt.timestep), "solver_iterations_cap": int(env.mj_model.opt.iterations),
+        "episode_length_s": float(env.cfg.episode_length_s),
+        "iterations_mean_over_worlds": round(iterations.mean().item(), 3),
+        "iterations_max_over_worlds": quantiles(worst) | {"mean": round(worst.mean().item(), 3)},
+        "constraint_rows_per_world": {"mean": round(rows.mean().item(), 2)},
+        "active_contacts_all_worlds": {"mean": round(sum(nacon) / len(nacon), 1)},
+    }
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--tasks", nargs="+", default=["velocity-go1", "mimoc-go1"])
+    parser.add_argument("--num-envs", type=int, default=256)
+    parser.add_argument("--steps", type=int, default=150, help="env steps per task")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "solver_work.json")
+    args = parser.parse_args(argv)
+    if args.num_envs < 1 or args.steps < 1:
+        parser.error(f"--num-envs and --steps: expected positive integers, got {args.num_envs} and {args.steps}")
+    rows = [solver_work(task, args.num_envs, args.steps, args.device) for task in args.tasks]
+    result = {"what": __doc__.split("\n\n")[0], "command": "python experiments/bench/solver_work.py "
+              f"--tasks {' '.join(args.tasks)} --num-envs {args.num_envs} --steps {args.steps} --device {args.device}",
+              "machine": platform.processor() or platform.machine(), "rows": rows}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    for r in rows:
+        print(f"{r['task']}: iterations mean {r['iterations_mean_over_worlds']}, max over worlds "
+              f"{r['iterations_max_over_worlds']}, rows {r['constraint_rows_per_world']['mean']}")
+    return result
+
+
+if __name__ == "__main__":
+    main()
