@@ -1,6 +1,10 @@
 """Turn the GPU run's files into experiments/mimoc/results.json, plots and the README table (CPU).
 
-    python experiments/mimoc/evaluate.py --results experiments/mimoc/gpu_results [--quick]
+    python experiments/mimoc/evaluate.py --results experiments/mimoc/gpu_results [DIR ...] [--quick]
+
+``--results`` takes one or more folders of runs' files (``{tag}_summary.json``, ``_metrics.jsonl``,
+``_policy.onnx``, ``_snapshots.pt``); each run is read from the first folder that holds it, so runs
+of different sessions are evaluated (or, with ``--plots-only``, redrawn) together.
 
 1. Time to threshold: every actor snapshot of each run is rolled out deterministically in plain
    C MuJoCo on the training model (``sim2sim.py`` setting ``train``, no pushes) over the command
@@ -45,6 +49,11 @@ def read_metrics(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
+def holding(folders: list[Path], name: str) -> Path | None:
+    """The first of ``folders`` that holds the file ``name``."""
+    return next((f for f in folders if (f / name).is_file()), None)
+
+
 def first_below(rows, key, threshold=THRESHOLD):
     for r in rows:
         if r[key] is not None and r[key] < threshold:
@@ -77,7 +86,7 @@ def snapshot_curve(results: Path, tag: str, task: str, robot: str, duration: flo
 EQUAL_ITERATIONS = "mimoc_torque_term_at_equal_iterations"
 
 
-def equal_iteration_snapshot(results: Path, training: dict, robot: str) -> dict | None:
+def equal_iteration_snapshot(run_dirs: dict[str, Path], training: dict, robot: str) -> dict | None:
     """The torque-term run's snapshot at the no-torque run's iteration count, when the two differ.
 
     The ablation is only fair at equal samples: when the runs got different shares of the GPU (or
@@ -89,7 +98,7 @@ def equal_iteration_snapshot(results: Path, training: dict, robot: str) -> dict 
         return None
     tag, run = by_variant["torque_term"]
     target = by_variant["no_torque_term"][1]["iterations_total"]
-    path = results / f"{tag}_snapshots.pt"
+    path = run_dirs[tag] / f"{tag}_snapshots.pt"
     if not path.is_file():
         return None
     snaps = load_snapshots(path)
@@ -187,7 +196,8 @@ def plots(dest: Path, results: dict, metrics: dict) -> list[str]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--results", default=str(HERE / "gpu_results"))
+    ap.add_argument("--results", nargs="+", default=[str(HERE / "gpu_results")],
+                    help="folders of runs' files; each run is read from the first that holds it")
     ap.add_argument("--dest", default=str(HERE))
     ap.add_argument("--curve-duration", type=float, default=24.0, help="s per snapshot rollout (the axis sweep takes 24 s)")
     ap.add_argument("--snapshot-stride", type=int, default=1, help="evaluate every n-th snapshot")
@@ -201,27 +211,38 @@ def main(argv=None) -> int:
     ap.add_argument("--plots-only", action="store_true",
                     help="redraw plots/ from --dest's results.json and --results' metrics; no rollouts")
     a = ap.parse_args(argv)
-    results_dir, dest = Path(a.results), Path(a.dest)
+    results_dirs, dest = [Path(r) for r in a.results], Path(a.dest)
+    named = ", ".join(str(r) for r in results_dirs)
     if a.plots_only:
+        if not (dest / "results.json").is_file():
+            print(f"error: --plots-only: {dest / 'results.json'} does not exist (run without --plots-only first, "
+                  f"or point --dest at a folder that has one)", file=sys.stderr)
+            return 2
         done = json.loads((dest / "results.json").read_text())
-        metrics = {tag: read_metrics(results_dir / f"{tag}_metrics.jsonl") for tag in done["training"]}
+        metrics_dirs = {tag: holding(results_dirs, f"{tag}_metrics.jsonl") for tag in done["training"]}
+        if missing := [tag for tag, d in metrics_dirs.items() if d is None]:
+            print(f"error: --results: no {', '.join(t + '_metrics.jsonl' for t in missing)} in {named} "
+                  f"({dest / 'results.json'} has these runs); name every run's folder", file=sys.stderr)
+            return 2
+        metrics = {tag: read_metrics(d / f"{tag}_metrics.jsonl") for tag, d in metrics_dirs.items()}
         print("\n".join(plots(dest, done, metrics)))
         return 0
-    found = [t for t in a.tags.split(",") if (results_dir / f"{t}_summary.json").is_file()]
-    if not found and not a.mpc_robots:  # would replace the committed tables with empty ones
-        print(f"error: --results: no {{tag}}_summary.json for any of --tags {a.tags} in {results_dir} "
-              f"({'not a folder' if not results_dir.is_dir() else 'nothing to evaluate'}); nothing written",
-              file=sys.stderr)
+    run_dirs = {t: d for t in a.tags.split(",") if (d := holding(results_dirs, f"{t}_summary.json")) is not None}
+    if not run_dirs and not a.mpc_robots:  # would replace the committed tables with empty ones
+        states = "; ".join(f"{r}: {'not a folder' if not r.is_dir() else 'nothing to evaluate'}" for r in results_dirs)
+        print(f"error: --results: no {{tag}}_summary.json for any of --tags {a.tags} in {named} "
+              f"({states}); nothing written", file=sys.stderr)
         return 2
     t0 = time.time()
-    out: dict = {"threshold_mps": THRESHOLD, "source": str(results_dir), "label": a.label, "training": {}, "comparison": {},
+    out: dict = {"threshold_mps": THRESHOLD, "source": named, "label": a.label, "training": {}, "comparison": {},
                  "settings": {k: vars(v) for k, v in sim2sim.SETTINGS.items()},
                  "sim2sim_actuator": {"no_load_scale": sim2sim.NO_LOAD_SCALE, "delay_s": sim2sim.DELAY_S,
                                       "motor_strength": sim2sim.MOTOR_STRENGTH}}
     metrics = {}
-    tags = [t for t in a.tags.split(",") if (results_dir / f"{t}_summary.json").is_file()]
+    tags = list(run_dirs)
     for tag in tags:
         robot, task, variant = RUNS[tag]
+        results_dir = run_dirs[tag]
         summary = json.loads((results_dir / f"{tag}_summary.json").read_text())
         rows = read_metrics(results_dir / f"{tag}_metrics.jsonl")
         metrics[tag] = rows
@@ -251,13 +272,13 @@ def main(argv=None) -> int:
             "env_steps_per_s": summary.get("env_steps_per_s"),
             "snapshot_curve": curve,
         }
-    policies = {tag: results_dir / f"{tag}_policy.onnx" for tag in tags}
+    policies = {tag: run_dirs[tag] / f"{tag}_policy.onnx" for tag in tags}
     for robot in sorted({RUNS[t][0] for t in tags} | {r for r in a.mpc_robots.split(",") if r}):
         factories = {}
         for tag in tags:
             if RUNS[tag][0] == robot:
                 factories[f"mimoc_{RUNS[tag][2]}"] = sim2sim.policy_factory(str(policies[tag]))[0]
-        matched = equal_iteration_snapshot(results_dir, out["training"], robot)
+        matched = equal_iteration_snapshot(run_dirs, out["training"], robot)
         if matched:
             factories[EQUAL_ITERATIONS] = matched["factory"]
             out.setdefault("ablation_equal_iterations", {})[robot] = {k: v for k, v in matched.items() if k != "factory"}

@@ -39,3 +39,22 @@ def test_latent_process_gpu_adds_up_a_training_continued_over_calls(tmp_path, ex
     assert abs(totals["wall_time_s"] - 918.0) < 1e-9
     steps = 480.0 * 130e3 + 430.0 * 140e3 + 8.0 * 100e3
     assert abs(totals["env_steps_per_s"] - steps / 918.0) < 1e-6
+
+
+def test_mimoc_plots_only_reads_each_run_from_the_folder_that_holds_it(tmp_path, capsys, experiment_script):
+    """Session 34's results name a run of session 32 (go1) and one of its own (go1_no_torque):
+    --plots-only redraws them from both folders, and names the run it cannot find in one."""
+    evaluate = experiment_script("experiments/mimoc/evaluate.py")
+    s32, s34 = ROOT / "experiments/mimoc/gpu_2026-12-21_s32/run", ROOT / "experiments/mimoc/gpu_2026-12-21_s34/run"
+    dest = tmp_path / "dest"
+    assert evaluate.main(["--plots-only", "--results", str(s34), "--dest", str(dest)]) == 2
+    assert "results.json does not exist" in capsys.readouterr().err
+    dest.mkdir()
+    committed = ROOT / "experiments/mimoc/gpu_2026-12-21_s34/results.json"
+    (dest / "results.json").write_bytes(committed.read_bytes())
+    assert evaluate.main(["--plots-only", "--results", str(s34), "--dest", str(dest)]) == 2
+    assert "no go1_metrics.jsonl in" in capsys.readouterr().err
+    assert not (dest / "plots").exists()
+    assert evaluate.main(["--plots-only", "--results", str(s34), str(s32), "--dest", str(dest)]) == 0
+    assert (dest / "plots/training.png").stat().st_size > 10_000
+    assert (dest / "results.json").read_bytes() == committed.read_bytes()  # redrawn, not rewritten
