@@ -292,7 +292,10 @@ class Runner(OnPolicyRunner):
 
     def save(self, path: str, infos: dict | None = None) -> None:
         # What the checkpoint was trained on, so that loading it into another task can say so.
-        infos = {**(infos or {}), "task": self.task, "robot": self.legged_env.robot.name}
+        # The sizes too, so that a later check need not read them off rsl-rl's layer names.
+        infos = {**(infos or {}), "task": self.task, "robot": self.legged_env.robot.name,
+                 "policy_obs_dim": int(self.legged_env.observations.group_dim("policy")),
+                 "num_actions": int(self.legged_env.num_actions)}
         if self.legged_env.learners:
             infos["env_learners"] = {k: v.state_dict() for k, v in self.legged_env.learners.items()}
         super().save(path, infos)
@@ -365,18 +368,22 @@ def check_checkpoint_file(path: str, key: str) -> None:
 
 @functools.lru_cache(maxsize=8)
 def _checkpoint_facts(path: str, key: str, mtime_ns: int, size: int) -> tuple[tuple[int, int] | None, str | None]:
-    """(actor input and output widths, or None where it has no rsl-rl MLP; the task it was trained
-    on, or None) of a training checkpoint, or the ``ConfigError`` for one that is not. Keyed on the
-    file's time and size, so that the config check and :func:`check_checkpoint_fits` read it once."""
+    """(actor input and output widths, or None where neither the saved infos nor an rsl-rl MLP
+    give them; the task it was trained on, or None) of a training checkpoint, or the ``ConfigError``
+    for one that is not. Keyed on the file's time and size, so that the config check and
+    :func:`check_checkpoint_fits` read it once."""
     state = load_torch_file(path, "a training checkpoint (a model_N.pt written by legged_lab.train)", key, ConfigError)
     if not isinstance(state, dict) or "iter" not in state:
         found = sorted(state)[:6] if isinstance(state, dict) else type(state).__name__
         raise ConfigError(f"{key}: {path!r} is not a training checkpoint (expected a dict with the models' "
                           f"state dicts and 'iter', as legged_lab.train writes; found {found})")
+    infos = state.get("infos") if isinstance(state.get("infos"), dict) else {}
+    if isinstance(infos.get("policy_obs_dim"), int) and isinstance(infos.get("num_actions"), int):
+        return (infos["policy_obs_dim"], infos["num_actions"]), infos.get("task")
+    # Checkpoints from before the sizes were saved: the first and last linear layer of rsl-rl's actor MLP.
     actor = state.get("actor_state_dict", {})
     layers = [v for k, v in actor.items() if k.startswith("mlp.") and k.endswith(".weight") and v.dim() == 2]
     widths = (int(layers[0].shape[1]), int(layers[-1].shape[0])) if layers else None
-    infos = state.get("infos") if isinstance(state.get("infos"), dict) else {}
     return widths, infos.get("task")
 
 

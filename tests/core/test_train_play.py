@@ -222,6 +222,15 @@ def test_resume_from_another_task_s_checkpoint_writes_no_log_folder(tmp_path, ca
     assert "was trained on task 'velocity-go1' with 48 observations and 12 actions; task 'mimoc-go1' has 36" in \
         capsys.readouterr().err
     assert not (tmp_path / "logs").exists()
+    # The sizes come from the checkpoint's own infos, not from rsl-rl's layer names: with the
+    # actor's tensors renamed (as another rsl-rl version might name them) the refusal is the same.
+    state = torch.load(run / "model_1.pt", weights_only=False)
+    assert (state["infos"]["policy_obs_dim"], state["infos"]["num_actions"]) == (48, 12)
+    state["actor_state_dict"] = {f"net.{k}": v for k, v in state["actor_state_dict"].items()}
+    torch.save(state, tmp_path / "renamed.pt")
+    assert train_main([*args[:-1], f"resume={tmp_path / 'renamed.pt'}"]) == 2
+    assert "with 48 observations and 12 actions; task 'mimoc-go1' has 36" in capsys.readouterr().err
+    assert not (tmp_path / "logs").exists()
 
 
 def test_resume_from_a_non_checkpoint_writes_no_log_folder(tmp_path, capsys):
