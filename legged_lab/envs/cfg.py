@@ -253,7 +253,12 @@ def config_error(cfg: EnvCfg) -> str | None:
             expected = " or ".join(repr(a) for a in allowed)
             return f"env.{name}: expected {expected}, got {values[name]!r}"
     act, robot = cfg.actuator, cfg.robot
+    for key in ("solver_iterations", "solver_ls_iterations"):
+        value = getattr(cfg.scene, key)
+        if value is not None and not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+            return f"env.scene.{key}: expected null (the model's own) or an integer >= 1, got {value!r}"
     positive = {"env.decimation": cfg.decimation, "env.episode_length_s": cfg.episode_length_s,
+                "env.scene.timestep": cfg.scene.timestep,
                 "env.actions.clip": cfg.actions.clip, "env.actuator.no_load_speed_scale": act.no_load_speed_scale,
                 "env.robot.action_scale": robot.action_scale, "env.robot.init_base_height": robot.init_base_height}
     if cfg.actions.scale is not None:

@@ -35,6 +35,12 @@ class TerrainCfg:
 class SceneCfg:
     timestep: float = 0.002
     """Physics step, s."""
+    solver_iterations: int | None = None
+    """Most constraint-solver iterations per physics step; None keeps the robot model's own (MuJoCo's
+    default, 100, for the Menagerie models). MuJoCo Warp iterates every world until the last one
+    converges, so one hard world sets the cost of the whole batch (``experiments/bench/solver_work.py``)."""
+    solver_ls_iterations: int | None = None
+    """Most line-search iterations per solver iteration; None keeps the model's own (50)."""
     fixed_base: bool = False
     """Weld the base in place (robot on a stand) instead of a free joint."""
     base_pos: tuple[float, float, float] | None = None
@@ -54,6 +60,10 @@ def build_spec(robot: RobotCfg, scene: SceneCfg | None = None, terrain: TerrainC
     terrain = terrain or TerrainCfg()
     spec = robot.load_spec()
     spec.option.timestep = scene.timestep
+    if scene.solver_iterations is not None:
+        spec.option.iterations = scene.solver_iterations
+    if scene.solver_ls_iterations is not None:
+        spec.option.ls_iterations = scene.solver_ls_iterations
 
     # Actuators, keyframes and sensors of the source model refer to its own control layout;
     # ours replaces all three.

@@ -309,3 +309,13 @@ def test_every_pattern_matches_a_joint():
                 assert any(re.fullmatch(pattern, j) for j in robot.joint_names), (
                     f"{name}.{field}: {pattern!r} matches nothing"
                 )
+
+
+def test_scene_solver_limits_reach_the_model_or_keep_its_own(built):
+    from legged_lab.sim.scene import SceneCfg
+
+    robot, model = built["go1"]
+    assert (model.opt.iterations, model.opt.ls_iterations) == (100, 50)  # the model's own, kept by default
+    capped = build_model(robot, SceneCfg(solver_iterations=10, solver_ls_iterations=20))
+    assert (capped.opt.iterations, capped.opt.ls_iterations) == (10, 20)
+    assert capped.opt.cone == model.opt.cone and capped.opt.impratio == model.opt.impratio

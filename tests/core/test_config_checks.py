@@ -28,6 +28,8 @@ def test_every_registered_task_passes_its_own_checks(name):
                                        "env.actuator.max_delay_steps=0"),
     ("env.actuator.delay_steps=[-1,0]", "env.actuator.delay_steps: expected [low, high], two integers >= 0"),
     ("env.actions.clip=-1", "env.actions.clip: expected a positive number, got -1.0"),
+    ("env.scene.timestep=0", "env.scene.timestep: expected a positive number, got 0.0"),
+    ("env.scene.solver_iterations=0", "env.scene.solver_iterations: expected null (the model's own) or an integer >= 1, got 0"),
     ("env.robot.kp={'.*': -5}", "env.robot.kp['.*']: expected a number >= 0 (N m/rad), got -5"),
     ("env.robot.kp={'FR.*': 5}", "env.robot.kp: no pattern matches joint 'FL_hip_joint'; patterns: ['FR.*']"),
     ("env.robot.torque_limit={'.*': 0}", "env.robot.torque_limit['.*']: expected a positive number (N m), got 0"),
