@@ -23,7 +23,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-import torch
+from solver_work import gaussian_actions, physics_hook
 
 from legged_lab.runner import load_run_cfg, make_env
 
@@ -32,26 +32,21 @@ def record_states(task: str, num_envs: int, steps: int, action_std: float, every
     """The env's model and a list of (qpos, qvel, ctrl, qacc_warmstart) arrays (num_states, n) taken
     before every ``every``-th physics step of a seeded rollout."""
     env = make_env(load_run_cfg([f"task={task}", "device=cpu", f"env.num_envs={num_envs}", f"seed={seed}"]))
-    sim, data = env.sim, env.sim.data
-    physics_step = sim.physics_step
+    data = env.sim.data
     kept = {"qpos": [], "qvel": [], "ctrl": [], "qacc_warmstart": []}
     count = [0]
 
-    def recording_step():
+    def recording_step(physics_step):
         if count[0] % every == 0:
             for name, rows in kept.items():
                 rows.append(getattr(data, name).numpy().copy())
         count[0] += 1
         physics_step()
 
-    sim.physics_step = recording_step
-    try:
+    with physics_hook(env.sim, recording_step):
         env.reset()
-        generator = torch.Generator().manual_seed(seed)
-        for _ in range(steps):
-            env.step(action_std * torch.randn(env.num_envs, env.num_actions, generator=generator))
-    finally:
-        sim.physics_step = physics_step
+        for actions in gaussian_actions(env, steps, action_std, seed):
+            env.step(actions)
     return env.mj_model, {name: np.concatenate(rows) for name, rows in kept.items()}
 
 

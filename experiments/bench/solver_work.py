@@ -15,6 +15,7 @@ between the zero-policy env and the env inside PPO's collection; it times nothin
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
 from pathlib import Path
@@ -24,30 +25,44 @@ import torch
 from legged_lab.runner import load_run_cfg, make_env
 
 
+@contextlib.contextmanager
+def physics_hook(sim, hook):
+    """Within the block each physics launch of the env step goes through ``hook(physics_step)``,
+    which must call it once; the env's own step is put back afterwards."""
+    physics_step = sim.physics_step
+    sim.physics_step = lambda: hook(physics_step)
+    try:
+        yield
+    finally:
+        sim.physics_step = physics_step
+
+
+def gaussian_actions(env, steps: int, action_std: float, seed: int):
+    """``steps`` seeded action batches (num_envs, num_actions) drawn from N(0, action_std^2), policy
+    action units: 0 is the bench's zero policy, 1 about PPO's sampling in its first iterations."""
+    generator = torch.Generator(device=env.device).manual_seed(seed)
+    for _ in range(steps):
+        yield action_std * torch.randn(env.num_envs, env.num_actions, device=env.device, generator=generator)
+
+
 def solver_work(task: str, num_envs: int, steps: int, device: str, action_std: float = 0.0, seed: int = 0) -> dict:
     """Per-physics-step solver statistics of ``steps`` env steps of ``task`` under actions drawn from
     N(0, action_std^2) (0: the zero policy)."""
     env = make_env(load_run_cfg([f"task={task}", f"device={device}", f"env.num_envs={num_envs}", f"seed={seed}"]))
     sim = env.sim
-    physics_step = sim.physics_step
     niter, nefc, nacon = [], [], []
 
-    def recorded_step():
+    def recorded_step(physics_step):
         physics_step()
         # Host copies are fine here: this is a diagnostic, not a timed or training step.
         niter.append(torch.from_numpy(sim.data.solver_niter.numpy().copy()))
         nefc.append(torch.from_numpy(sim.data.nefc.numpy().copy()))
         nacon.append(int(sim.data.nacon.numpy()[0]))
 
-    sim.physics_step = recorded_step
-    try:
+    with physics_hook(sim, recorded_step):
         env.reset()
-        generator = torch.Generator(device=env.device).manual_seed(seed)
-        for _ in range(steps):
-            actions = action_std * torch.randn(env.num_envs, env.num_actions, device=env.device, generator=generator)
+        for actions in gaussian_actions(env, steps, action_std, seed):
             env.step(actions)
-    finally:
-        sim.physics_step = physics_step
     iterations = torch.stack(niter).float()  # (physics steps, num_envs)
     rows = torch.stack(nefc).float()
     worst = iterations.max(dim=1).values

@@ -184,8 +184,10 @@ class LeggedEnv:
         robot = cfg.robot
 
         self.mj_model: mujoco.MjModel = build_model(robot, cfg.scene, cfg.terrain)
+        # A solver limit the user set is expected to bind; Health/solver_limit_worlds counts it.
+        capped = cfg.scene.solver_iterations is not None or cfg.scene.solver_ls_iterations is not None
         self.sim = Simulation(self.mj_model, cfg.num_envs, str(self.device), robot.nconmax, robot.njmax,
-                              tuple(cfg.randomized_fields))
+                              tuple(cfg.randomized_fields), warn_solver_limit=not capped)
         m = self.mj_model
         self.physics_dt = float(m.opt.timestep)
         self.decimation = cfg.decimation

@@ -52,7 +52,12 @@ class Simulation:
     """``num_worlds`` copies of one MjModel stepped together on ``device``."""
 
     def __init__(self, model: mujoco.MjModel, num_worlds: int, device: str = "cpu", nconmax: int = 32,
-                 njmax: int = 128, batched_fields: tuple[str, ...] = ()):
+                 njmax: int = 128, batched_fields: tuple[str, ...] = (), warn_solver_limit: bool = True):
+        """``warn_solver_limit=False``: MuJoCo Warp does not print a line for each world-step whose
+        solver stopped at its iteration limit (``solver_limited`` still reports them). For a limit
+        set on purpose: under a cap of 10 a 256-world CPU rollout printed thousands of such lines,
+        and on a GPU each is a printf inside the solver's kernels. The mask is compiled into the
+        kernels, so the default keeps the kernels (and a prebuilt kernel cache) of MuJoCo Warp's own."""
         self.mj_model = model
         self.num_worlds = num_worlds
         self.device = torch.device(resolve_device(device))
@@ -62,6 +67,8 @@ class Simulation:
             raise ValueError(f"batched_fields: unknown {sorted(unknown)}; valid: {list(RANDOMIZABLE_FIELDS)}")
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(model, batch_sizes={f: num_worlds for f in batched_fields})
+            if not warn_solver_limit:
+                self.model.opt.warn_overflow = int(self.model.opt.warn_overflow) & ~SOLVER_LIMIT_BITS
             self.data = mjw.make_data(model, nworld=num_worlds, nconmax=nconmax, njmax=njmax)
         self.nconmax, self.njmax = nconmax, njmax
         self.wp_stream = None

@@ -3,6 +3,7 @@ with MuJoCo's own iteration counts, and a cap at the model's limit changes nothi
 
 import importlib.util
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,10 @@ BENCH = Path(__file__).resolve().parents[2] / "experiments" / "bench"
 
 
 def load(name: str):
+    # The scripts run as `python experiments/bench/NAME.py`, which puts their folder on the path:
+    # action_cost and solver_cap import their rollout helpers from solver_work there.
+    if str(BENCH) not in sys.path:
+        sys.path.insert(0, str(BENCH))
     spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -50,3 +55,17 @@ def test_solver_cap_at_the_model_limit_changes_nothing_and_a_tight_cap_binds(tmp
     assert at_limit["states_where_the_cap_binds"] == 0
     assert at_limit["joint_vel_error_radps"]["max"] == 0 and at_limit["base_lin_vel_error_mps"]["max"] == 0
     assert tight["states_where_the_cap_binds"] > 0 and tight["joint_vel_error_radps"]["max"] > 0
+
+
+def test_action_cost_splits_the_step_and_applies_the_overrides(tmp_path):
+    module = load("action_cost")
+    out = tmp_path / "cost.json"
+    result = module.main(["--num-envs", "2", "--steps", "3", "--action-std", "0", "1", "--out", str(out)])
+    assert json.loads(out.read_text()) == result and [r["action_std"] for r in result["rows"]] == [0.0, 1.0]
+    for row in result["rows"]:
+        assert 0 < row["physics_ms"] < row["env_step_ms"] and row["rest_ms"] > 0
+        assert row["solver_iterations_largest_world_mean"] >= 1
+    capped = module.main(["--num-envs", "2", "--steps", "3", "--action-std", "1", "--out", str(out),
+                          "--overrides", "env.scene.solver_iterations=1"])
+    assert capped["rows"][0]["solver_iterations_largest_world_mean"] == 1  # the cap reached the model
+    assert "--overrides env.scene.solver_iterations=1" in capped["command"]

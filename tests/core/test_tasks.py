@@ -146,3 +146,24 @@ def test_a_solver_at_its_iteration_limit_is_not_reported_as_an_overflow():
     assert (env.sim.overflow == 0).all()
     env.sim.overflow.fill_(SOLVER_LIMIT_BITS)
     assert env.sim.solver_limited().all() and not env.sim.overflowed().any()
+
+
+def test_a_solver_cap_set_in_the_scene_is_counted_not_printed():
+    from legged_lab.sim.simulation import SOLVER_LIMIT_BITS
+
+    def two_worlds():
+        cfg = registry.get("velocity-go1").env_cfg()
+        cfg.num_envs = 2
+        return cfg
+
+    default = LeggedEnv(two_worlds(), device="cpu", seed=0)
+    assert int(default.sim.model.opt.warn_overflow) & SOLVER_LIMIT_BITS == SOLVER_LIMIT_BITS
+    cfg = two_worlds()
+    cfg.scene.solver_iterations, cfg.scene.solver_ls_iterations = 1, 1
+    env = LeggedEnv(cfg, device="cpu", seed=0)
+    mask = int(env.sim.model.opt.warn_overflow)
+    assert mask & SOLVER_LIMIT_BITS == 0
+    assert mask == int(default.sim.model.opt.warn_overflow) & ~SOLVER_LIMIT_BITS  # buffer overflows still warn
+    for _ in range(10):
+        env.step(torch.zeros(2, env.num_actions))
+    assert env.check_health()["solver_limit_worlds"] > 0
