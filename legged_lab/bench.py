@@ -31,7 +31,7 @@ from legged_lab.runner import Runner, help_text, load_run_cfg, make_env
 from legged_lab.utils.cli_args import check_creatable, number
 
 
-def _sync(device: torch.device) -> None:
+def sync_device(device: torch.device) -> None:
     if device.type == "cuda":
         torch.cuda.synchronize(device)
 
@@ -76,7 +76,7 @@ def physics_in_env(env, steps: int, repeats: int) -> list[float]:
                 count[0] = 0
                 for _ in range(steps):
                     env.step(actions)
-                _sync(env.device)
+                sync_device(env.device)
                 seconds = sum(a.elapsed_time(b) / 1e3 if cuda else b - a for a, b in marks)
                 rates.append(n_launch * env.num_envs / seconds)
     finally:
@@ -100,11 +100,11 @@ def raw_physics(env, steps: int, repeats: int) -> list[float]:
         for view, value in zip((sim.qpos, sim.qvel, sim.ctrl, sim.qacc), start):
             view.copy_(value)
         sim.forward()
-        _sync(env.device)
+        sync_device(env.device)
         t0 = time.perf_counter()
         for _ in range(steps):
             sim.physics_step()
-        _sync(env.device)
+        sync_device(env.device)
         rates.append(steps * env.num_envs / (time.perf_counter() - t0))
     return rates
 
@@ -115,11 +115,11 @@ def env_steps(env, steps: int, repeats: int, warmup: int = 5) -> list[float]:
         env.step(actions)
     rates = []
     for _ in range(repeats):
-        _sync(env.device)
+        sync_device(env.device)
         t0 = time.perf_counter()
         for _ in range(steps):
             env.step(actions)
-        _sync(env.device)
+        sync_device(env.device)
         rates.append(steps * env.num_envs / (time.perf_counter() - t0))
     return rates
 
@@ -151,14 +151,14 @@ def step_graph_ms(env, steps: int, repeats: int) -> list[float] | None:
     pre, actuator, post = graph.graphs
     times = []
     for _ in range(repeats):
-        _sync(env.device)
+        sync_device(env.device)
         t0 = time.perf_counter()
         for _ in range(steps):
             pre.replay()
             for _ in range(env.decimation):
                 actuator.replay()
             post.replay()
-        _sync(env.device)
+        sync_device(env.device)
         times.append(1e3 * (time.perf_counter() - t0) / steps)
     return times
 
@@ -188,7 +188,7 @@ def ppo_iterations(env, cfg, repeats: int) -> list[dict]:
         return out
 
     def record(*args, **kwargs):
-        _sync(env.device)
+        sync_device(env.device)
         env_s = sum(s.elapsed_time(e) / 1e3 for s, e in spans) if cuda else sum(spans)
         spans.clear()
         times.append((kwargs["collect_time"], kwargs["learn_time"], env_s))

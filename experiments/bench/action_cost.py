@@ -23,15 +23,10 @@ import statistics
 import time
 from pathlib import Path
 
-import torch
 from solver_work import gaussian_actions, physics_hook
 
+from legged_lab.bench import sync_device
 from legged_lab.runner import load_run_cfg, make_env
-
-
-def _sync(device: torch.device) -> None:
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
 
 
 def action_cost(task: str, num_envs: int, steps: int, action_std: float, device: str, overrides: list[str],
@@ -45,10 +40,10 @@ def action_cost(task: str, num_envs: int, steps: int, action_std: float, device:
     physics_s, readback_s, iterations = [0.0], [0.0], []
 
     def timed_physics(physics_step):
-        _sync(dev)
+        sync_device(dev)
         t0 = time.perf_counter()
         physics_step()
-        _sync(dev)
+        sync_device(dev)
         t1 = time.perf_counter()
         physics_s[0] += t1 - t0
         iterations.append(sim.data.solver_niter.numpy().max())  # a host copy: left out of every time
@@ -59,10 +54,10 @@ def action_cost(task: str, num_envs: int, steps: int, action_std: float, device:
         env.reset()
         for t, actions in enumerate(gaussian_actions(env, warmup + steps, action_std, seed)):
             physics_s[0] = readback_s[0] = 0.0
-            _sync(dev)
+            sync_device(dev)
             t0 = time.perf_counter()
             _, _, done, _ = env.step(actions)
-            _sync(dev)
+            sync_device(dev)
             if t >= warmup:
                 step_ms.append(1e3 * (time.perf_counter() - t0 - readback_s[0]))
                 physics_ms.append(1e3 * physics_s[0])
