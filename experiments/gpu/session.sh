@@ -8,6 +8,7 @@
 #   bash experiments/gpu/session.sh mjlab        # mjlab's Go1 task and ours, right after the bench
 #   bash experiments/gpu/session.sh trainings    # the imitation tasks side by side (trainings.sh)
 #   bash experiments/gpu/session.sh multigpu     # velocity-go1 on one GPU, then torchrun on all (experiments/multigpu)
+#   bash experiments/gpu/session.sh solvercap    # what a solver cap of 20 buys on the GPU (bench + action_cost.py)
 # Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
 set -uo pipefail
 : "${OUT:=/tmp/out}"
@@ -50,4 +51,15 @@ case $1 in
     OUT=$R bash experiments/multigpu/run.sh 2>&1 | grep -v "^Module" | tail -6
     python3 experiments/multigpu/collect.py $R --out $R/results.json | tail -12
     bash experiments/gpu/pack.sh $R multigpu ;;
+  solvercap)  # velocity-go1 at N worlds with the model's 100/50 solver iterations and with a cap of 20
+    R=/tmp/r_solvercap; rm -rf $R; mkdir -p $R/default $R/cap20; N=${N:-4096}; DEV=${DEV:-cuda}
+    B="timeout ${ROW_S:-110} python3 -m legged_lab.bench task=velocity-go1 env.num_envs=$N device=$DEV env.capture_step=true env.compile_step=true repeats=5 bench_steps=40"
+    $B out=$R/default 2>&1 | tail -1
+    $B out=$R/cap20 env.scene.solver_iterations=20 2>&1 | tail -1
+    for cap in default cap20; do
+      ov=""; [ $cap = cap20 ] && ov="--overrides env.scene.solver_iterations=20"
+      timeout ${ROW_S:-110} python3 experiments/bench/action_cost.py --num-envs $N --steps 40 --action-std 0 1 --device $DEV \
+        $ov --out $R/action_cost_$cap.json 2>&1 | tail -2
+    done
+    bash experiments/gpu/pack.sh $R solvercap ;;
 esac
