@@ -17,13 +17,11 @@ sync around each launch, so on a GPU the times are an eager step's, for comparin
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import statistics
 import time
 from pathlib import Path
 
-from solver_work import gaussian_actions, physics_hook
+from solver_work import gaussian_actions, physics_hook, write_result
 
 from legged_lab.bench import sync_device
 from legged_lab.runner import load_run_cfg, make_env
@@ -83,14 +81,12 @@ def main(argv: list[str] | None = None) -> dict:
     if args.num_envs < 1 or args.steps < 1 or any(not (s >= 0) for s in args.action_std):
         parser.error("--num-envs and --steps: expected positive integers; --action-std: numbers >= 0")
     rows = [action_cost(args.task, args.num_envs, args.steps, s, args.device, args.overrides) for s in args.action_std]
-    result = {"what": __doc__.split("\n\n")[0], "task": args.task, "device": args.device,
-              "machine": platform.processor() or platform.machine(),
-              "command": f"python experiments/bench/action_cost.py --task {args.task} --num-envs {args.num_envs} "
-                         f"--steps {args.steps} --action-std {' '.join(f'{s:g}' for s in args.action_std)} "
-                         f"--device {args.device}" + (f" --overrides {' '.join(args.overrides)}" if args.overrides else ""),
-              "rows": rows}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    result = write_result(
+        args.out, __doc__, task=args.task, device=args.device,
+        command=f"python experiments/bench/action_cost.py --task {args.task} --num-envs {args.num_envs} "
+                f"--steps {args.steps} --action-std {' '.join(f'{s:g}' for s in args.action_std)} "
+                f"--device {args.device}" + (f" --overrides {' '.join(args.overrides)}" if args.overrides else ""),
+        rows=rows)
     for r in rows:
         print(f"std {r['action_std']:g}: step {r['env_step_ms']} ms = physics {r['physics_ms']} + rest {r['rest_ms']}; "
               f"resets/step {r['worlds_reset_per_step_mean']}, solver iterations (largest world) {r['solver_iterations_largest_world_mean']}")

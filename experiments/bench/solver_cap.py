@@ -18,12 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 from pathlib import Path
 
 import mujoco
 import numpy as np
-from solver_work import gaussian_actions, physics_hook
+from solver_work import gaussian_actions, physics_hook, write_result
 
 from legged_lab.runner import load_run_cfg, make_env
 
@@ -96,24 +95,21 @@ def main(argv: list[str] | None = None) -> dict:
                                       "max": float(error[:, 6:].max())},
             "where_it_binds_joint_vel_error_radps_median": float(np.median(error[binds, 6:].max(1))) if binds.any() else 0.0,
         }
-    result = {
-        "what": __doc__.split("\n\n")[0],
-        "command": f"python experiments/bench/solver_cap.py --task {args.task} --num-envs {args.num_envs} "
-                   f"--steps {args.steps} --action-std {args.action_std:g} --caps {' '.join(map(str, args.caps))} "
-                   f"--every {args.every}",
-        "machine": platform.processor() or platform.machine(),
-        "model_iterations": own, "timestep_s": float(model.opt.timestep), "states": int(len(used)),
-        "reference_iterations_used": {"median": float(np.median(used)), "p99": float(np.quantile(used, 0.99)),
-                                      "max": int(used.max())},
-        "step_velocity_change": {"base_lin_vel_mps_median": float(np.median(step_change[:, :3].max(1))),
-                                 "joint_vel_radps_median": float(np.median(step_change[:, 6:].max(1)))},
-        "caps": rows,
-        "note": "per state the largest error over the base's 3 linear velocities or over the joints; "
-                "plain C MuJoCo from the states the env's MuJoCo Warp rollout reached, with the nominal "
-                "model (the env's per-world friction and mass draws are not applied to these steps)",
-    }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    result = write_result(
+        args.out, __doc__,
+        command=f"python experiments/bench/solver_cap.py --task {args.task} --num-envs {args.num_envs} "
+                f"--steps {args.steps} --action-std {args.action_std:g} --caps {' '.join(map(str, args.caps))} "
+                f"--every {args.every}",
+        model_iterations=own, timestep_s=float(model.opt.timestep), states=int(len(used)),
+        reference_iterations_used={"median": float(np.median(used)), "p99": float(np.quantile(used, 0.99)),
+                                   "max": int(used.max())},
+        step_velocity_change={"base_lin_vel_mps_median": float(np.median(step_change[:, :3].max(1))),
+                              "joint_vel_radps_median": float(np.median(step_change[:, 6:].max(1)))},
+        caps=rows,
+        note="per state the largest error over the base's 3 linear velocities or over the joints; "
+             "plain C MuJoCo from the states the env's MuJoCo Warp rollout reached, with the nominal "
+             "model (the env's per-world friction and mass draws are not applied to these steps)",
+    )
     print(json.dumps({k: result[k] for k in ("reference_iterations_used", "step_velocity_change", "caps")}, indent=1))
     return result
 

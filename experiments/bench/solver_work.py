@@ -25,6 +25,15 @@ import torch
 from legged_lab.runner import load_run_cfg, make_env
 
 
+def write_result(out: Path, doc: str, **fields) -> dict:
+    """Write a bench script's result to ``out`` as JSON and return it: ``what`` (the first paragraph
+    of the script's docstring ``doc``), ``machine``, then ``fields`` in the order given."""
+    result = {"what": doc.split("\n\n")[0], "machine": platform.processor() or platform.machine(), **fields}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1) + "\n")
+    return result
+
+
 @contextlib.contextmanager
 def physics_hook(sim, hook):
     """Within the block each physics launch of the env step goes through ``hook(physics_step)``,
@@ -101,12 +110,10 @@ def main(argv: list[str] | None = None) -> dict:
     if any(not (s >= 0) for s in args.action_std):
         parser.error(f"--action-std: expected numbers >= 0, got {args.action_std}")
     rows = [solver_work(task, args.num_envs, args.steps, args.device, std) for task in args.tasks for std in args.action_std]
-    result = {"what": __doc__.split("\n\n")[0], "command": "python experiments/bench/solver_work.py "
-              f"--tasks {' '.join(args.tasks)} --num-envs {args.num_envs} --steps {args.steps} "
-              f"--action-std {' '.join(f'{s:g}' for s in args.action_std)} --device {args.device}",
-              "machine": platform.processor() or platform.machine(), "rows": rows}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    result = write_result(args.out, __doc__, command="python experiments/bench/solver_work.py "
+                          f"--tasks {' '.join(args.tasks)} --num-envs {args.num_envs} --steps {args.steps} "
+                          f"--action-std {' '.join(f'{s:g}' for s in args.action_std)} --device {args.device}",
+                          rows=rows)
     for r in rows:
         print(f"{r['task']} (action std {r['action_std']:g}): iterations mean {r['iterations_mean_over_worlds']}, max over worlds "
               f"{r['iterations_max_over_worlds']}, rows {r['constraint_rows_per_world']['mean']}")
