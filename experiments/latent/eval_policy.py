@@ -99,13 +99,14 @@ def main(argv=None) -> int:
             fell |= done & env.terminations.terminated
             if t >= settle:
                 contacts[:, t - settle] = env.feet_contact
-            agree = mdp.style_agreement(env)
+            # After the step: the stored window is the one this step's style reward scored.
+            window, full = mdp.scored_window(env, after_step=True)
+            agree = mdp.style_agreement(env, after_step=True)
             agree_sum += agree
-            gated_sum += agree * mdp.stepping_share(env.command.window_with_current(), contact)
-            cluster_sum += mdp.style_cluster_agreement(env, stepping_gate=True)
-            reward_sum += style_term.func(env, **style_term.params)
-            full = env.command.valid >= env.command.T - 1
-            motion_sum += env.command.style_motion_distance(env.command.window_with_current()) * full
+            gated_sum += agree * mdp.stepping_share(window, contact)
+            cluster_sum += mdp.style_cluster_agreement(env, stepping_gate=True, after_step=True)
+            reward_sum += style_term.func(env, **style_term.params, after_step=True)
+            motion_sum += env.command.style_motion_distance(window) * full
             full_cnt += full
             changed = (env.command.command != previous).any(-1) | done
             since = torch.where(changed, torch.zeros_like(since), since + env.dt)

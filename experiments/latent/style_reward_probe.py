@@ -74,7 +74,7 @@ def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_
         for t in range(steps):
             obs, *_ = env.step(policy(obs))
             if t >= settle and t % 4 == 0:
-                out.append(env.command.window_with_current().clone())
+                out.append(env.command.window.clone())  # the window this step's reward scored
     return torch.cat(out)
 
 

@@ -16,10 +16,25 @@ def style_code(env: LeggedEnv) -> torch.Tensor:
 
 
 def own_style_probs(env: LeggedEnv) -> torch.Tensor:
-    """(num_envs, n_codes * n_classes) the encoder's class probabilities of the world's own window
-    ending now (privileged critic observation: what the style reward sees)."""
+    """(num_envs, n_codes * n_classes) the encoder's class probabilities of the window the style
+    reward scored in the step just taken (privileged critic observation; see ``scored_window``)."""
+    window, _ = scored_window(env, after_step=True)
+    return torch.softmax(env.command.model.encode_logits(window), -1).flatten(1)
+
+
+def scored_window(env: LeggedEnv, after_step: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+    """The style window (num_envs, T, D) raw features and whether it holds T steps of the current
+    episode (num_envs,) bool.
+
+    Inside the step, where rewards are computed, the window ends at the state just simulated: the
+    last T-1 stored frames and the current one. ``LatentStyleCommand.step`` then stores that frame,
+    so observations and anything run after ``env.step`` returned (``after_step``) read the stored
+    window, which is the one the reward scored; appending the current frame again there would
+    score it twice and drop the oldest."""
     cmd = env.command
-    return torch.softmax(cmd.model.encode_logits(cmd.window_with_current()), -1).flatten(1)
+    if after_step:
+        return cmd.window, cmd.valid >= cmd.T
+    return cmd.window_with_current(), cmd.valid >= cmd.T - 1
 
 
 def stepping_share(window: torch.Tensor, contact: slice) -> torch.Tensor:
@@ -30,7 +45,7 @@ def stepping_share(window: torch.Tensor, contact: slice) -> torch.Tensor:
     return (down.any(1) & (~down).any(1)).float().mean(-1)
 
 
-def style_agreement(env: LeggedEnv, stepping_gate: bool = False) -> torch.Tensor:
+def style_agreement(env: LeggedEnv, stepping_gate: bool = False, after_step: bool = False) -> torch.Tensor:
     """(num_envs,) in [0, 1]: mean over code slots of the probability the encoder gives the commanded
     class for the world's own last T steps (window ending at the current state). Zero until the
     window holds T steps of the current episode.
@@ -38,14 +53,15 @@ def style_agreement(env: LeggedEnv, stepping_gate: bool = False) -> torch.Tensor
     ``stepping_gate``: times the share of feet that lift and land within the window. The encoder has
     only seen gaits, and gives a robot standing still a bound code with more confidence than it gives
     bounding itself (``experiments/latent/style_reward_probe.py``); every foot steps in 81-100 % of
-    the data's windows, so the gate costs real gaits little and takes the reward from not stepping."""
+    the data's windows, so the gate costs real gaits little and takes the reward from not stepping.
+    ``after_step`` as in ``scored_window``."""
     cmd = env.command
-    window = cmd.window_with_current()
+    window, full = scored_window(env, after_step)
     probs = torch.softmax(cmd.model.encode_logits(window), -1)  # (n, n_codes, n_classes)
     agree = (probs * cmd.style).sum(-1).mean(-1)
     if stepping_gate:
         agree = agree * stepping_share(window, cmd.model.feature_slice("foot_contact"))
-    return agree * (cmd.valid >= cmd.T - 1)
+    return agree * full
 
 
 def best_code_agreement(log_probs: torch.Tensor, codes: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
@@ -60,7 +76,8 @@ def best_code_agreement(log_probs: torch.Tensor, codes: torch.Tensor, valid: tor
     return mean_log.max(-1).values.exp()
 
 
-def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True, motion_scale: float | None = None) -> torch.Tensor:
+def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True, motion_scale: float | None = None,
+                            after_step: bool = False) -> torch.Tensor:
     """(num_envs,) in [0, 1]: agreement of the encoder's code of the world's own last T steps with the
     best-fitting code of the commanded style's cluster (``LatentStyleCommand.style_cluster``: the
     library of the gait the commanded code was drawn from, or of the gait a planner world's planned
@@ -77,9 +94,10 @@ def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True, motion_s
     (``LatentStyleCommand.style_motion_distance``). The encoder alone can be fooled: session 35's
     policy earned agreement 0.87-0.93 (the data: 0.85-0.98) with windows 6-14 from every decoded
     library window (the data's: 0.46-1.0), crouched and with none of the gait's foot pattern. A code
-    names a motion the decoder can show; this asks the window to look like it."""
+    names a motion the decoder can show; this asks the window to look like it. ``after_step`` as in
+    ``scored_window``."""
     cmd = env.command
-    window = cmd.window_with_current()
+    window, full = scored_window(env, after_step)
     log_probs = torch.log_softmax(cmd.model.encode_logits(window), -1)
     codes, valid = cmd.style_cluster()
     agree = best_code_agreement(log_probs, codes, valid)
@@ -87,11 +105,13 @@ def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True, motion_s
         agree = agree * stepping_share(window, cmd.model.feature_slice("foot_contact"))
     if motion_scale is not None:
         agree = agree * torch.exp(-cmd.style_motion_distance(window) / motion_scale)
-    return agree * (cmd.valid >= cmd.T - 1)
+    return agree * full
 
 
-def style_match(env: LeggedEnv) -> torch.Tensor:
-    """(num_envs,) share of slots where the encoder's argmax equals the commanded class (for logs and tests)."""
+def style_match(env: LeggedEnv, after_step: bool = False) -> torch.Tensor:
+    """(num_envs,) share of slots where the encoder's argmax equals the commanded class (for logs and
+    tests); ``after_step`` as in ``scored_window``."""
     cmd = env.command
-    code = cmd.model.encode_logits(cmd.window_with_current()).argmax(-1)
-    return (code == cmd.style.argmax(-1)).float().mean(-1) * (cmd.valid >= cmd.T - 1)
+    window, full = scored_window(env, after_step)
+    code = cmd.model.encode_logits(window).argmax(-1)
+    return (code == cmd.style.argmax(-1)).float().mean(-1) * full

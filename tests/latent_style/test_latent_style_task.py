@@ -333,3 +333,30 @@ def test_planner_batch_outside_0_1_is_refused(style_file):
 
     with pytest.raises(ConfigError, match="env.commands.planner_batch: expected a share of the worlds in"):
         make(style_file, "env.commands.planner_batch=0")
+
+
+def test_after_step_terms_score_the_window_the_step_rewarded(style_file):
+    """Observations and evaluations run after the command stored the current frame; they must read
+    the stored window, not append that frame again (which scored it twice and dropped the oldest)."""
+    env = make(style_file, n=6)
+    cmd = env.command
+    env.rewards.terms["style"].params = {"stepping_gate": False}  # nonzero without stepping
+    torch.manual_seed(0)
+    for _ in range(cmd.T + 2):
+        env.step(0.3 * torch.randn(6, 12))
+    before = env.rewards.episode_sums["style"].clone()
+    _, _, done, _ = env.step(0.3 * torch.randn(6, 12))
+    assert not done.any()
+    paid = (env.rewards.episode_sums["style"] - before) / (env.rewards.terms["style"].weight * env.dt)
+    after = mdp.style_cluster_agreement(env, stepping_gate=False, after_step=True)
+    assert (paid > 0).all()
+    assert torch.allclose(after, paid, rtol=1e-4, atol=1e-6)
+    # The old post-step window (current frame twice) scores something else: the check can fail.
+    assert not torch.allclose(mdp.style_cluster_agreement(env, stepping_gate=False), paid, rtol=1e-4, atol=1e-6)
+    window, full = mdp.scored_window(env, after_step=True)
+    assert full.all() and torch.equal(window, cmd.window)
+    # The critic sees the encoder's view of that same window.
+    probs = torch.softmax(cmd.model.encode_logits(window), -1).flatten(1)
+    assert torch.allclose(mdp.own_style_probs(env), probs)
+    # Inside the step's convention a full window needs one stored step fewer (the current frame).
+    assert torch.equal(mdp.scored_window(env)[1], cmd.valid >= cmd.T - 1)
