@@ -58,6 +58,7 @@ def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_
     """(N, T, D) windows of latent-style-go1 on CPU: a policy's, or zero actions (standing) if None.
     Row i comes from world i mod num_envs, which holds gait (i mod num_envs) mod n_gaits."""
     from legged_lab.runner import Runner, load_checkpoint, load_run_cfg, make_env
+    from tasks.latent_style.mdp import scored_window
 
     cfg = load_run_cfg(["task=latent-style-go1", f"env.num_envs={num_envs}", "device=cpu", "seed=3",
                         "env.commands.forced_style=split"])
@@ -74,7 +75,7 @@ def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_
         for t in range(steps):
             obs, *_ = env.step(policy(obs))
             if t >= settle and t % 4 == 0:
-                out.append(env.command.window.clone())  # the window this step's reward scored
+                out.append(scored_window(env, after_step=True)[0].clone())
     return torch.cat(out)
 
 
