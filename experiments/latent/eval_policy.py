@@ -42,6 +42,7 @@ import torch
 def main(argv=None) -> int:
     a = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     a.add_argument("--checkpoint", required=True)
+    a.add_argument("--task", default="latent-style-go1", help="the task the checkpoint trained on")
     a.add_argument("--out", required=True)
     a.add_argument("--num-envs", type=int, default=768)
     a.add_argument("--steps", type=int, default=500)
@@ -56,7 +57,7 @@ def main(argv=None) -> int:
     from tools.latent.gait_classifier import FEATURES, GaitClassifier, contact_features
 
     t0 = time.time()
-    cfg = load_run_cfg(["task=latent-style-go1", f"env.num_envs={args.num_envs}", f"device={args.device}",
+    cfg = load_run_cfg([f"task={args.task}", f"env.num_envs={args.num_envs}", f"device={args.device}",
                         f"seed={args.seed}", "env.commands.forced_style=split",
                         # every evaluated episode starts from the usual reset, never inside a gait of the data
                         "env.commands.start_from_data=0.0", *args.overrides])
@@ -130,12 +131,15 @@ def main(argv=None) -> int:
         ok = (label == clf_idx[g]) & ~fell
         res[f"gait_recognition_rate/{g}"] = float((ok & w).float().sum() / k)
         res[f"fall_rate/{g}"] = float((fell & w).float().sum() / k)
+        # The style scores average over the steps whose window the reward scores (a full window of
+        # the current episode; until session 40 over all steps, which read ~5 % low).
+        scored = (full_cnt * w).sum().clamp_min(1)
         res[f"vel_error_mps/{g}"] = float((lin_sum * w).sum() / (cnt * w).sum().clamp_min(1))
-        res[f"style_agreement/{g}"] = float((agree_sum * w).sum() / (k * L))
-        res[f"style_agreement_stepping/{g}"] = float((gated_sum * w).sum() / (k * L))
-        res[f"style_cluster_agreement/{g}"] = float((cluster_sum * w).sum() / (k * L))
-        res[f"style_reward/{g}"] = float((reward_sum * w).sum() / (k * L))
-        res[f"motion_distance/{g}"] = float((motion_sum * w).sum() / (full_cnt * w).sum().clamp_min(1))
+        res[f"style_agreement/{g}"] = float((agree_sum * w).sum() / scored)
+        res[f"style_agreement_stepping/{g}"] = float((gated_sum * w).sum() / scored)
+        res[f"style_cluster_agreement/{g}"] = float((cluster_sum * w).sum() / scored)
+        res[f"style_reward/{g}"] = float((reward_sum * w).sum() / scored)
+        res[f"motion_distance/{g}"] = float((motion_sum * w).sum() / scored)
         for ci, c in enumerate(clf.names):
             res[f"confusion/{g}/{c}"] = float((share[:, ci] * w).sum() / k)
         res[f"confusion/{g}/none"] = float(((1 - share.sum(-1)) * w).sum() / k)

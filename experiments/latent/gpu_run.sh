@@ -50,7 +50,7 @@ cp "$CKPT" "$OUT/latent_style_go1.pt"
 cp "$RUN"summary.json "$RUN"config.yaml "$OUT/"
 [[ -f "$RUN"policy.onnx ]] && cp "$RUN"policy.onnx "$OUT/"
 if [[ "${EVAL:-1}" == "1" ]]; then
-  $PY experiments/latent/eval_policy.py --checkpoint "$OUT/latent_style_go1.pt" --out "$OUT/policy_eval.json" \
+  $PY experiments/latent/eval_policy.py --task "$TASK" --checkpoint "$OUT/latent_style_go1.pt" --out "$OUT/policy_eval.json" \
       --num-envs $EVAL_ENVS --steps $EVAL_STEPS --settle $SETTLE --device $DEV 2>&1 | tee "$OUT/eval.log"
 else
   rm -f "$OUT/policy_eval.json" "$OUT/eval.log"  # an earlier call's would describe an older checkpoint

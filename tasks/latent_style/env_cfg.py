@@ -51,6 +51,7 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
     critic.terms["base_height"] = ObsTermCfg(obs.base_height)
     critic.terms["feet_contact"] = ObsTermCfg(obs.feet_contact)
     critic.terms["own_style"] = ObsTermCfg(mdp.own_style_probs)
+    critic.terms["style_window_filled"] = ObsTermCfg(mdp.style_window_filled)
     events = locomotion_events()
     # After reset_base and reset_joints: it keeps their heading and overrides the rest where it applies.
     events["reset_to_data"] = EventTermCfg(reset_to_style_data, mode="reset")

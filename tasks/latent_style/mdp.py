@@ -17,9 +17,20 @@ def style_code(env: LeggedEnv) -> torch.Tensor:
 
 def own_style_probs(env: LeggedEnv) -> torch.Tensor:
     """(num_envs, n_codes * n_classes) the encoder's class probabilities of the window the style
-    reward scored in the step just taken (privileged critic observation; see ``scored_window``)."""
-    window, _ = scored_window(env, after_step=True)
-    return torch.softmax(env.command.model.encode_logits(window), -1).flatten(1)
+    reward scored in the step just taken (privileged critic observation; see ``scored_window``).
+
+    Zero until the window holds T steps of the current episode: before that it still holds the last
+    episode's frames, which the reward does not score, and the encoder is confidently wrong about them."""
+    window, full = scored_window(env, after_step=True)
+    return torch.softmax(env.command.model.encode_logits(window), -1).flatten(1) * full[:, None]
+
+
+def style_window_filled(env: LeggedEnv) -> torch.Tensor:
+    """(num_envs, 1) in [0, 1]: the share of the style window that holds the current episode (privileged
+    critic observation). The style reward, the largest positive term, pays nothing for the first T-1
+    steps of every episode; without this the critic cannot tell those steps from the rest."""
+    cmd = env.command
+    return (cmd.valid.float() / cmd.T).clamp_max(1.0)[:, None]
 
 
 def scored_window(env: LeggedEnv, after_step: bool = False) -> tuple[torch.Tensor, torch.Tensor]:

@@ -360,3 +360,31 @@ def test_after_step_terms_score_the_window_the_step_rewarded(style_file):
     assert torch.allclose(mdp.own_style_probs(env), probs)
     # Inside the step's convention a full window needs one stored step fewer (the current frame).
     assert torch.equal(mdp.scored_window(env)[1], cmd.valid >= cmd.T - 1)
+
+
+def test_critic_does_not_read_the_last_episode_through_the_style_window(style_file):
+    """After a reset the window still holds the previous episode's frames; the critic's encoder view
+    of it is zero, and its fill share says how many steps remain before the style reward can pay."""
+    env = make(style_file, n=4)
+    cmd = env.command
+    torch.manual_seed(1)
+    for _ in range(cmd.T + 2):
+        env.step(0.3 * torch.randn(4, 12))
+    assert torch.equal(mdp.style_window_filled(env), torch.ones(4, 1))
+    assert (mdp.own_style_probs(env).sum(-1) > 0).all()
+    env.episode_length_buf[0] = env.max_episode_length - 1  # world 0 times out in the next step
+    stale = cmd.window[0].clone()
+    obs, _, done, _ = env.step(0.3 * torch.randn(4, 12))
+    assert done[0] and not done[1:].any()
+    assert torch.equal(cmd.window[0, :-1], stale[1:])  # the old episode is still in the window
+    filled = mdp.style_window_filled(env)[:, 0]
+    assert filled[0] == 0 and (filled[1:] == 1).all()
+    probs = mdp.own_style_probs(env)
+    assert (probs[0] == 0).all() and (probs[1:].sum(-1) > 0).all()
+    # ...and that is what the critic was given.
+    layout = env.observation_layout("critic")
+    names = [t["name"] for t in layout]
+    start = sum(t["dim"] for t in layout[: names.index("own_style")])
+    assert torch.allclose(obs["critic"][:, start : start + probs.shape[1]], probs)
+    env.step(0.3 * torch.randn(4, 12))
+    assert mdp.style_window_filled(env)[0, 0] == 1 / cmd.T

@@ -164,7 +164,9 @@ class StyleModel(nn.Module):
     def motion_distance(self, window: torch.Tensor, motion: torch.Tensor) -> torch.Tensor:
         """(B,) mean over the T steps of the squared distance between raw windows (B, T, D) and
         normalized windows ``motion`` (B, T, D), each feature group weighted alike (normalized units:
-        1 is one data standard deviation in every feature of every group)."""
+        1 is one data standard deviation divided by the group's ``feature_weights`` factor, the
+        weighting the model trained with: ``foot_contact=3`` makes a contact error count 9 times
+        what it would unweighted)."""
         return ((self.normalize(window) - motion) ** 2 * self.feature_weight).sum(-1).mean(-1)
 
     def library_motion_distance(self, window: torch.Tensor) -> torch.Tensor:
