@@ -41,7 +41,7 @@ def _policy(cfg: RunCfg, env):
         raise ConfigError("checkpoint: required unless policy=zero or policy=random")
     check_checkpoint_fits(cfg.checkpoint, env, cfg.task, "checkpoint")
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
-    load_checkpoint(runner, cfg.checkpoint, str(env.device), "checkpoint")
+    load_checkpoint(runner, cfg.checkpoint, str(env.device), "checkpoint", actor_only=True)
     policy = runner.get_inference_policy(str(env.device))
     return lambda obs: policy(obs)
 

@@ -401,10 +401,13 @@ def check_checkpoint_fits(path: str, env: LeggedEnv, task: str, key: str) -> Non
                           f"actions; task {task!r} has {wanted[0]} and {wanted[1]}")
 
 
-def load_checkpoint(runner: Runner, path: str, device: str, key: str) -> None:
-    """``runner.load`` with a clear error when the file is not a checkpoint of this task."""
+def load_checkpoint(runner: Runner, path: str, device: str, key: str, actor_only: bool = False) -> None:
+    """``runner.load`` with a clear error when the file is not a checkpoint of this task.
+
+    ``actor_only``: load the policy alone (play and evaluation). The critic's privileged observations
+    may change after a policy was trained; that must not stop the policy from running."""
     try:
-        infos = runner.load(path, map_location=device)
+        infos = runner.load(path, load_cfg={"actor": True} if actor_only else None, map_location=device)
     except READ_ERRORS as e:  # torch's own messages are deep
         raise ConfigError(f"{key}: {path!r} is not a checkpoint of task {runner.task!r} with these "
                           f"observation/action sizes ({runner.legged_env.observations.group_dim('policy')} obs, "

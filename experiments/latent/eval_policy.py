@@ -63,7 +63,7 @@ def main(argv=None) -> int:
                         "env.commands.start_from_data=0.0", *args.overrides])
     env = make_env(cfg)
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
-    load_checkpoint(runner, args.checkpoint, str(env.device), "checkpoint")
+    load_checkpoint(runner, args.checkpoint, str(env.device), "checkpoint", actor_only=True)
     policy = runner.get_inference_policy(str(env.device))
     style = env.command.model
     if style.classifier_dict is None:

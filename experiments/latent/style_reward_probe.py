@@ -67,7 +67,7 @@ def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_
         policy = lambda obs: torch.zeros(env.num_envs, env.num_actions)  # noqa: E731
     else:
         runner = Runner(env, cfg.agent, None, "cpu", cfg.task)
-        load_checkpoint(runner, checkpoint, "cpu", "checkpoint")
+        load_checkpoint(runner, checkpoint, "cpu", "checkpoint", actor_only=True)
         policy = runner.get_inference_policy("cpu")
     out = []
     with torch.inference_mode():

@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     cfg = load_run_cfg(overrides)
     env = make_env(cfg)
     runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
-    load_checkpoint(runner, args.checkpoint, str(env.device), "checkpoint")
+    load_checkpoint(runner, args.checkpoint, str(env.device), "checkpoint", actor_only=True)
     policy = runner.get_inference_policy(str(env.device))
     style = env.command.model
     clf = GaitClassifier.from_dict(style.classifier_dict).to(env.device)

@@ -281,3 +281,21 @@ def test_help_lists_the_tasks_and_a_task_s_settings(capsys):
     assert settings["agent"]["algorithm"]["learning_rate"] > 0
     assert train_main(["task=nope", "--help"]) == 2  # a bad task is still an error, not an empty help
     assert "error: " in capsys.readouterr().err
+
+
+def test_play_runs_a_policy_whose_critic_no_longer_fits(tmp_path, capsys):
+    """Play needs the actor only: a critic trained on privileged observations that have changed since
+    (another width) must not stop the policy from running, while resume, which trains it, refuses."""
+    run = _train(tmp_path)
+    ckpt = torch.load(run / "model_1.pt", weights_only=False)
+    critic = ckpt["critic_state_dict"]
+    first = next(k for k in critic if k.endswith("weight"))
+    critic[first] = torch.zeros(critic[first].shape[0], critic[first].shape[1] + 1)
+    stale = tmp_path / "stale_critic.pt"
+    torch.save(ckpt, stale)
+    assert play_main(["task=velocity-go1", "device=cpu", "env.num_envs=2", "steps=5", f"checkpoint={stale}"]) == 0
+    capsys.readouterr()
+    args = ["task=velocity-go1", "device=cpu", "env.num_envs=2", "agent.max_iterations=1",
+            f"log_root={tmp_path / 'logs'}", f"resume={stale}"]
+    assert train_main(args) == 2
+    assert "is not a checkpoint of task 'velocity-go1'" in capsys.readouterr().err
