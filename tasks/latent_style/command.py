@@ -305,7 +305,7 @@ class LatentStyleCommand:
             # The snippet the reward just scored (the window's end, before this step's resets restarted it).
             frames = self.motion_prior.cfg.frames
             self.motion_prior.record(self.window[:, -frames:], self.valid >= frames)
-        self.next_draw -= dt
+        self.next_draw.sub_(dt)  # in place: under torch.compile "-=" on an attribute rebinds it
         if self.schedule is not None:
             gait = self._scheduled_gait()
             switched = gait != self.gait

@@ -25,9 +25,25 @@ def _env(task: str, num_envs: int, device: str, capture: bool = True) -> LeggedE
     return LeggedEnv(cfg, device=device, seed=3)
 
 
+def _trace_compiled_parts(env: LeggedEnv, backend: str = "eager") -> None:
+    """Hand the parts ``compile_step`` compiles to torch.compile with a backend that needs no compiler:
+    "eager" is Dynamo's tracing alone; "aot_eager" adds AOTAutograd's functionalization, where an
+    augmented assignment to an attribute (``self.timer -= dt``) comes back as a new tensor although
+    plain Python updates it in place (Inductor, used on the GPU, functionalizes the same way)."""
+    torch._dynamo.reset()
+    for name in COMPILED_PARTS:
+        setattr(env, name, torch.compile(getattr(env, name), backend=backend, fullgraph=True, dynamic=False))
+
+
+@pytest.mark.parametrize("traced", [False, True], ids=["eager", "compiled"])
 @pytest.mark.parametrize("task", [t for t in registry.names() if t.endswith("go1")])
-def test_step_keeps_state_tensors_in_place(task):
+def test_step_keeps_state_tensors_in_place(task, traced):
+    """On the GPU the step is compiled and then captured; a rebound tensor makes the env step
+    eagerly for the whole run (latent-style-go1's ``command.next_draw -= dt`` did so under torch.compile in
+    every GPU run up to session 40, found from the warning in the training log)."""
     env = _env(task, 4, "cpu")
+    if traced:
+        _trace_compiled_parts(env, "aot_eager")
     actions = torch.zeros(env.num_envs, env.num_actions)
     env.step(actions)
     before = _tensor_attributes(env)
@@ -39,6 +55,7 @@ def test_step_keeps_state_tensors_in_place(task):
     rebound = sorted(k for k, v in _tensor_attributes(env).items()
                      if k in before and v is not before[k] and k.split(".")[-1] not in derived)
     assert rebound == [], f"{task}: the step rebinds state tensors {rebound}; update them in place"
+    torch._dynamo.reset()
 
 
 @pytest.mark.parametrize("task", [t for t in registry.names() if t.endswith("go1")])
@@ -49,9 +66,7 @@ def test_compiled_parts_trace_as_one_graph_each(task):
     that made mimoc-go1's compiled bench rows time out on the H100 (2026-12-21). Dynamo's own tracer
     (the "eager" backend) is enough to see it, and needs no compiler."""
     env = _env(task, 4, "cpu", capture=False)
-    torch._dynamo.reset()
-    for name in COMPILED_PARTS:
-        setattr(env, name, torch.compile(getattr(env, name), backend="eager", fullgraph=True, dynamic=False))
+    _trace_compiled_parts(env)
     with torch._dynamo.config.patch(error_on_recompile=True):
         env.step(torch.zeros(env.num_envs, env.num_actions))
         env.episode_length_buf = torch.tensor([env.max_episode_length] * 2 + [0] * 2)
