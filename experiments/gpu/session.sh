@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The steps of one GPU session, each one `run` call, back to back (the machine stays warm 30 s):
-#   bash experiments/gpu/session.sh stage K      # K = 1..10: copy wheel bundle .gpu/bK to /tmp/stage
+#   bash experiments/gpu/session.sh stage K      # K = 1..15: copy wheel bundle .gpu/bK to /tmp/stage
 #                                                #   (and .gpu_mj/b2, when carried, to /tmp/mjstage)
 #   bash experiments/gpu/session.sh install      # + .gpu/assets.tgz (+ .gpu/warpcache.tgz): install ours
 #   bash experiments/gpu/session.sh calib        # + experiments/calibration/data/coulomb_friction_60s
