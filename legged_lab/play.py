@@ -21,10 +21,9 @@ import torch
 from legged_lab.config import ConfigError
 from legged_lab.runner import (
     RunCfg,
-    Runner,
     check_checkpoint_fits,
     help_text,
-    load_checkpoint,
+    load_policy,
     load_run_cfg,
     make_env,
 )
@@ -40,9 +39,7 @@ def _policy(cfg: RunCfg, env):
     if not cfg.checkpoint:
         raise ConfigError("checkpoint: required unless policy=zero or policy=random")
     check_checkpoint_fits(cfg.checkpoint, env, cfg.task, "checkpoint")
-    runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
-    load_checkpoint(runner, cfg.checkpoint, str(env.device), "checkpoint", actor_only=True)
-    policy = runner.get_inference_policy(str(env.device))
+    policy = load_policy(env, cfg, cfg.checkpoint)
     return lambda obs: policy(obs)
 
 

@@ -419,6 +419,19 @@ def load_checkpoint(runner: Runner, path: str, device: str, key: str, actor_only
               file=sys.stderr)
 
 
+def load_policy(env: LeggedEnv, cfg: RunCfg, path: str, key: str = "checkpoint"):
+    """The trained policy in ``path`` (actor only) as a function of the observations, for play and
+    evaluation. Building the runner draws the initial weights of both networks from torch's random
+    stream, so the stream is reseeded with ``cfg.seed`` afterwards: a rollout's random draws (resets,
+    commands, observation noise) then depend on the seed alone, not on the networks' sizes (adding one
+    critic input changed every latent evaluation's rollouts before this)."""
+    runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
+    load_checkpoint(runner, path, str(env.device), key, actor_only=True)
+    policy = runner.get_inference_policy(str(env.device))
+    torch.manual_seed(cfg.seed)
+    return policy
+
+
 def run_dir(cfg: RunCfg) -> Path:
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     name = stamp + (f"_{cfg.run_name}" if cfg.run_name else "")

@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     a.add_argument("overrides", nargs="*", help="extra key=value task overrides")
     args = a.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-    from legged_lab.runner import Runner, load_checkpoint, load_run_cfg, make_env
+    from legged_lab.runner import load_policy, load_run_cfg, make_env
     from tasks.latent_style import mdp
     from tools.latent.gait_classifier import FEATURES, GaitClassifier, contact_features
 
@@ -62,9 +62,7 @@ def main(argv=None) -> int:
                         # every evaluated episode starts from the usual reset, never inside a gait of the data
                         "env.commands.start_from_data=0.0", *args.overrides])
     env = make_env(cfg)
-    runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
-    load_checkpoint(runner, args.checkpoint, str(env.device), "checkpoint", actor_only=True)
-    policy = runner.get_inference_policy(str(env.device))
+    policy = load_policy(env, cfg, args.checkpoint)
     style = env.command.model
     if style.classifier_dict is None:
         raise SystemExit(f"{cfg.env.commands.style_file}: style file has no gait classifier")

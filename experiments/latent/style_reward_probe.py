@@ -57,7 +57,7 @@ def data_windows(m, path, stride: int = 4) -> torch.Tensor:
 def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_envs: int = 24) -> torch.Tensor:
     """(N, T, D) windows of latent-style-go1 on CPU: a policy's, or zero actions (standing) if None.
     Row i comes from world i mod num_envs, which holds gait (i mod num_envs) mod n_gaits."""
-    from legged_lab.runner import Runner, load_checkpoint, load_run_cfg, make_env
+    from legged_lab.runner import load_policy, load_run_cfg, make_env
     from tasks.latent_style.mdp import scored_window
 
     cfg = load_run_cfg(["task=latent-style-go1", f"env.num_envs={num_envs}", "device=cpu", "seed=3",
@@ -65,10 +65,9 @@ def env_windows(checkpoint: str | None, steps: int = 200, settle: int = 60, num_
     env = make_env(cfg)
     if checkpoint is None:
         policy = lambda obs: torch.zeros(env.num_envs, env.num_actions)  # noqa: E731
+        torch.manual_seed(cfg.seed)  # as load_policy does, so both rollouts draw the same stream
     else:
-        runner = Runner(env, cfg.agent, None, "cpu", cfg.task)
-        load_checkpoint(runner, checkpoint, "cpu", "checkpoint", actor_only=True)
-        policy = runner.get_inference_policy("cpu")
+        policy = load_policy(env, cfg, checkpoint)
     out = []
     with torch.inference_mode():
         obs = env.reset()

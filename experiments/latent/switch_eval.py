@@ -35,7 +35,7 @@ def main(argv=None) -> int:
     a.add_argument("--out", default=str(HERE / "switch_eval.json"))
     args = a.parse_args(argv)
     sys.path.insert(0, str(HERE.parents[1]))
-    from legged_lab.runner import Runner, load_checkpoint, load_run_cfg, make_env
+    from legged_lab.runner import load_policy, load_run_cfg, make_env
     from tasks.latent_style.command import parse_schedule
     from tools.latent.gait_classifier import GaitClassifier
 
@@ -45,9 +45,7 @@ def main(argv=None) -> int:
                  f"env.episode_length_s={args.steps * 0.02 + 1.0}", "env.commands.start_from_data=0.0"]
     cfg = load_run_cfg(overrides)
     env = make_env(cfg)
-    runner = Runner(env, cfg.agent, None, str(env.device), cfg.task)
-    load_checkpoint(runner, args.checkpoint, str(env.device), "checkpoint", actor_only=True)
-    policy = runner.get_inference_policy(str(env.device))
+    policy = load_policy(env, cfg, args.checkpoint)
     style = env.command.model
     clf = GaitClassifier.from_dict(style.classifier_dict).to(env.device)
     schedule = parse_schedule(args.schedule, style.gait_names)

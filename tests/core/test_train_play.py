@@ -299,3 +299,23 @@ def test_play_runs_a_policy_whose_critic_no_longer_fits(tmp_path, capsys):
             f"log_root={tmp_path / 'logs'}", f"resume={stale}"]
     assert train_main(args) == 2
     assert "is not a checkpoint of task 'velocity-go1'" in capsys.readouterr().err
+
+
+def test_a_loaded_policy_leaves_the_random_stream_to_the_seed(tmp_path):
+    """Building the runner draws both networks' initial weights; a rollout after ``load_policy`` must
+    draw the same numbers whatever the critic's size, so evaluations of policies compare like with like."""
+    from legged_lab.runner import load_policy, load_run_cfg, make_env
+
+    run = _train(tmp_path)
+    draws, actions = [], []
+    for critic in ("[512,256,128]", "[64]"):
+        cfg = load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2", "seed=5",
+                            f"agent.critic_hidden_dims={critic}"])
+        env = make_env(cfg)
+        policy = load_policy(env, cfg, str(run / "model_1.pt"))
+        draws.append(torch.rand(4))
+        actions.append(policy(env.get_observations()))
+    assert torch.equal(draws[0], draws[1])
+    assert torch.equal(actions[0], actions[1])  # the same actor either way
+    torch.manual_seed(5)
+    assert torch.equal(draws[0], torch.rand(4))
