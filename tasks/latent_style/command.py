@@ -16,7 +16,7 @@ the steps of the current episode in the window, so a window that still holds the
 earns no style reward.
 
 Forcing (``forced_style``): "" = training mix (each episode is a planner world with probability
-``planner_fraction``, otherwise a library world of a uniformly drawn gait); "planner"; a gait name
+``planner_fraction``, otherwise a library world of a gait drawn by ``gait_weights``); "planner"; a gait name
 ("trot"); a schedule "trot@0;bound@5" (gait or "planner" from that episode time in s on, ";" or
 "," separated) for a style switch during the rollout; or "split": world b holds gait b mod n_gaits
 (library codes) for whole episodes, for evaluating every gait in one batch.
@@ -67,6 +67,10 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     worlds, each due once per ``planning_interval_s``)."""
     library_hold_s: tuple[float, float] = (2.0, 4.0)
     """How long a library code is held before the next one is drawn from the same gait, s."""
+    gait_weights: dict[str, float] = field(default_factory=dict)
+    """Relative share of the library episodes that each gait gets in the training mix, by gait name
+    (``{pace: 2}``: pace twice as often as each other gait); a gait not named weighs 1, {} = uniform.
+    Planner worlds and their start states are not affected."""
     forced_style: str = ""
     """"" (training mix), "planner", a gait name, or a schedule "GAIT@T_S;GAIT@T_S" (see module doc)."""
     start_from_data: float = 0.0
@@ -155,6 +159,8 @@ class LatentStyleCommand:
         if not 0.0 < cfg.planner_batch <= 1.0:
             raise ConfigError(f"env.commands.planner_batch: expected a share of the worlds in (0, 1], "
                               f"got {cfg.planner_batch}")
+        self.gait_cdf = self._gait_cdf(cfg.gait_weights, m.gait_names, dev)
+        """(n_gaits,) cumulative share of each gait among library episodes, or None for uniform."""
         self.planner_batch = min(n, math.ceil(cfg.planner_batch * n))
         """Worlds the planner serves per step."""
         if cfg.planning_interval_s <= 0:
@@ -185,6 +191,27 @@ class LatentStyleCommand:
             gait = torch.randint(len(m.gait_names), (n,), device=dev)
             self.style.copy_(torch.where(waiting, m.sample_library(gait), self.style))
             self.planned_gait.copy_(gait)
+
+    @staticmethod
+    def _gait_cdf(weights: dict[str, float], gait_names: list[str], dev) -> torch.Tensor | None:
+        if not weights:
+            return None  # randint, so the default keeps the random stream of earlier runs
+        unknown = sorted(set(weights) - set(gait_names))
+        if unknown:
+            raise ConfigError(f"env.commands.gait_weights: unknown gait(s) {unknown}; the style model's gaits "
+                              f"are {gait_names}")
+        w = [weights.get(g, 1.0) for g in gait_names]
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in w) or sum(w) <= 0:
+            raise ConfigError(f"env.commands.gait_weights: expected finite weights >= 0, not all 0, got {weights}")
+        return torch.tensor(np.cumsum(w) / sum(w), dtype=torch.float32, device=dev)
+
+    def _draw_gait(self, n: int) -> torch.Tensor:
+        """(n,) library gait per world, uniform or by ``gait_weights`` (inverse CDF: no host sync)."""
+        dev = self.env.device
+        if self.gait_cdf is None:
+            return torch.randint(len(self.model.gait_names), (n,), device=dev)
+        u = torch.rand(n, device=dev)
+        return (u[:, None] >= self.gait_cdf[None, :-1]).sum(-1)
 
     def _build_motion_prior(self, cfg: LatentStyleCommandCfg, env: LeggedEnv) -> MotionPrior:
         from tools.latent.data import DataError, load_episodes
@@ -241,7 +268,7 @@ class LatentStyleCommand:
         if self.split:
             gait = torch.arange(n, device=dev) % n_gaits
         elif self.schedule is None:
-            gait = torch.randint(n_gaits, (n,), device=dev)
+            gait = self._draw_gait(n)
             planner = torch.rand(n, device=dev) < self.cfg.planner_fraction
             gait = torch.where(planner, torch.full_like(gait, PLANNER), gait)
         else:

@@ -388,3 +388,30 @@ def test_critic_does_not_read_the_last_episode_through_the_style_window(style_fi
     assert torch.allclose(obs["critic"][:, start : start + probs.shape[1]], probs)
     env.step(0.3 * torch.randn(4, 12))
     assert mdp.style_window_filled(env)[0, 0] == 1 / cmd.T
+
+
+def test_gait_weights_set_each_gaits_share_of_the_library_episodes(style_file):
+    env = make(style_file, "env.commands.planner_fraction=0", "env.commands.gait_weights={pace: 2, trot: 0}", n=6)
+    cmd = env.command
+    names = cmd.model.gait_names
+    torch.manual_seed(0)
+    drawn = cmd._draw_gait(30000)
+    share = torch.bincount(drawn, minlength=len(names)).float() / drawn.numel()
+    expected = {"bound": 1 / 3, "pace": 2 / 3, "trot": 0.0}  # bound keeps its default weight 1
+    for g, name in enumerate(names):
+        assert abs(share[g].item() - expected[name]) < 0.01, (name, share.tolist())
+    # Episodes drawn at reset follow the same weights: no trot world in the mix.
+    cmd.resample(torch.ones(env.num_envs, dtype=torch.bool))
+    assert (cmd.gait != names.index("trot")).all()
+    env.step(torch.zeros(env.num_envs, 12))  # a reset world draws its code in the next step
+    assert in_library(cmd.model, cmd.gait, cmd.style).all()
+
+
+@pytest.mark.parametrize("weights, match", [("{gallop: 2}", r"unknown gait\(s\) \['gallop'\]"),
+                                            ("{pace: -1}", "expected finite weights >= 0"),
+                                            ("{bound: 0, pace: 0, trot: 0}", "not all 0")])
+def test_bad_gait_weights_name_the_field(style_file, weights, match):
+    from legged_lab.config import ConfigError
+
+    with pytest.raises(ConfigError, match="env.commands.gait_weights: .*" + match):
+        make(style_file, f"env.commands.gait_weights={weights}")
