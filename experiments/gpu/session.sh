@@ -9,6 +9,7 @@
 #   bash experiments/gpu/session.sh trainings    # the imitation tasks side by side (trainings.sh)
 #   bash experiments/gpu/session.sh multigpu     # velocity-go1 on one GPU, then torchrun on all (experiments/multigpu)
 #   bash experiments/gpu/session.sh solvercap    # what a solver cap of 20 buys on the GPU (bench + action_cost.py)
+#   bash experiments/gpu/session.sh latentcap    # latent-style-go1's env-steps/s captured (since 648a16e), then eager
 # Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
 set -uo pipefail
 : "${OUT:=/tmp/out}"
@@ -62,4 +63,10 @@ case $1 in
         $ov --out $R/action_cost_$cap.json 2>&1 | tail -2
     done
     bash experiments/gpu/pack.sh $R solvercap ;;
+  latentcap)  # the latent step was never captured before commit 648a16e; captured row first, eager if time is left
+    R=/tmp/r_latentcap; rm -rf $R; mkdir -p $R; N=${N:-4096}
+    B="python3 -m legged_lab.bench task=latent-style-go1 env.num_envs=$N device=cuda repeats=${REPEATS:-3} bench_steps=${STEPS:-20} out=$R"
+    timeout ${ROW_S:-90} $B env.capture_step=true env.compile_step=true > $R/captured.txt 2>&1; tail -1 $R/captured.txt
+    timeout ${ROW2_S:-60} $B env.capture_step=false env.compile_step=false > $R/eager.txt 2>&1; tail -1 $R/eager.txt
+    bash experiments/gpu/pack.sh $R latentcap ;;
 esac
