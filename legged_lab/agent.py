@@ -36,6 +36,10 @@ class AgentCfg:
     """Upper bound of the action noise std, in action units (None: unbounded). rsl-rl clamps the
     std where it uses it; the runner also projects the learned parameter onto the bound after each
     update, so a std that reaches the ceiling can still come down from it."""
+    min_noise_std: float | None = None
+    """Lower bound of the action noise std, in action units (None: rsl-rl's 1e-6). Held the same
+    way as the ceiling. Its use: resuming a policy whose noise has collapsed (e.g. 0.4) with a floor
+    such as 0.6 raises the noise from the first rollout on, so the continued training explores again."""
     obs_normalization: bool = True
     algorithm: PpoCfg = field(default_factory=PpoCfg)
     logger: str = "tensorboard"
@@ -53,8 +57,11 @@ class AgentCfg:
 
         actor = model(self.actor_hidden_dims)
         actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": self.init_noise_std}
-        if self.max_noise_std is not None:
-            actor["distribution_cfg"]["std_range"] = (1e-6, float(self.max_noise_std))
+        if self.max_noise_std is not None or self.min_noise_std is not None:
+            # rsl-rl's own defaults for the side left open
+            low = 1e-6 if self.min_noise_std is None else float(self.min_noise_std)
+            high = 1e6 if self.max_noise_std is None else float(self.max_noise_std)
+            actor["distribution_cfg"]["std_range"] = (low, high)
         return {
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,
@@ -98,6 +105,10 @@ def agent_error(cfg: AgentCfg) -> str | None:
     if cfg.max_noise_std is not None and not (math.isfinite(cfg.max_noise_std) and cfg.max_noise_std >= cfg.init_noise_std):
         return (f"agent.max_noise_std: expected null or a number >= agent.init_noise_std ({cfg.init_noise_std!r}), "
                 f"got {cfg.max_noise_std!r}")
+    if cfg.min_noise_std is not None and not (math.isfinite(cfg.min_noise_std)
+                                              and 0 < cfg.min_noise_std <= cfg.init_noise_std):
+        return (f"agent.min_noise_std: expected null or a number in (0, agent.init_noise_std ({cfg.init_noise_std!r})], "
+                f"got {cfg.min_noise_std!r}")
     for key in ("actor_hidden_dims", "critic_hidden_dims"):
         dims = getattr(cfg, key)
         if not (len(dims) >= 1 and all(isinstance(d, int) and d >= 1 for d in dims)):

@@ -44,6 +44,8 @@ def test_every_registered_task_passes_its_own_checks(name):
     ("agent.logger=foo", "agent.logger: expected one of tensorboard, wandb, neptune, got 'foo'"),
     ("agent.init_noise_std=0", "agent.init_noise_std: expected a positive number, got 0.0"),
     ("agent.max_noise_std=0.5", "agent.max_noise_std: expected null or a number >= agent.init_noise_std (1.0), got 0.5"),
+    ("agent.min_noise_std=1.5", "agent.min_noise_std: expected null or a number in (0, agent.init_noise_std (1.0)], got 1.5"),
+    ("agent.min_noise_std=0", "agent.min_noise_std: expected null or a number in (0, agent.init_noise_std (1.0)], got 0.0"),
     ("agent.actor_hidden_dims=[]", "agent.actor_hidden_dims: expected a non-empty list of positive layer widths"),
 ])
 def test_bad_setting_is_refused_before_the_env_is_built(override, message, tmp_path, capsys):

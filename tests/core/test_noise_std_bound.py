@@ -63,3 +63,41 @@ def test_training_brings_a_std_above_the_ceiling_back_under_it(tmp_path, monkeyp
                        "eval_steps=0", "seed=3"]) == 0
     assert stds[0].max() <= 1.0
     assert stds[0].min() < 1.0  # without the projection every joint stayed at 1.5, its gradient zero
+
+
+def test_min_noise_std_is_the_floor_of_the_std_sampled_and_learned():
+    dist = _distribution(AgentCfg(init_noise_std=1.0, min_noise_std=0.6))
+    with torch.no_grad():
+        dist.std_param.copy_(torch.tensor([0.2, 0.6, 3.0]))  # below, at and above the floor; no ceiling
+    dist.update(torch.zeros(2, 3))
+    assert torch.allclose(dist.std, torch.tensor([[0.6, 0.6, 3.0]] * 2))
+    _project_noise_std(torch.nn.Sequential(dist))
+    assert torch.equal(dist.std_param.detach(), torch.tensor([0.6, 0.6, 3.0]))
+
+
+def test_resuming_with_a_floor_raises_a_collapsed_std(tmp_path, monkeypatch):
+    """A policy whose std has collapsed (as a long training's checkpoint) explores at the floor again
+    from the first rollout, and the learned parameter is on the floor after the first update."""
+    sampled_std, learned_std = [], []
+    learn = Runner.learn
+
+    def learn_collapsed(self, *args, **kwargs):
+        dist = self.alg.actor.distribution
+        with torch.no_grad():
+            dist.std_param.fill_(0.2)
+        original_update = dist.update
+
+        def update(mean_obs, *a, **k):
+            original_update(mean_obs, *a, **k)
+            sampled_std.append(dist.std.detach().min().item())
+
+        monkeypatch.setattr(dist, "update", update)
+        learn(self, *args, **kwargs)
+        learned_std.append(dist.std_param.detach().clone())
+
+    monkeypatch.setattr(Runner, "learn", learn_collapsed)
+    assert train_main(["task=velocity-go1", "device=cpu", "env.num_envs=4", "agent.max_iterations=2",
+                       "agent.num_steps_per_env=8", "agent.min_noise_std=0.6", f"log_root={tmp_path}",
+                       "eval_steps=0", "seed=3"]) == 0
+    assert sampled_std and min(sampled_std) >= 0.6 - 1e-6  # the 0.2 parameter never reached the samples
+    assert learned_std[0].min() >= 0.6 - 1e-6
