@@ -121,6 +121,7 @@ def main(argv=None) -> int:
     unlabelled = (clf.predict(windows.reshape(-1, clf.window, 4)) < 0).view(n, n_windows)
     res: dict = {"task": cfg.task, "checkpoint": str(args.checkpoint), "num_envs": n, "steps": L,
                  "rollout_s": L * env.dt, "settle_s": args.settle, "device": str(dev), "gaits": gaits,
+                 "seed": args.seed, "overrides": list(args.overrides),
                  "gpu": torch.cuda.get_device_name(dev) if dev.type == "cuda" else ""}
     clf_idx = {g: clf.names.index(g) for g in gaits}
     for gi, g in enumerate(gaits):
