@@ -57,11 +57,9 @@ class AgentCfg:
 
         actor = model(self.actor_hidden_dims)
         actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": self.init_noise_std}
-        if self.max_noise_std is not None or self.min_noise_std is not None:
-            # rsl-rl's own defaults for the side left open
-            low = 1e-6 if self.min_noise_std is None else float(self.min_noise_std)
-            high = 1e6 if self.max_noise_std is None else float(self.max_noise_std)
-            actor["distribution_cfg"]["std_range"] = (low, high)
+        # rsl-rl's own default range (1e-6, 1e6) for a side left open
+        actor["distribution_cfg"]["std_range"] = (1e-6 if self.min_noise_std is None else float(self.min_noise_std),
+                                                  1e6 if self.max_noise_std is None else float(self.max_noise_std))
         return {
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,

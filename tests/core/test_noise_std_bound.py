@@ -75,8 +75,8 @@ def test_min_noise_std_is_the_floor_of_the_std_sampled_and_learned():
     assert torch.equal(dist.std_param.detach(), torch.tensor([0.6, 0.6, 3.0]))
 
 
-def test_resuming_with_a_floor_raises_a_collapsed_std(tmp_path, monkeypatch):
-    """A policy whose std has collapsed (as a long training's checkpoint) explores at the floor again
+def test_training_with_a_floor_raises_a_collapsed_std(tmp_path, monkeypatch):
+    """A policy whose std has collapsed (as in a long training's checkpoint, resumed) explores at the floor again
     from the first rollout, and the learned parameter is on the floor after the first update."""
     sampled_std, learned_std = [], []
     learn = Runner.learn
