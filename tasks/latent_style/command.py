@@ -71,6 +71,13 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     """Relative share of the library episodes that each gait gets in the training mix, by gait name
     (``{pace: 2}``: pace twice as often as each other gait); a gait not named weighs 1, {} = uniform.
     Planner worlds and their start states are not affected."""
+    motion_weights: dict[str, float] = field(default_factory=dict)
+    """Factor on each feature group of the style model (``joint_pos``, ``foot_contact``, ...) in the motion
+    distance (``style_motion_distance``) that the style reward's motion factor and the evaluation take; a
+    group not named keeps 1, {} = every group alike. ``{foot_contact: 3}`` counts a window's contact
+    pattern three times: session 43's policy shuffled under pace codes with the joints of pace and the
+    feet of a light trot, and 0.95 of its distance 1.42 was the contacts (the data's: 0.24 of 0.55;
+    ``experiments/latent/motion_gap_probe_s43.json``)."""
     forced_style: str = ""
     """"" (training mix), "planner", a gait name, or a schedule "GAIT@T_S;GAIT@T_S" (see module doc)."""
     start_from_data: float = 0.0
@@ -160,6 +167,11 @@ class LatentStyleCommand:
             raise ConfigError(f"env.commands.planner_batch: expected a share of the worlds in (0, 1], "
                               f"got {cfg.planner_batch}")
         self.gait_cdf = self._gait_cdf(cfg.gait_weights, m.gait_names, dev)
+        try:
+            self.motion_feature_weight = m.group_weight(dict(cfg.motion_weights)) if cfg.motion_weights else None
+            """(D,) column weights of ``style_motion_distance``, or None for the style model's own."""
+        except ValueError as e:
+            raise ConfigError(f"env.commands.motion_weights: {e}") from None
         """(n_gaits,) cumulative share of each gait among library episodes, or None for uniform."""
         self.planner_batch = min(n, math.ceil(cfg.planner_batch * n))
         """Worlds the planner serves per step."""
@@ -314,10 +326,11 @@ class LatentStyleCommand:
 
     def style_motion_distance(self, window: torch.Tensor) -> torch.Tensor:
         """(num_envs,) ``StyleModel.motion_distance`` from raw windows (num_envs, T, D) to the nearest
-        decoded window of the commanded style's cluster (``style_cluster``)."""
+        decoded window of the commanded style's cluster (``style_cluster``), the feature groups weighted
+        by ``motion_weights``."""
         m = self.model
         gait = self.cluster_gait()
-        per_code = m.library_motion_distance(window)  # (n, G, M)
+        per_code = m.library_motion_distance(window, self.motion_feature_weight)  # (n, G, M)
         per_code = per_code.gather(1, gait[:, None, None].expand(-1, 1, per_code.shape[2])).squeeze(1)
         return per_code.masked_fill(m.library_weights[gait] <= 0, math.inf).min(-1).values
 

@@ -85,3 +85,32 @@ def test_motion_distance_is_zero_on_a_decoded_window_and_the_library_form_matche
     assert torch.allclose(table, direct, rtol=1e-4, atol=1e-4)
     # one data standard deviation off in every feature is a distance of 1
     assert torch.isclose(m.motion_distance(raw[None] + m.std, decoded[None]), torch.tensor([1.0]), atol=1e-5)
+
+
+def test_group_weight_scales_one_groups_part_of_the_motion_distance(style):
+    m = style[0]
+    contact = m.feature_slice("base_height")
+    w = m.group_weight({"base_height": 3.0})
+    assert torch.allclose(w[contact], 3.0 * m.feature_weight[contact])
+    rest = torch.ones(m.D, dtype=torch.bool)
+    rest[contact] = False
+    assert torch.equal(w[rest], m.feature_weight[rest])
+    # a window off the decoded motion only in that group: the distance is exactly three times as large
+    decoded = m.library_motion[0, 1]
+    raw = decoded * m.std + m.mean
+    off = raw.clone()
+    off[:, contact] += 0.5 * m.std[contact]
+    plain = m.motion_distance(off[None], decoded[None])
+    assert float(plain) > 0.01
+    assert torch.isclose(m.motion_distance(off[None], decoded[None], w), 3.0 * plain, rtol=1e-5)
+    torch.manual_seed(1)
+    windows = m.mean + m.std * torch.randn(4, m.T, m.D)
+    G, M = m.library_motion.shape[:2]
+    table = m.library_motion_distance(windows, w)
+    direct = torch.stack([torch.stack([m.motion_distance(windows, m.library_motion[g, j].expand_as(windows), w)
+                                       for j in range(M)], -1) for g in range(G)], 1)
+    assert torch.allclose(table, direct, rtol=1e-4, atol=1e-4)
+    with pytest.raises(ValueError, match=r"unknown feature group\(s\) \['feet'\]"):
+        m.group_weight({"feet": 2.0})
+    with pytest.raises(ValueError, match="finite factors > 0"):
+        m.group_weight({"base_height": 0.0})

@@ -245,6 +245,38 @@ def test_motion_scale_pays_the_cluster_agreement_times_the_closeness_to_the_deco
     assert env.cfg.rewards["style"].params["motion_scale"] > 0
 
 
+def test_motion_weights_scale_each_feature_groups_part_of_the_reward_distance(style_file):
+    env = make(style_file, "env.commands.planner_fraction=0.5", "env.commands.motion_weights={foot_contact: 3.0}", n=6)
+    cmd, m = env.command, env.command.model
+    for _ in range(m.T + 2):
+        env.step(0.3 * torch.randn(6, 12))
+    planner = cmd.gait == PLANNER
+    window = cmd.window_with_current()
+    dist = cmd.style_motion_distance(window)
+    contact = m.feature_slice("foot_contact")
+    for b in range(6):
+        g = int(cmd.planned_gait[b] if planner[b] else cmd.gait[b])
+        keep = m.library_weights[g] > 0
+        sq = (m.normalize(window[b])[None] - m.library_motion[g][keep]) ** 2 * m.feature_weight  # (M, T, D)
+        sq[..., contact] *= 3.0
+        want = sq.sum(-1).mean(-1).min()
+        assert torch.isclose(dist[b], want, rtol=1e-4, atol=1e-5)
+    # every code's distance can only grow, so the nearest one's does too; the reward takes it
+    cmd.motion_feature_weight = None
+    plain = cmd.style_motion_distance(window)
+    assert (dist >= plain - 1e-5).all() and (dist > plain + 1e-3).any()
+
+
+@pytest.mark.parametrize("weights, match", [("{feet: 2.0}", r"unknown feature group\(s\) \['feet'\]"),
+                                            ("{foot_contact: 0.0}", "finite factors > 0"),
+                                            ("{foot_contact: -1.0}", "finite factors > 0")])
+def test_bad_motion_weights_name_the_field(style_file, weights, match):
+    from legged_lab.config import ConfigError
+
+    with pytest.raises(ConfigError, match="env.commands.motion_weights: .*" + match):
+        make(style_file, f"env.commands.motion_weights={weights}")
+
+
 def test_a_library_code_decodes_to_its_own_gait_and_plans_from_data_to_the_datas():
     """The committed style model: each library code's gait_of is its gait; best-of-8 plans from held-out
     states of a gait decode to that gait for most states (92-100 % in planner_reward_probe.json)."""

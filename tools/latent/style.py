@@ -10,7 +10,8 @@ gives a module on a device with
   when the prior was trained with one, raw commands (B, C) -> one-hot codes (B, n_codes, n_classes);
 - ``sample_library(gait, gen)``: per row a code drawn from gait ``gait[b]``'s library -> one-hot codes;
 - ``motion_distance(window, motion)`` and ``library_motion_distance(window)``: how far raw windows are
-  from decoded motion (one per row, or every gait's decoded library, ``library_motion``);
+  from decoded motion (one per row, or every gait's decoded library, ``library_motion``), with the
+  feature groups weighted alike or as ``group_weight({group: factor})`` gives;
 - ``gait_of(code)``: the gait whose decoded library windows lie nearest a code's decoded window.
 
 The library of a gait holds the encoder's codes of that gait's data windows (the most frequent
@@ -161,25 +162,44 @@ class StyleModel(nn.Module):
         """One-hot codes (B, n_codes, n_classes) -> decoded windows (B, T, D), normalized features."""
         return self.model.decode(code)
 
-    def motion_distance(self, window: torch.Tensor, motion: torch.Tensor) -> torch.Tensor:
+    def motion_distance(self, window: torch.Tensor, motion: torch.Tensor,
+                        feature_weight: torch.Tensor | None = None) -> torch.Tensor:
         """(B,) mean over the T steps of the squared distance between raw windows (B, T, D) and
         normalized windows ``motion`` (B, T, D), each feature group weighted alike (normalized units:
         1 is one data standard deviation divided by the group's ``feature_weights`` factor, the
         weighting the model trained with: ``foot_contact=3`` makes a contact error count 9 times
-        what it would unweighted)."""
-        return ((self.normalize(window) - motion) ** 2 * self.feature_weight).sum(-1).mean(-1)
+        what it would unweighted). ``feature_weight`` (D,): another column weighting
+        (``group_weight``); None: ``self.feature_weight``."""
+        w = self.feature_weight if feature_weight is None else feature_weight
+        return ((self.normalize(window) - motion) ** 2 * w).sum(-1).mean(-1)
 
-    def library_motion_distance(self, window: torch.Tensor) -> torch.Tensor:
+    def library_motion_distance(self, window: torch.Tensor, feature_weight: torch.Tensor | None = None) -> torch.Tensor:
         """(B, G, M) ``motion_distance`` from raw windows (B, T, D) to every decoded library window.
 
         Expanded as |x|^2 - 2 x.y + |y|^2 over the weighted features, so the cost is one (B, T*D) x
         (T*D, G*M) product rather than a (B, G*M, T, D) difference tensor (4096 worlds: 0.9 GB)."""
         G, M = self.library_motion.shape[:2]
-        w = (self.feature_weight / self.T).repeat(self.T)  # (T*D,) the mean over steps folded in
+        col = self.feature_weight if feature_weight is None else feature_weight
+        w = (col / self.T).repeat(self.T)  # (T*D,) the mean over steps folded in
         x = self.normalize(window).flatten(1)  # (B, T*D)
         y = self.library_motion.flatten(2).flatten(0, 1)  # (G*M, T*D)
         d = (x * x * w).sum(-1, keepdim=True) - 2 * x @ (y * w).T + (y * y * w).sum(-1)
         return d.clamp_min(0.0).view(-1, G, M)
+
+    def group_weight(self, factors: dict[str, float]) -> torch.Tensor:
+        """(D,) ``feature_weight`` with the columns of each named feature group times its factor
+        (``{"foot_contact": 3}``: a contact error counts 3 times as much in a motion distance); a
+        ValueError names an unknown group or a factor that is not finite and > 0."""
+        unknown = sorted(set(factors) - set(self.feature_names))
+        if unknown:
+            raise ValueError(f"unknown feature group(s) {unknown}; the style model's groups are {self.feature_names}")
+        bad = {k: v for k, v in factors.items() if not (math.isfinite(float(v)) and float(v) > 0)}
+        if bad:
+            raise ValueError(f"expected finite factors > 0, got {bad}")
+        scale = torch.ones_like(self.feature_weight)
+        for name, factor in factors.items():
+            scale[self.feature_slice(name)] = float(factor)
+        return self.feature_weight * scale
 
     def gait_of(self, code: torch.Tensor) -> torch.Tensor:
         """(B,) long: for one-hot codes (B, n_codes, n_classes), the gait whose nearest decoded library
