@@ -83,6 +83,10 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     start_from_data: float = 0.0
     """Share of episodes that start in a frame of ``start_data`` of the world's gait (planner worlds: a
     random gait), through the ``reset_to_style_data`` event; 0 = every episode from the usual reset."""
+    start_with_history: bool = False
+    """Episodes started in data also take the frame's T-1 predecessors into the style window, so the style
+    reward scores them from the first step (otherwise it is zero for the first T-1 steps, by which time
+    session 40's policy had left the pace it started in). Needs ``start_from_data`` > 0."""
     start_data: str = DEFAULT_START_DATA
     """Motion data (file or folder, ``gait``-labelled) whose frames serve as start states."""
     motion_prior: MotionPriorCfg = field(default_factory=MotionPriorCfg)
@@ -167,12 +171,12 @@ class LatentStyleCommand:
             raise ConfigError(f"env.commands.planner_batch: expected a share of the worlds in (0, 1], "
                               f"got {cfg.planner_batch}")
         self.gait_cdf = self._gait_cdf(cfg.gait_weights, m.gait_names, dev)
+        """(n_gaits,) cumulative share of each gait among library episodes, or None for uniform."""
         try:
             self.motion_feature_weight = m.group_weight(dict(cfg.motion_weights)) if cfg.motion_weights else None
             """(D,) column weights of ``style_motion_distance``, or None for the style model's own."""
         except ValueError as e:
             raise ConfigError(f"env.commands.motion_weights: {e}") from None
-        """(n_gaits,) cumulative share of each gait among library episodes, or None for uniform."""
         self.planner_batch = min(n, math.ceil(cfg.planner_batch * n))
         """Worlds the planner serves per step."""
         if cfg.planning_interval_s <= 0:
@@ -183,7 +187,13 @@ class LatentStyleCommand:
         if cfg.start_from_data > 0:
             from tasks.latent_style.start_states import StartFrames
 
-            self.start_frames = StartFrames(cfg.start_data, m.gait_names, env.num_joints, dev)
+            history = (m.feature_names, m.T) if cfg.start_with_history else None
+            self.start_frames = StartFrames(cfg.start_data, m.gait_names, env.num_joints, dev, history=history)
+        elif cfg.start_with_history:
+            raise ConfigError("env.commands.start_with_history: needs env.commands.start_from_data > 0 "
+                              "(only episodes started in data have a history)")
+        self.keeps_history = self.start_frames is not None and self.start_frames.history_window is not None
+        """Whether episodes started in data begin with the frame's history in the style window."""
         self.starts_in_data = torch.zeros(n, dtype=torch.bool, device=dev)
         """(num_envs,) whether the world's current episode started in a data frame."""
         self.start_gait = torch.zeros(n, dtype=torch.long, device=dev)
@@ -338,13 +348,22 @@ class LatentStyleCommand:
         env = self.env
         self.velocity.step(dt)
         feat = self.features()
-        self.window.copy_(torch.cat([self.window[:, 1:], feat[:, None]], 1))
-        # A world reset in this step holds its terminal state in ``feat``: it starts counting afresh.
-        self.valid.copy_(torch.where(env.reset_buf, torch.zeros_like(self.valid), (self.valid + 1).clamp_max(self.T)))
+        rolled = torch.cat([self.window[:, 1:], feat[:, None]], 1)
+        # A world reset in this step holds its terminal state in ``feat``: it starts counting afresh,
+        # unless its new episode started in data with the frame's history (``start_with_history``):
+        # reset_to_style_data has just written that history into the window, which stays.
+        fresh = torch.zeros_like(self.valid)
+        if self.keeps_history:
+            kept = env.reset_buf & self.starts_in_data
+            rolled = torch.where(kept[:, None, None], self.window, rolled)
+            fresh = torch.where(kept, torch.full_like(self.valid, self.T - 1), fresh)
+        self.window.copy_(rolled)
+        self.valid.copy_(torch.where(env.reset_buf, fresh, (self.valid + 1).clamp_max(self.T)))
         if self.motion_prior is not None:
-            # The snippet the reward just scored (the window's end, before this step's resets restarted it).
+            # The snippet the reward just scored (the window's end, before this step's resets restarted it);
+            # not a data history just written into the window.
             frames = self.motion_prior.cfg.frames
-            self.motion_prior.record(self.window[:, -frames:], self.valid >= frames)
+            self.motion_prior.record(self.window[:, -frames:], (self.valid >= frames) & ~env.reset_buf)
         self.next_draw.sub_(dt)  # in place: under torch.compile "-=" on an attribute rebinds it
         if self.schedule is not None:
             gait = self._scheduled_gait()

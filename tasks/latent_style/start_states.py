@@ -34,9 +34,15 @@ class StartFrames:
 
     ``path``: a data file or folder the ``tools.latent`` loader reads (files with a ``gait`` label);
     ``gait_names``: the style model's gaits, in its order; every one needs frames. Gaits with more
-    frames are subsampled evenly to the smallest gait's count (at most ``max_frames``)."""
+    frames are subsampled evenly to the smallest gait's count (at most ``max_frames``).
 
-    def __init__(self, path: str, gait_names: list[str], num_joints: int, device, max_frames: int = 4096):
+    ``history``: (feature names, T) of the style model, or None. Then only frames with T-1 frames of
+    the same episode before them are drawn, and ``history_window`` (n_gaits, n_frames, T, D) holds those
+    T frames (the last is the start frame itself) in the style model's raw features, so that an episode
+    started there can begin with its style window already full."""
+
+    def __init__(self, path: str, gait_names: list[str], num_joints: int, device, max_frames: int = 4096,
+                 history: tuple[list[str], int] | None = None):
         from tools.latent.data import DataError, load_episodes
 
         if not Path(path).exists():
@@ -54,15 +60,31 @@ class StartFrames:
                                   f"the robot needs {want}")
         x = np.concatenate(eps.feats, 0)
         label = np.concatenate(eps.labels, 0) if eps.labels is not None else np.full(len(x), -1)
-        per_gait = []
+        # position of each row in its episode: only rows with T-1 predecessors can carry a history
+        pos = np.concatenate([np.arange(len(f)) for f in eps.feats])
+        T = history[1] if history is not None else 1
+        per_gait, rows_of_gait = [], []
         for name in gait_names:
-            rows = np.flatnonzero(label == eps.label_names.index(name)) if name in eps.label_names else []
+            rows = (np.flatnonzero((label == eps.label_names.index(name)) & (pos >= T - 1))
+                    if name in eps.label_names else [])
             if len(rows) == 0:
                 raise ConfigError(f"env.commands.start_data: {path} holds no frame of gait {name!r} "
                                   f"(its gaits: {eps.label_names}); the style model needs every one of {gait_names}")
             per_gait.append(x[rows])
+            rows_of_gait.append(rows)
         n = min(max_frames, min(len(r) for r in per_gait))
-        frames = np.stack([r[np.linspace(0, len(r) - 1, n).round().astype(np.int64)] for r in per_gait])
+        pick = [np.linspace(0, len(r) - 1, n).round().astype(np.int64) for r in per_gait]
+        frames = np.stack([r[i] for r, i in zip(per_gait, pick)])
+        self.history_window = None
+        if history is not None:
+            try:
+                style = load_episodes(path, ",".join(history[0]), "gait", None)
+            except DataError as e:
+                raise ConfigError(f"env.commands.start_data: {e} (the style window's features)") from None
+            feats = np.concatenate(style.feats, 0)
+            chosen = np.stack([rows[i] for rows, i in zip(rows_of_gait, pick)])  # (G, n) row of each start
+            lags = np.arange(-(T - 1), 1)
+            self.history_window = torch.as_tensor(feats[chosen[..., None] + lags], dtype=torch.float32, device=device)
         frames = torch.as_tensor(frames, dtype=torch.float32, device=device)  # (G, F, sum of dims)
         self.field: dict[str, torch.Tensor] = {}
         start = 0
@@ -108,3 +130,9 @@ def reset_to_style_data(env: LeggedEnv, mask: torch.Tensor) -> None:
     qvel[:, env.joint_qvel_idx] = frames.get("joint_vel", g, f)
     env.reset_qpos.copy_(torch.where(use, qpos, env.reset_qpos))
     env.reset_qvel.copy_(torch.where(use, qvel, env.reset_qvel))
+    if frames.history_window is not None:
+        # The frame's own past fills the style window: the next step's reward scores T-1 data frames
+        # and the policy's first, so continuing the gait pays from the first step, not after T.
+        start = mask & cmd.starts_in_data
+        cmd.window.copy_(torch.where(start[:, None, None], frames.history_window[g, f], cmd.window))
+        cmd.valid.copy_(torch.where(start, torch.full_like(cmd.valid, cmd.T - 1), cmd.valid))

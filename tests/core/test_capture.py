@@ -18,9 +18,11 @@ CUDA_EQUIVALENCE_TASKS = ("velocity-go1", "mimoc-go1", "jump-go1")
 numbers between resets, so the graph's random stream (not eager's) changes nothing else."""
 
 
-def _env(task: str, num_envs: int, device: str, capture: bool = True) -> LeggedEnv:
+def _env(task: str, num_envs: int, device: str, capture: bool = True, commands: dict | None = None) -> LeggedEnv:
     cfg = registry.get(task).env_cfg()
     cfg.num_envs = num_envs
+    for key, value in (commands or {}).items():
+        setattr(cfg.commands, key, value)
     cfg.capture_step = cfg.compile_step = capture
     return LeggedEnv(cfg, device=device, seed=3)
 
@@ -35,13 +37,18 @@ def _trace_compiled_parts(env: LeggedEnv, backend: str = "eager") -> None:
         setattr(env, name, torch.compile(getattr(env, name), backend=backend, fullgraph=True, dynamic=False))
 
 
+# latent-style-go1 once more with its data starts' history path, which writes the style window at resets
+IN_PLACE_CASES = [(t, None) for t in registry.names() if t.endswith("go1")] + [
+    ("latent-style-go1", {"start_from_data": 1.0, "start_with_history": True})]
+
+
 @pytest.mark.parametrize("traced", [False, True], ids=["eager", "compiled"])
-@pytest.mark.parametrize("task", [t for t in registry.names() if t.endswith("go1")])
-def test_step_keeps_state_tensors_in_place(task, traced):
+@pytest.mark.parametrize("task,commands", IN_PLACE_CASES, ids=[t + ("-history" if c else "") for t, c in IN_PLACE_CASES])
+def test_step_keeps_state_tensors_in_place(task, commands, traced):
     """On the GPU the step is compiled and then captured; a rebound tensor makes the env step
     eagerly for the whole run (latent-style-go1's ``command.next_draw -= dt`` did so under torch.compile in
     every GPU run up to session 40, found from the warning in the training log)."""
-    env = _env(task, 4, "cpu")
+    env = _env(task, 4, "cpu", commands=commands)
     if traced:
         _trace_compiled_parts(env, "aot_eager")
     actions = torch.zeros(env.num_envs, env.num_actions)

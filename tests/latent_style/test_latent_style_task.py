@@ -146,11 +146,45 @@ def test_episodes_start_in_frames_of_the_commanded_gait(style_file):
     assert env0.command.start_frames is None and torch.equal(env0.joint_vel, torch.zeros(4, 12))
 
 
+def test_start_with_history_fills_the_style_window_with_the_frames_past(style_file):
+    env = make(style_file, "env.commands.start_from_data=1.0", "env.commands.start_with_history=true",
+               "env.commands.forced_style=split", n=6)
+    cmd = env.command
+    frames = cmd.start_frames
+    g, f = cmd.start_gait, cmd.start_frame
+    hist = frames.history_window[g, f]  # (n, T, D)
+    assert hist.shape == (6, cmd.T, cmd.model.D)
+    # the window is the frame's own past, ending at the start state the env was put in
+    assert torch.equal(cmd.window, hist) and (cmd.valid == cmd.T - 1).all()
+    joints = cmd.model.feature_slice("joint_pos")
+    assert torch.allclose(hist[:, -1, joints], env.joint_pos, atol=1e-5)
+    assert not torch.equal(hist[:, 0, joints], hist[:, -1, joints])  # a moving gait, not one frame repeated
+    # so the style reward scores the first step; without the history it is zero for T-1 steps
+    plain = make(style_file, "env.commands.start_from_data=1.0", "env.commands.forced_style=split", n=6)
+    assert plain.command.start_frames.history_window is None
+    torch.manual_seed(0)
+    actions = 0.1 * torch.randn(6, 12)
+    env.step(actions)
+    plain.step(actions)
+    assert (mdp.style_cluster_agreement(env, after_step=True) > 0).any()
+    assert (mdp.style_cluster_agreement(plain, after_step=True) == 0).all()
+    assert torch.equal(cmd.window[:, :-1], hist[:, 1:]) and (cmd.valid == cmd.T).all()
+    # a reset inside a step keeps the new episode's history in place of the old episode's last frame
+    env.reset_buf[:] = False
+    env.reset_buf[2] = True
+    env._reset_state()
+    env._prepare_next_step()
+    assert torch.equal(cmd.window[2], frames.history_window[cmd.start_gait[2], cmd.start_frame[2]])
+    assert int(cmd.valid[2]) == cmd.T - 1 and (cmd.valid[[0, 1, 3, 4, 5]] == cmd.T).all()
+
+
 def test_start_data_errors_name_the_field(style_file, tmp_path):
     with pytest.raises(ValueError, match="env.commands.start_data: .*not found"):
         make(style_file, f"env.commands.start_data={tmp_path / 'missing'}", n=2)
     with pytest.raises(ValueError, match="env.commands.start_from_data: expected a share in"):
         make(style_file, "env.commands.start_from_data=1.5", n=2)
+    with pytest.raises(ValueError, match="env.commands.start_with_history: needs env.commands.start_from_data > 0"):
+        make(style_file, "env.commands.start_from_data=0.0", "env.commands.start_with_history=true", n=2)
 
 
 def test_motion_prior_variant_trains_its_discriminator_and_keeps_it_in_checkpoints(style_file, tmp_path):
