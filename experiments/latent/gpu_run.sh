@@ -8,7 +8,7 @@
 #       while it is warm), each call's summary kept as summary_partK.json and its log appended
 #   TRAIN_ARG="env.commands.gait_weights={pace: 1.5, trot: 0.5}" ...  # one more training override
 #   TRAIN_ARG2="agent.min_noise_std=0.6" ...                           # a second
-#   TRAIN_ARG3="env.commands.motion_weights={foot_contact: 3.0}" ...   # and a third (each may hold spaces)
+#   TRAIN_ARG3="env.commands.start_with_history=true" ...              # and a third (each may hold spaces)
 # Needs experiments/latent/style_go1.pt (committed; written by experiments/latent/run_models.py).
 # Writes FLAT into $OUT: latent_style_go1.pt (checkpoint), policy.onnx, summary.json, config.yaml,
 # train.log, policy_eval.json (gait_recognition_rate/<gait>, vel_error_mps, ...), eval.log, timing.json.
