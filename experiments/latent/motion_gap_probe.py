@@ -84,9 +84,9 @@ def main(argv=None) -> int:
         for key, x in sets.items():
             table = group_table(m, x, g)
             dist, parts = nearest_parts(table)
-            lib_plain = m.library_motion_distance(x)[:, g][:, m.library_weights[g] > 0]
-            assert torch.allclose(table.sum(-1), lib_plain, rtol=1e-3, atol=1e-3), "group parts do not add up"
             keep = m.library_weights[g] > 0
+            lib_plain = m.library_motion_distance(x)[:, g][:, keep]
+            assert torch.allclose(table.sum(-1), lib_plain, rtol=1e-3, atol=1e-3), "group parts do not add up"
             log_probs = torch.log_softmax(m.encode_logits(x), -1)
             agree = best_code_agreement(log_probs, m.library[g][keep].expand(len(x), -1, -1),
                                         torch.ones(len(x), int(keep.sum()), dtype=torch.bool))

@@ -301,16 +301,6 @@ def test_motion_weights_scale_each_feature_groups_part_of_the_reward_distance(st
     assert (dist >= plain - 1e-5).all() and (dist > plain + 1e-3).any()
 
 
-@pytest.mark.parametrize("weights, match", [("{feet: 2.0}", r"unknown feature group\(s\) \['feet'\]"),
-                                            ("{foot_contact: 0.0}", "finite factors > 0"),
-                                            ("{foot_contact: -1.0}", "finite factors > 0")])
-def test_bad_motion_weights_name_the_field(style_file, weights, match):
-    from legged_lab.config import ConfigError
-
-    with pytest.raises(ConfigError, match="env.commands.motion_weights: .*" + match):
-        make(style_file, f"env.commands.motion_weights={weights}")
-
-
 def test_a_library_code_decodes_to_its_own_gait_and_plans_from_data_to_the_datas():
     """The committed style model: each library code's gait_of is its gait; best-of-8 plans from held-out
     states of a gait decode to that gait for most states (92-100 % in planner_reward_probe.json)."""
@@ -473,11 +463,15 @@ def test_gait_weights_set_each_gaits_share_of_the_library_episodes(style_file):
     assert in_library(cmd.model, cmd.gait, cmd.style).all()
 
 
-@pytest.mark.parametrize("weights, match", [("{gallop: 2}", r"unknown gait\(s\) \['gallop'\]"),
-                                            ("{pace: -1}", "expected finite weights >= 0"),
-                                            ("{bound: 0, pace: 0, trot: 0}", "not all 0")])
-def test_bad_gait_weights_name_the_field(style_file, weights, match):
+@pytest.mark.parametrize("field, weights, match", [
+    ("gait_weights", "{gallop: 2}", r"unknown gait\(s\) \['gallop'\]"),
+    ("gait_weights", "{pace: -1}", "expected finite weights >= 0"),
+    ("gait_weights", "{bound: 0, pace: 0, trot: 0}", "not all 0"),
+    ("motion_weights", "{feet: 2.0}", r"unknown feature group\(s\) \['feet'\]"),
+    ("motion_weights", "{foot_contact: 0.0}", "finite factors > 0"),
+    ("motion_weights", "{foot_contact: -1.0}", "finite factors > 0")])
+def test_bad_weights_name_the_field(style_file, field, weights, match):
     from legged_lab.config import ConfigError
 
-    with pytest.raises(ConfigError, match="env.commands.gait_weights: .*" + match):
-        make(style_file, f"env.commands.gait_weights={weights}")
+    with pytest.raises(ConfigError, match=f"env.commands.{field}: .*" + match):
+        make(style_file, f"env.commands.{field}={weights}")
