@@ -8,7 +8,8 @@
 #       while it is warm), each call's summary kept as summary_partK.json and its log appended
 #   TRAIN_ARG="env.commands.gait_weights={pace: 1.5, trot: 0.5}" ...  # one more training override
 #   TRAIN_ARG2="agent.min_noise_std=0.6" ...                           # a second
-#   TRAIN_ARG3="env.commands.start_with_history=true" ...              # and a third (each may hold spaces)
+#   TRAIN_ARG3="env.commands.start_with_history=true" ...              # a third
+#   TRAIN_ARG4="env.episode_length_s=5" ...                           # and a fourth (each may hold spaces)
 # Needs experiments/latent/style_go1.pt (committed; written by experiments/latent/run_models.py).
 # Writes FLAT into $OUT: latent_style_go1.pt (checkpoint), policy.onnx, summary.json, config.yaml,
 # train.log, policy_eval.json (gait_recognition_rate/<gait>, vel_error_mps, ...), eval.log, timing.json.
@@ -45,7 +46,7 @@ fi
 [[ "${RESUME:-0}" == "1" ]] || $PY experiments/latent/bench_planner.py --device $DEV --num-envs $ENVS --out "$OUT/bench_planner.json" \
     > /dev/null 2>&1 || echo "bench_planner.py failed (training goes on)"
 $PY -m legged_lab.train task=$TASK device=$DEV seed=0 env.num_envs=$ENVS agent.max_iterations=$ITERS \
-    time_limit_s=$LIMIT eval_steps=0 log_root="$LOGS" run_name=gpu $RESUME_ARG ${TRAIN_ARG:+"$TRAIN_ARG"} ${TRAIN_ARG2:+"$TRAIN_ARG2"} ${TRAIN_ARG3:+"$TRAIN_ARG3"} 2>&1 | $TEE "$OUT/train.log"
+    time_limit_s=$LIMIT eval_steps=0 log_root="$LOGS" run_name=gpu $RESUME_ARG ${TRAIN_ARG:+"$TRAIN_ARG"} ${TRAIN_ARG2:+"$TRAIN_ARG2"} ${TRAIN_ARG3:+"$TRAIN_ARG3"} ${TRAIN_ARG4:+"$TRAIN_ARG4"} 2>&1 | $TEE "$OUT/train.log"
 T1=$(date +%s)
 RUN=$(ls -d "$LOGS"/$TASK/*/ | head -n 1)
 CKPT=$(ls "$RUN"model_*.pt | sed 's/.*model_\([0-9]*\)\.pt/\1 &/' | sort -n | tail -n 1 | cut -d' ' -f2)
