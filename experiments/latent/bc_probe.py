@@ -35,7 +35,17 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from imitation import add_fit_arguments, evaluate, fit_actor, load_actor, pd_action, pd_constants  # noqa: E402  (the sibling module beside this script)
+from imitation import (  # noqa: E402  (the sibling module beside this script)
+    add_fit_arguments,
+    evaluate,
+    fit_actor,
+    load_actor,
+    log_rows_per_step,
+    own_rollouts,
+    pd_action,
+    pd_constants,
+    save_with_actor,
+)
 
 
 def action_labels(raw: dict, kp: torch.Tensor, kd: torch.Tensor, default: torch.Tensor, scale: float,
@@ -69,10 +79,12 @@ def set_states(env, raw: dict, rows: np.ndarray, last_action: torch.Tensor) -> N
     env.update_state(contacts=False)
 
 
-def replay(env, raw: dict, labels: torch.Tensor, same: torch.Tensor, horizon: int, rng, clf, gait: str) -> dict:
-    n, rps = env.num_envs, 2
-    ok = same.numpy().copy()
-    run = np.convolve(ok, np.ones(horizon + 1, dtype=int), "valid") == horizon + 1  # steps k..k+horizon in one episode
+def replay(env, raw: dict, labels: torch.Tensor, same: torch.Tensor, rps: int, horizon: int, rng, clf,
+           gait: str) -> dict:
+    """Worlds set to logged states of ``gait`` and driven open loop by ``labels`` for ``horizon`` steps
+    (``rps`` log rows a step): joint error and contact agreement with the log, and the classifier's verdict."""
+    n = env.num_envs
+    run = np.convolve(same.numpy(), np.ones(horizon + 1, dtype=int), "valid") == horizon + 1  # steps k..k+horizon in one episode
     starts = rng.choice(np.flatnonzero(run), size=n, replace=len(np.flatnonzero(run)) < n)
     env.reset()
     set_states(env, raw, starts * rps, labels[starts - 1].to(env.device))
@@ -104,9 +116,10 @@ def replay(env, raw: dict, labels: torch.Tensor, same: torch.Tensor, horizon: in
             "classified/replay": {c: float((label_sim == i).float().mean()) for i, c in enumerate(clf.names)}}
 
 
-def bc_observations(env, raw: dict, labels: torch.Tensor, rows_k: np.ndarray, gait_index: int) -> torch.Tensor:
-    """(len(rows_k), obs_dim) the policy group at the logged states, built by the env itself, in batches."""
-    out, n, rps = [], env.num_envs, 2
+def bc_observations(env, raw: dict, labels: torch.Tensor, rows_k: np.ndarray, rps: int, gait_index: int) -> torch.Tensor:
+    """(len(rows_k), obs_dim) the policy group at the logged states of steps ``rows_k`` (``rps`` log rows
+    a step), built by the env itself, in batches."""
+    out, n = [], env.num_envs
     model = env.command.model
     cmd = torch.as_tensor(raw["command"], dtype=torch.float32)
     for i in range(0, len(rows_k), n):
@@ -154,14 +167,15 @@ def main(argv=None) -> int:
             raise SystemExit(f"{path}: reference log not found; make it with: python -m tools.reference robot=go1 "
                              f"gait={g} duration=60 seed=0 out={path.with_suffix('')} quiet=1")
         with np.load(path) as z:
-            raws[g] = {k: z[k] for k in ("joint_pos", "joint_vel", "joint_torque", "episode", "qpos", "qvel",
+            raws[g] = {k: z[k] for k in ("time", "joint_pos", "joint_vel", "joint_torque", "episode", "qpos", "qvel",
                                          "foot_contact", "command")}
-        lab, same = action_labels(raws[g], kp, kd, default, scale, 2)
+        rps = log_rows_per_step(env, raws[g])
+        lab, same = action_labels(raws[g], kp, kd, default, scale, rps)
         labels[g] = (lab, same)
         res["labels"][g] = {"steps": int(same.sum()), "abs_mean": float(lab.abs().mean()),
                             "abs_p99": float(lab.abs().quantile(0.99)),
                             "beyond_clip": float((lab.abs() > cfg.env.actions.clip).float().mean())}
-        res["replay"][g] = replay(env, raws[g], lab, same, a.horizon, rng, clf, g)
+        res["replay"][g] = replay(env, raws[g], lab, same, rps, a.horizon, rng, clf, g)
         print(g, json.dumps(res["replay"][g]), file=sys.stderr)
 
     # --- bc: regression on the labels of --bc-gaits, anchored on the policy's own rollouts ------------
@@ -171,26 +185,14 @@ def main(argv=None) -> int:
     for g in bc_gaits:
         lab, same = labels[g]
         k = np.flatnonzero(same.numpy())
-        obs_bc.append(bc_observations(env, raws[g], lab, k, style.gait_names.index(g)))
+        obs_bc.append(bc_observations(env, raws[g], lab, k, log_rows_per_step(env, raws[g]), style.gait_names.index(g)))
         act_bc.append(lab[k])
     obs_bc, act_bc = torch.cat(obs_bc), torch.cat(act_bc)
-    anchor = []
-    env.reset()
-    policy = runner.get_inference_policy("cpu")
     keep = torch.as_tensor([style.gait_names[int(gi)] not in bc_gaits for gi in env.command.gait])
-    with torch.inference_mode():
-        obs = env.reset()
-        for _ in range(a.anchor_steps):
-            anchor.append(obs["policy"][keep].clone())
-            obs, _, _, _ = env.step(policy(obs))
-    obs_anchor = torch.cat(anchor)
-
+    obs_anchor, _ = own_rollouts(env, runner.get_inference_policy("cpu"), a.anchor_steps, keep)
     fit = fit_actor(actor, obs_bc, act_bc, obs_anchor, a.anchor_weight, a.epochs, a.lr, reference=original)
-    blob = torch.load(a.checkpoint, map_location="cpu", weights_only=False)
-    blob["actor_state_dict"] = actor.state_dict()
     save = Path(a.save) if a.save else Path(a.out).with_suffix(".pt")
-    save.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(blob, save)
+    save_with_actor(torch.load(a.checkpoint, map_location="cpu", weights_only=False), actor, save)
     res["bc"] = {"gaits": bc_gaits, "anchor_samples": len(obs_anchor), "epochs": a.epochs, "lr": a.lr,
                  "anchor_weight": a.anchor_weight, **fit, "checkpoint": str(save)}
     print(json.dumps(res["bc"]), file=sys.stderr)

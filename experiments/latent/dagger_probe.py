@@ -37,7 +37,16 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from imitation import add_fit_arguments, evaluate, fit_actor, load_actor, pd_action, pd_constants  # noqa: E402  (the sibling module beside this script)
+from imitation import (  # noqa: E402  (the sibling module beside this script)
+    add_fit_arguments,
+    evaluate,
+    fit_actor,
+    load_actor,
+    own_rollouts,
+    pd_action,
+    pd_constants,
+    save_with_actor,
+)
 
 
 class Experts:
@@ -213,19 +222,14 @@ def main(argv=None) -> int:
     anchor: list[torch.Tensor] = []
     other = torch.as_tensor([style.gait_names[int(g)] != a.gait for g in anchor_env.command.gait])
 
-    def own_rollouts() -> dict:
-        fell = torch.zeros(anchor_env.num_envs, dtype=torch.bool)
-        with torch.inference_mode():
-            obs = anchor_env.reset()
-            for _ in range(a.anchor_steps):
-                anchor.append(obs["policy"][other].clone())
-                obs, _, done, _ = anchor_env.step(policy(obs))
-                fell |= done & anchor_env.terminations.terminated
+
+    def grow_anchor() -> dict:
+        obs, fell = own_rollouts(anchor_env, policy, a.anchor_steps, other)
+        anchor.append(obs)
         return {"other_gaits_fell": float(fell[other].float().mean())}
 
-    own_rollouts()
+    grow_anchor()
     blob = torch.load(a.checkpoint, map_location="cpu", weights_only=False)
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     gi = clf.names.index(a.gait)
     betas = [1.0 / 2**r if r < a.expert_rounds else 0.0 for r in range(a.rounds)]
     data_x, data_y, rounds = [], [], []
@@ -235,15 +239,15 @@ def main(argv=None) -> int:
                               a.drop_before_fall, bool(a.phase_sync))
         data_x.append(x)
         data_y.append(y)
-        own = own_rollouts() if r > 0 and a.anchor_source == "own" else {}
+        own = grow_anchor() if r > 0 and a.anchor_source == "own" else {}
         fit = fit_actor(actor, torch.cat(data_x), torch.cat(data_y), torch.cat(anchor), a.anchor_weight, a.epochs,
                         a.lr, reference=original)
         policy = runner.get_inference_policy("cpu")
-        torch.save({**blob, "actor_state_dict": actor.state_dict()}, Path(a.out).with_name(f"{Path(a.out).stem}_round{r}.pt"))
+        save_with_actor(blob, actor, Path(a.out).with_name(f"{Path(a.out).stem}_round{r}.pt"))
         rounds.append({"round": r, **score, **own, "fit": fit, "wall_s": time.time() - tr})
         print(json.dumps(rounds[-1]), file=sys.stderr)
     save = Path(a.out).with_suffix(".pt")
-    torch.save({**blob, "actor_state_dict": actor.state_dict()}, save)
+    save_with_actor(blob, actor, save)
     res = {"checkpoint": a.checkpoint, "gait": a.gait, "num_envs": a.num_envs, "steps": a.steps, "epochs": a.epochs,
            "lr": a.lr, "anchor_weight": a.anchor_weight, "anchor_samples": len(torch.cat(anchor)), "seed": a.seed,
            "betas": betas, "drop_before_fall": a.drop_before_fall, "anchor_source": a.anchor_source,

@@ -101,3 +101,34 @@ def load_actor(env, cfg, checkpoint: str):
     load_checkpoint(runner, checkpoint, "cpu", "checkpoint", actor_only=True)
     actor = runner.alg.actor
     return runner, actor, copy.deepcopy(actor).eval()
+
+
+def own_rollouts(env, policy, steps: int, worlds: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``policy``'s observations (N, obs_dim) over ``steps`` policy steps from a reset, in the worlds of
+    ``worlds`` (num_envs,) bool (the anchor's states), and (num_envs,) bool: the world fell."""
+    obs_kept = []
+    fell = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
+    with torch.inference_mode():
+        obs = env.reset()
+        for _ in range(steps):
+            obs_kept.append(obs["policy"][worlds].clone())
+            obs, _, done, _ = env.step(policy(obs))
+            fell |= done & env.terminations.terminated
+    return torch.cat(obs_kept), fell
+
+
+def save_with_actor(checkpoint: dict, actor, path: Path) -> None:
+    """``checkpoint`` (a loaded rsl-rl checkpoint) with ``actor``'s weights, written to ``path``; the
+    critic and optimizer stay the checkpoint's, so PPO can resume from it."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    torch.save({**checkpoint, "actor_state_dict": actor.state_dict()}, path)
+
+
+def log_rows_per_step(env, raw: dict) -> int:
+    """How many rows of a reference log (its ``time`` column, s) one policy step of ``env`` spans."""
+    log_dt = float(raw["time"][1] - raw["time"][0])
+    rows = round(env.dt / log_dt)
+    if rows < 1 or abs(rows * log_dt - env.dt) > 1e-9:
+        raise SystemExit(f"reference log at {1 / log_dt:g} Hz: the env's policy step of {env.dt} s is not a whole "
+                         "number of its rows")
+    return rows
