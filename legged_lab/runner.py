@@ -406,6 +406,9 @@ def load_checkpoint(runner: Runner, path: str, device: str, key: str, actor_only
 
     ``actor_only``: load the policy alone (play and evaluation). The critic's privileged observations
     may change after a policy was trained; that must not stop the policy from running."""
+    # A missing or foreign file is named as such here too: library callers (evaluation scripts) reach
+    # this without the CLI's earlier check, and torch's load error would read as a size mismatch.
+    check_checkpoint_file(path, key)
     try:
         infos = runner.load(path, load_cfg={"actor": True} if actor_only else None, map_location=device)
     except READ_ERRORS as e:  # torch's own messages are deep

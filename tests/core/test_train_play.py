@@ -301,6 +301,21 @@ def test_play_runs_a_policy_whose_critic_no_longer_fits(tmp_path, capsys):
     assert "is not a checkpoint of task 'velocity-go1'" in capsys.readouterr().err
 
 
+def test_load_policy_names_a_missing_or_foreign_file(tmp_path):
+    """Evaluation scripts call ``load_policy`` without the CLI's checks; a wrong path must still read as
+    a missing file, and a file of tensors as not a training checkpoint, not as a size mismatch."""
+    from legged_lab.config import ConfigError
+    from legged_lab.runner import load_policy, make_env
+
+    cfg = load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2"])
+    env = make_env(cfg)
+    with pytest.raises(ConfigError, match=r"checkpoint: checkpoint file '.*absent\.pt' not found"):
+        load_policy(env, cfg, str(tmp_path / "absent.pt"))
+    torch.save({"weights": torch.zeros(2)}, tmp_path / "tensors.pt")
+    with pytest.raises(ConfigError, match="is not a training checkpoint"):
+        load_policy(env, cfg, str(tmp_path / "tensors.pt"))
+
+
 def test_a_loaded_policy_leaves_the_random_stream_to_the_seed(tmp_path):
     """Building the runner draws both networks' initial weights; a rollout after ``load_policy`` must
     draw the same numbers whatever the critic's size, so evaluations of policies compare like with like."""
