@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The steps of one GPU session, each one `run` call, back to back (the machine stays warm 30 s):
-#   bash experiments/gpu/session.sh stage K      # K = 1..15: copy wheel bundle .gpu/bK to /tmp/stage
+#   bash experiments/gpu/session.sh stage K      # K = 1..17: copy wheel bundle .gpu/bK to /tmp/stage
 #                                                #   (and .gpu_mj/b2, when carried, to /tmp/mjstage)
 #   bash experiments/gpu/session.sh install      # + .gpu/assets.tgz (+ .gpu/warpcache.tgz): install ours
 #   bash experiments/gpu/session.sh calib        # + experiments/calibration/data/coulomb_friction_60s
@@ -10,6 +10,7 @@
 #   bash experiments/gpu/session.sh multigpu     # velocity-go1 on one GPU, then torchrun on all (experiments/multigpu)
 #   bash experiments/gpu/session.sh solvercap    # what a solver cap of 20 buys on the GPU (bench + action_cost.py)
 #   bash experiments/gpu/session.sh latentcap    # latent-style-go1's env-steps/s captured (since 648a16e), then eager
+#   CKPT=... bash experiments/gpu/session.sh latenteval   # a committed latent policy: style switch + eval, another seed
 # Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
 set -uo pipefail
 : "${OUT:=/tmp/out}"
@@ -69,4 +70,5 @@ case $1 in
     timeout ${ROW_S:-90} $B env.capture_step=true env.compile_step=true > $R/captured.txt 2>&1; tail -1 $R/captured.txt
     timeout ${ROW2_S:-60} $B env.capture_step=false env.compile_step=false > $R/eager.txt 2>&1; tail -1 $R/eager.txt
     bash experiments/gpu/pack.sh $R latentcap ;;
+  latenteval) OUT=$OUT bash experiments/latent/gpu_eval.sh ;;
 esac

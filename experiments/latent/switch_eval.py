@@ -68,6 +68,8 @@ def main(argv=None) -> int:
             if share is not None:
                 seg.update({c: float(share[:, j].mean()) for j, c in enumerate(clf.names)})
                 seg["none"] = float(1 - share.sum(-1).mean())
+                if name in clf.names:  # the worst rollout, which a mean over many worlds would hide
+                    seg["own_gait_share_min"] = float(share[:, clf.names.index(name)].min())
         segments.append(seg)
     res = {"schedule": args.schedule, "vx_mps": args.vx, "num_envs": env.num_envs, "falls": int(fell.sum()),
            "segments": segments, "checkpoint": str(args.checkpoint),
