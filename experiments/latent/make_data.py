@@ -19,6 +19,10 @@ counts the ones that do):
 Each generator episode is cut into ``--chunk`` s pieces (new ``episode`` ids), so that the
 train/validation split by whole episodes has pieces of every gait; windows never cross a piece.
 ``gait`` is the generator's schedule name. It is an evaluation label only: no model trains on it.
+
+Beside the files, ``provenance.json`` records the commit the generator ran at and whether its code
+had uncommitted changes: the reference controller changes between commits (the committed
+``data/train`` predates the whole-body inverse-dynamics default), so a dataset names the code that made it.
 """
 
 from __future__ import annotations
@@ -65,6 +69,18 @@ def convert(raw_npz: Path, gait: str, step: int, chunk_steps: int, skip_steps: i
     return out
 
 
+def provenance(root: Path, argv: list[str]) -> dict:
+    """The git commit of ``root`` and whether ``tools/reference`` differs from it (None outside git)."""
+    def git(*args: str) -> str | None:
+        run = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True)
+        return run.stdout.strip() if run.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    changes = git("status", "--porcelain", "--", "tools/reference") if commit else None
+    return {"git_commit": commit, "generator_changed_since_commit": bool(changes) if commit else None,
+            "command": "python experiments/latent/make_data.py " + " ".join(argv)}
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--duration", type=float, default=60.0, help="seconds of reference motion per gait")
@@ -99,6 +115,9 @@ def main(argv=None) -> int:
         np.savez_compressed(dest, **arrays)
         print(f"{dest}: {len(arrays['episode'])} steps at {rate / step:.0f} Hz, "
               f"{len(np.unique(arrays['episode']))} pieces", file=sys.stderr)
+    root = Path(__file__).resolve().parents[2]
+    info = provenance(root, sys.argv[1:] if argv is None else list(argv))
+    (out / a.split / "provenance.json").write_text(json.dumps(info, indent=1) + "\n")
     return 0
 
 
