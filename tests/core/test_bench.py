@@ -1,6 +1,7 @@
 """``python -m legged_lab.bench`` on the CPU: the figures it writes and how they relate."""
 
 import json
+import math
 
 import torch
 
@@ -24,7 +25,7 @@ def test_bench_writes_consistent_figures(tmp_path):
     assert result["overhead_ratio"] == sorted(pairs)[1]  # the median pair, not the ratio of the medians
     # No bound on the ratio itself: the env block and the physics block are timed separately, so on a
     # loaded machine one pair can exceed 1 (CI once measured 1.32 beside 0.49 and 0.50).
-    assert all(p > 0 and p == p for p in pairs)
+    assert all(p > 0 and math.isfinite(p) for p in pairs)
     assert "velocity-go1" in result["command"] and result["versions"]["torch"]
     assert result["step_compiled"] == []  # torch.compile fuses the step only on CUDA
     # the env's steps are part of the collection, which is more than them (the policy runs too)
