@@ -6,8 +6,9 @@ The recording is a floating-base Go1 (12 joints) at the rates of the synthetic g
 defaults (``tools/calibrate/synth``): /joint_states, /joint_commands and /imu at 500 Hz,
 /base_pose at 100 Hz; values are seeded random float64, so the file is the same on every run.
 It is written once per encoding (JSON and ROS 2/CDR) with ``write_recording`` into a temporary
-folder, read once to warm up, then read ``reads`` times with ``read_recording``; the median is
-the figure.
+folder, read once to warm up, then read ``reads`` times with ``read_recording``; the medians of
+wall-clock and of process CPU time are the figures (on a CPU shared with other work the CPU time
+is the steadier one).
 
 Every run stores under ``results.json[label]`` its timings, the SHA-256 of each written file and
 of every array the read returns, and its provenance (commit, CPU, command, date, versions).
@@ -48,7 +49,9 @@ SEED = 0
 WHAT = (
     "Seconds for read_recording of a 60 s floating-base Go1 recording (12 joints; joint states, "
     "commands and IMU at 500 Hz, base pose at 100 Hz), median of `reads` reads after one warm-up, "
-    "per encoding; SHA-256 of the written files and of every returned array."
+    "per encoding, as wall-clock seconds (read_s) and process CPU seconds (read_cpu_s, the figure "
+    "that a CPU shared with other work disturbs least); SHA-256 of the written files and of every "
+    "returned array."
 )
 
 
@@ -147,10 +150,14 @@ def load_baseline(commit: str):
     return module
 
 
-def timed_read(read, path: Path):
-    t0 = time.perf_counter()
+def timed_read(read, path: Path, cpu_s: list[float] | None = None):
+    """(wall seconds, Recording); appends the process CPU seconds of the read to cpu_s."""
+    c0, t0 = time.process_time(), time.perf_counter()
     rec = read(path)
-    return time.perf_counter() - t0, rec
+    wall = time.perf_counter() - t0
+    if cpu_s is not None:
+        cpu_s.append(time.process_time() - c0)
+    return wall, rec
 
 
 def summary(seconds: list[float]) -> dict:
@@ -189,10 +196,10 @@ def compare(label: str, run: dict, results: dict) -> bool:
         same_arrays = prev["array_sha256"] == run["array_sha256"]
         same_files = prev["file_sha256"] == run["file_sha256"]
         identical &= same_arrays and same_files
-        ratios = {e: run["read_s"][e]["median"] / prev["read_s"][e]["median"] for e in ENCODINGS}
+        ratios = {e: run["read_cpu_s"][e]["median"] / prev["read_cpu_s"][e]["median"] for e in ENCODINGS}
         print(
             f"vs {other}: arrays identical {same_arrays}, files identical {same_files}, "
-            + ", ".join(f"{e} read time ratio {r:.3f}" for e, r in ratios.items())
+            + ", ".join(f"{e} read CPU time ratio {r:.3f}" for e, r in ratios.items())
         )
     return identical
 
@@ -212,7 +219,7 @@ def main(argv: list[str]) -> int:
         "rates_hz": RATES_HZ,
         "messages": {t: int(round(duration_s * r)) for t, r in RATES_HZ.items()},
     }
-    run.update(write_s={}, file_bytes={}, file_sha256={}, read_s={}, array_sha256={})
+    run.update(write_s={}, file_bytes={}, file_sha256={}, read_s={}, read_cpu_s={}, array_sha256={})
     interleaved: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         for enc in ENCODINGS:
@@ -224,32 +231,38 @@ def main(argv: list[str]) -> int:
             run["file_sha256"][enc] = file_sha256(path)
             _, got = timed_read(io.read_recording, path)  # warm-up
             hashes = array_hashes(got)
-            new_s, old_s = [], []
+            new_s, old_s, new_cpu, old_cpu = [], [], [], []
             for _ in range(reads):
-                s, got = timed_read(io.read_recording, path)
+                s, got = timed_read(io.read_recording, path, new_cpu)
                 new_s.append(s)
                 assert array_hashes(got) == hashes, "two reads of one file differ"
                 if baseline is not None:
-                    s, old = timed_read(baseline.read_recording, path)
+                    s, old = timed_read(baseline.read_recording, path, old_cpu)
                     old_s.append(s)
             run["read_s"][enc] = summary(new_s)
+            run["read_cpu_s"][enc] = summary(new_cpu)
             run["array_sha256"][enc] = hashes
             if baseline is not None:
                 interleaved[enc] = {
                     "baseline_read_s": summary(old_s),
                     "read_s": summary(new_s),
+                    "baseline_read_cpu_s": summary(old_cpu),
+                    "read_cpu_s": summary(new_cpu),
                     "ratio_of_medians": statistics.median(new_s) / statistics.median(old_s),
+                    "cpu_ratio_of_medians": statistics.median(new_cpu) / statistics.median(old_cpu),
                     "arrays_identical_to_baseline": array_hashes(old) == hashes,
                 }
             print(
                 f"{enc}: {run['file_bytes'][enc] / 1e6:.1f} MB, write {run['write_s'][enc]:.2f} s, "
-                f"read median {run['read_s'][enc]['median']:.3f} s (min {run['read_s'][enc]['min']:.3f} s)"
+                f"read median {run['read_s'][enc]['median']:.3f} s (min {run['read_s'][enc]['min']:.3f} s), "
+                f"CPU median {run['read_cpu_s'][enc]['median']:.3f} s"
             )
     if baseline is not None:
         run["interleaved"] = {"baseline_commit": args["baseline"], **interleaved}
         for enc, v in interleaved.items():
             print(
-                f"{enc}: interleaved with {args['baseline'][:10]}: ratio {v['ratio_of_medians']:.3f}, "
+                f"{enc}: interleaved with {args['baseline'][:10]}: ratio {v['ratio_of_medians']:.3f} "
+                f"(CPU {v['cpu_ratio_of_medians']:.3f}), "
                 f"arrays identical {v['arrays_identical_to_baseline']}"
             )
 
@@ -264,6 +277,9 @@ def main(argv: list[str]) -> int:
         results["after_split_vs_before_split"] = {
             "read_time_ratio_of_medians": {
                 e: after["read_s"][e]["median"] / before["read_s"][e]["median"] for e in ENCODINGS
+            },
+            "read_cpu_time_ratio_of_medians": {
+                e: after["read_cpu_s"][e]["median"] / before["read_cpu_s"][e]["median"] for e in ENCODINGS
             },
             "arrays_identical": after["array_sha256"] == before["array_sha256"],
             "files_identical": after["file_sha256"] == before["file_sha256"],
