@@ -1,7 +1,7 @@
 """File formats of legged_lab: MCAP recordings and exported ONNX policies.
 
-* :mod:`legged_lab.io.recording` reads and writes recordings (``shared/specs/recording.md``).
-* :mod:`legged_lab.io.policy_export` writes and reads ONNX policies (``shared/specs/policy.md``).
+* :mod:`legged_lab.io.recording` reads and writes recordings (``docs/formats/recording.md``).
+* :mod:`legged_lab.io.policy_export` writes and reads ONNX policies (``docs/formats/policy.md``).
 
 The policy functions are imported lazily so that reading a recording does not import torch.
 """

@@ -1,4 +1,4 @@
-"""Tests of legged_lab.io.recording against shared/specs/recording.md.
+"""Tests of legged_lab.io.recording against the recording format (docs/formats/recording.md).
 
 Well-formed files come from our writer; malformed ones are built with the raw ``mcap`` writer
 (and ``mcap_ros2`` for CDR), so the reader is tested on bytes it did not produce itself.
@@ -746,7 +746,7 @@ def test_mcap_ros2_imu_and_pose_read(tmp_path):
 
 def test_rosbag2_style_definitions_use_the_standard_layout():
     # rosbag2 embeds the .msg files verbatim: comments, constants, relative type names.
-    from legged_lab.io.recording import _CANONICAL_LAYOUTS, _ros2_layout
+    from legged_lab.io.recording.schema import _CANONICAL_LAYOUTS, _ros2_layout
 
     joint_state = (
         "# This is a message that holds data to describe the state of a set of torque "

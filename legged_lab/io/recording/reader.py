@@ -1,0 +1,374 @@
+"""``read_recording``: scan the file, check it against the format, return a :class:`Recording`.
+
+The reader decodes each message into plain Python lists, checks its structure, and converts
+each field to NumPy in one ``np.array`` call, checking values (types, NaN, inf) vectorised.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from legged_lab.io.recording.codec import _Codec, _make_codec
+from legged_lab.io.recording.data import BasePoses, ImuSamples, JointCommands, JointStates, Recording
+from legged_lab.io.recording.errors import RecordingError, _describe, _MsgError
+from legged_lab.io.recording.mcap_scan import _McapScan
+from legged_lab.io.recording.metadata import _parse_metadata
+from legged_lab.io.recording.spec import _JOINT_FIELDS, _REQUIRED_TOPICS, _VECTOR_PATHS, TOPIC_TYPES
+from legged_lab.io.recording.validate import (
+    _EXTRACTORS,
+    _FINITE,
+    _SEQ_TYPES,
+    _explain_joint_msg,
+    _fmt_ns,
+    _ns_to_seconds,
+    _stamp_ns,
+    _to_array,
+)
+
+
+class _Reader:
+    """State of one read_recording call."""
+
+    def __init__(self, path: str, joint_names: list[str] | None, skip_bad: bool):
+        self.path = path
+        self.skip_bad = skip_bad
+        self.joint_names = None if joint_names is None else list(joint_names)
+        self.joint_index = None if joint_names is None else {n: i for i, n in enumerate(self.joint_names)}
+        self.codecs: dict[int, _Codec] = {}
+        self.skipped: dict[str, int] = {}
+        self.first_skipped: RecordingError | None = None
+        self.pending: RecordingError | None = None
+        # name tuple -> (permutation id); perms[pid][k] = index in the message of joint k
+        self.perm_ids: dict[tuple, int] = {}
+        self.perms: list[list[int]] = []
+        self.perm_names: list[tuple] = []
+
+    # -- bad messages --------------------------------------------------------------------
+
+    def error(self, topic: str, index: int, field: str, problem: str, expected: str | None):
+        return RecordingError(
+            problem, path=self.path, topic=topic, index=index, field=field, expected=expected
+        )
+
+    def bad(self, topic: str, index: int, err: _MsgError) -> bool:
+        """Record a bad message; True means stop reading the topic (and raise later)."""
+        rec_err = self.error(topic, index, err.field, err.problem, err.expected)
+        if self.skip_bad:
+            self.skipped[topic] = self.skipped.get(topic, 0) + 1
+            if self.first_skipped is None:
+                self.first_skipped = rec_err
+            return False
+        self.pending = rec_err
+        return True
+
+    def finish_values(
+        self, topic: str, indices: list[int], bad_rows: dict[int, RecordingError]
+    ) -> np.ndarray | None:
+        """Raise the earliest error, or return the row mask of good rows (None: all good)."""
+        if bad_rows and not self.skip_bad:
+            raise bad_rows[min(bad_rows)]
+        if self.pending is not None:
+            raise self.pending
+        if not bad_rows:
+            return None
+        keep = np.ones(len(indices), dtype=bool)
+        for r, err in sorted(bad_rows.items()):
+            keep[r] = False
+            self.skipped[topic] = self.skipped.get(topic, 0) + 1
+            if self.first_skipped is None:
+                self.first_skipped = err
+        return keep
+
+    # -- joint names ---------------------------------------------------------------------
+
+    def perm_id(self, names: Any) -> int:
+        """Map a message's name list to the model's joint order (cached per distinct list)."""
+        try:
+            key = tuple(names)
+            pid = self.perm_ids.get(key)
+        except TypeError:  # unhashable entries, e.g. a list inside the name list
+            pid, key = None, None
+        if pid is not None:
+            return pid
+        for i, n in enumerate(names):
+            if type(n) is not str:
+                raise _MsgError("name", f"entry {i} is {_describe(n)}", "joint names as strings")
+        seen = set()
+        for n in names:
+            if n in seen:
+                raise _MsgError("name", f"names joint '{n}' twice", "each joint once")
+            seen.add(n)
+        if self.joint_names is None:
+            if not names:
+                raise _MsgError("name", "is empty", "the names of all actuated joints")
+            # No model order given: the first good /joint_states message defines it.
+            self.joint_names = list(names)
+            self.joint_index = {n: i for i, n in enumerate(names)}
+        unknown = [n for n in names if n not in self.joint_index]
+        if unknown:
+            raise _MsgError(
+                "name",
+                f"unknown joint(s) {unknown}",
+                f"only the model's joints {self.joint_names}",
+            )
+        missing = [n for n in self.joint_names if n not in seen]
+        if missing:
+            raise _MsgError("name", f"does not name joint(s) {missing}", "every actuated joint named")
+        pos = {n: i for i, n in enumerate(names)}
+        self.perms.append([pos[n] for n in self.joint_names])
+        self.perm_names.append(tuple(names))
+        pid = len(self.perms) - 1
+        self.perm_ids[key] = pid
+        return pid
+
+    # -- topics --------------------------------------------------------------------------
+
+    def read_joint_topic(
+        self, topic: str, entries: list[tuple[int, bytes, int]]
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Messages of /joint_states or /joint_commands -> (time (T,) s, {field: (T, J)})."""
+        fields = _JOINT_FIELDS[topic]
+        times: list[int] = []
+        indices: list[int] = []
+        pids: list[int] = []
+        cols: dict[str, list] = {f: [] for f in fields}
+        appends = [cols[f].append for f in fields]
+        check_types = False
+        last = None
+        for i, (log_time, data, cid) in enumerate(entries):
+            codec = self.codecs[cid]
+            try:
+                msg = codec.decode(data)
+                t, tfield = _stamp_ns(msg, log_time)
+                if last is not None and t <= last:
+                    raise _MsgError(
+                        tfield,
+                        f"time {_fmt_ns(t)} is not after the previous message's {_fmt_ns(last)}",
+                        "strictly increasing time within a topic",
+                    )
+                try:
+                    names = msg["name"]
+                    values = [msg[f] for f in fields]
+                    n = len(names)
+                    ok = type(names) in _SEQ_TYPES
+                    for v in values:
+                        if type(v) not in _SEQ_TYPES or len(v) != n:
+                            ok = False
+                except (KeyError, TypeError):
+                    ok = False
+                if not ok:
+                    _explain_joint_msg(msg, fields)
+                pid = self.perm_id(names)
+            except _MsgError as e:
+                if self.bad(topic, i, e):
+                    break
+                continue
+            last = t
+            check_types = check_types or codec.check_types
+            times.append(t)
+            indices.append(i)
+            pids.append(pid)
+            for append, v in zip(appends, values):
+                append(v)
+
+        J = len(self.joint_names) if self.joint_names is not None else 0
+        arrays: dict[str, np.ndarray] = {}
+        bad_rows: dict[int, RecordingError] = {}
+        for f in fields:
+            arr, bad = _to_array(cols[f], J, check_types)
+            arrays[f] = arr
+            for r, (c, problem) in bad.items():
+                if r not in bad_rows:  # report the first bad field in message order
+                    joint = self.perm_names[pids[r]][c]
+                    bad_rows[r] = self.error(
+                        topic, indices[r], f, f"entry {c} (joint '{joint}') {problem}", _FINITE
+                    )
+        keep = self.finish_values(topic, indices, bad_rows)
+
+        if pids and any(self.perms[p] != list(range(J)) for p in set(pids)):
+            # Messages listed joints in another order: gather columns into the model order.
+            idx = np.asarray(self.perms, dtype=np.intp)[np.asarray(pids, dtype=np.intp)]
+            for f in fields:
+                arrays[f] = np.take_along_axis(arrays[f], idx, axis=1)
+        time = _ns_to_seconds(times)
+        if keep is not None:
+            time = time[keep]
+            arrays = {f: a[keep] for f, a in arrays.items()}
+        return time, arrays
+
+    def read_vector_topic(
+        self, topic: str, entries: list[tuple[int, bytes, int]]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Messages of /imu or /base_pose -> (time (T,) s, values (T, C) in _VECTOR_PATHS order)."""
+        times: list[int] = []
+        indices: list[int] = []
+        rows: list[list] = []
+        families: list[str] = []
+        check_types = False
+        last = None
+        for i, (log_time, data, cid) in enumerate(entries):
+            codec = self.codecs[cid]
+            extract = _EXTRACTORS[(topic, codec.family)]
+            try:
+                msg = codec.decode(data)
+                t, tfield = _stamp_ns(msg, log_time)
+                if last is not None and t <= last:
+                    raise _MsgError(
+                        tfield,
+                        f"time {_fmt_ns(t)} is not after the previous message's {_fmt_ns(last)}",
+                        "strictly increasing time within a topic",
+                    )
+                row = extract(msg)
+            except _MsgError as e:
+                if self.bad(topic, i, e):
+                    break
+                continue
+            last = t
+            check_types = check_types or codec.check_types
+            times.append(t)
+            indices.append(i)
+            rows.append(row)
+            families.append(codec.family)
+
+        ncols = len(_VECTOR_PATHS[(topic, "json")])
+        arr, bad = _to_array(rows, ncols, check_types)
+        bad_rows = {
+            r: self.error(
+                topic,
+                indices[r],
+                ".".join(_VECTOR_PATHS[(topic, families[r])][c]),
+                problem,
+                _FINITE,
+            )
+            for r, (c, problem) in bad.items()
+        }
+        keep = self.finish_values(topic, indices, bad_rows)
+        time = _ns_to_seconds(times)
+        if keep is not None:
+            time, arr = time[keep], arr[keep]
+        return time, arr
+
+
+def read_recording(
+    path: str | os.PathLike,
+    joint_names: Sequence[str] | None = None,
+    skip_bad: bool = False,
+) -> Recording:
+    """Read a recording and check it against the format.
+
+    Args:
+        path: the MCAP file.
+        joint_names: (J,) the model's joint order; every per-joint array is returned in this
+            order, whatever order the messages list the joints in. Every message must name
+            exactly these joints. If None, the order of the first /joint_states message is used.
+        skip_bad: drop malformed messages (NaN, missing field, unknown joint, non-increasing
+            time, ...) instead of raising; their count is in ``Recording.skipped_messages`` and
+            is reported with ``warnings.warn``. Problems of the file as a whole (metadata,
+            missing topics, encodings) always raise.
+
+    Returns:
+        The Recording. Times are float64 seconds on the recording's clock: ``header.stamp``
+        where a message has a header, else its MCAP ``log_time``.
+
+    Raises:
+        RecordingError: the file is missing, not MCAP, or breaks the format.
+    """
+    p = str(path)
+    if joint_names is not None:
+        joint_names = list(joint_names)
+        if not joint_names or len(set(joint_names)) != len(joint_names):
+            raise ValueError(f"joint_names must be non-empty and unique, got {joint_names}")
+    scan = _scan_file(p)
+    meta = _parse_metadata(p, scan.metadata)
+    reader = _Reader(p, joint_names, skip_bad)
+    for cid, channel in scan.channels.items():
+        if channel.topic in TOPIC_TYPES:
+            schema = scan.schemas.get(channel.schema_id) if channel.schema_id else None
+            reader.codecs[cid] = _make_codec(p, channel.topic, schema, channel)
+    entries = scan.messages
+    _check_required_topics(p, entries, scan.topics)
+
+    # /joint_states first: without joint_names, its first good message defines the order.
+    js_time, js = reader.read_joint_topic("/joint_states", entries["/joint_states"])
+    jc_time, jc = reader.read_joint_topic("/joint_commands", entries["/joint_commands"])
+    imu, base_pose = _read_optional_topics(reader, entries)
+
+    # Report what was skipped even if it leaves a required topic empty.
+    skipped = sum(reader.skipped.values())
+    if skipped:
+        counts = ", ".join(f"{t}: {n}" for t, n in sorted(reader.skipped.items()))
+        warnings.warn(
+            f"{p}: skipped {skipped} bad message(s) ({counts}); e.g. {reader.first_skipped}",
+            stacklevel=2,
+        )
+    for topic, t in (("/joint_states", js_time), ("/joint_commands", jc_time)):
+        if len(t) == 0:
+            raise RecordingError(
+                f"all {len(entries[topic])} messages were bad and skipped",
+                path=p,
+                topic=topic,
+                expected="at least one good message",
+            )
+    return Recording(
+        robot=meta["robot"],
+        setup=meta["setup"],
+        control=meta["control"],
+        joint_names=list(reader.joint_names),
+        joint_states=JointStates(js_time, js["position"], js["velocity"], js["effort"]),
+        joint_commands=JointCommands(
+            jc_time, jc["position"], jc["velocity"], jc["effort"], jc["kp"], jc["kd"]
+        ),
+        imu=imu,
+        base_pose=base_pose,
+        base_pos=meta["base_pos"],
+        base_quat=meta["base_quat"],
+        description=meta["description"],
+        path=p,
+        skipped_messages=skipped,
+    )
+
+
+def _scan_file(p: str) -> _McapScan:
+    """Scan the file at p, keeping the messages of the format's topics."""
+    if not os.path.exists(p):
+        raise RecordingError("no such file", path=p)
+    if not os.path.isfile(p):
+        raise RecordingError("is not a regular file", path=p)
+    scan = _McapScan(p, TOPIC_TYPES)
+    try:
+        scan.run()
+    except OSError as e:
+        raise RecordingError(f"cannot be read ({e.strerror or e})", path=p) from None
+    return scan
+
+
+def _check_required_topics(p: str, entries: dict[str, list], all_topics: set[str]) -> None:
+    for topic in _REQUIRED_TOPICS:
+        if not entries[topic]:
+            present = "present but has no messages" if topic in all_topics else "missing"
+            raise RecordingError(
+                f"required topic is {present} (topics in file: {sorted(all_topics)})",
+                path=p,
+                topic=topic,
+            )
+
+
+def _read_optional_topics(
+    reader: _Reader, entries: dict[str, list]
+) -> tuple[ImuSamples | None, BasePoses | None]:
+    """/imu and /base_pose, each None when absent or when every message was skipped."""
+    imu = base_pose = None
+    if entries["/imu"]:
+        t, v = reader.read_vector_topic("/imu", entries["/imu"])
+        if len(t):
+            imu = ImuSamples(t, v[:, 0:4].copy(), v[:, 4:7].copy(), v[:, 7:10].copy())
+    if entries["/base_pose"]:
+        t, v = reader.read_vector_topic("/base_pose", entries["/base_pose"])
+        if len(t):
+            base_pose = BasePoses(t, v[:, 0:3].copy(), v[:, 3:7].copy())
+    return imu, base_pose
