@@ -884,3 +884,13 @@ def test_write_recording_rejects_unsorted_times(tmp_path):
     with pytest.raises(ValueError, match="/joint_commands: sample 2"):
         write_recording(tmp_path / "r.mcap", rec)
     assert not list(tmp_path.iterdir())
+
+
+def test_package_exports_every_public_name():
+    import legged_lab.io
+    import legged_lab.io.recording
+
+    for module in (legged_lab.io.recording, legged_lab.io):
+        for name in module.__all__:
+            assert getattr(module, name) is not None, f"{module.__name__}.{name}"
+    assert legged_lab.io.read_recording is legged_lab.io.recording.reader.read_recording
