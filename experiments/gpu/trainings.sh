@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# One GPU call that trains the imitation tasks side by side on the one GPU (they share it, so each
-# gets a fraction of it; every result says so): MIMOC (4 runs), latent-style-go1, jump-mini_cheetah,
-# and a 1-rank torchrun of velocity-go1 with distributed=true. Each script writes flat into its own
-# folder under /tmp/trainings; at the end all of it is packed into $OUT (experiments/gpu/pack.sh).
+# The imitation trainings on the GPU machine: MIMOC (experiments/mimoc/gpu_run.sh), latent-style-go1
+# and its AMP variant (experiments/latent/gpu_run.sh), jump-mini_cheetah, and a 1-rank torchrun of
+# velocity-go1 with distributed=true. ONLY picks which; those picked share the one GPU. Each writes
+# flat into its own folder under /tmp/trainings; at the end all of it is packed into $OUT
+# (experiments/gpu/pack.sh).
 #   OUT=/tmp/o WALL_S=400 bash experiments/gpu/trainings.sh
 set -uo pipefail
 : "${OUT:?set OUT}"
@@ -14,14 +15,15 @@ export MUJOCO_GL=${MUJOCO_GL:-glfw}
 CONTINUE=${CONTINUE:-0}; EVAL=${EVAL:-1}
 W=/tmp/trainings; [[ "$CONTINUE" == "1" ]] || rm -rf $W; mkdir -p $W/mimoc $W/latent $W/latent_amp $W/jump $W/dist
 T0=$(date +%s)
-# ONLY picks which run (mimoc, jump, latent, latent_amp, dist); sharing the GPU seven ways starved them all
-# (experiments/gpu/h100_2026-12-12_concurrent), so give each a call of its own: ONLY=mimoc RUNS=go1 ...
+# ONLY picks which run (mimoc, jump, latent, latent_amp, dist). Trainings that share the GPU starve each
+# other (seven at once got 8-35 k env-steps/s each against ~160 k alone, and none learned), so give each
+# a call of its own: ONLY=mimoc RUNS=go1 ...
 ONLY=${ONLY:-mimoc jump latent dist}
 on() { [[ " $ONLY " == *" $1 "* ]]; }
 pids=()
 on mimoc && { BUDGET_S=$WALL_S OUT=$W/mimoc bash experiments/mimoc/gpu_run.sh > $W/mimoc/stdout.txt 2>&1 & pids+=($!); }
 on jump && { BUDGET_S=$WALL_S OUT=$W/jump bash experiments/jump_warmstart/gpu_run.sh > $W/jump/stdout.txt 2>&1 & pids+=($!); }
-# Start-up takes ~40 s and the evaluation 45-65 s (session 34, H200).
+# Start-up takes ~40 s and the evaluation 45-65 s on an H200.
 LATENT_LIMIT=$(( WALL_S - (EVAL == 1 ? 120 : 60) ))
 on latent && { RESUME=$CONTINUE EVAL=$EVAL LIMIT=$LATENT_LIMIT OUT=$W/latent bash experiments/latent/gpu_run.sh > $W/latent/stdout.txt 2>&1 & pids+=($!); }
 on latent_amp && { RESUME=$CONTINUE EVAL=$EVAL TASK=latent-style-go1-amp LIMIT=$LATENT_LIMIT OUT=$W/latent_amp bash experiments/latent/gpu_run.sh \

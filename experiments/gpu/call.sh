@@ -1,31 +1,34 @@
 #!/usr/bin/env bash
-# The steps of one GPU session, each one `run` call, back to back (the machine stays warm 30 s):
-#   bash experiments/gpu/session.sh stage K      # K = 1..17: copy wheel bundle .gpu/bK to /tmp/stage
-#                                                #   (and .gpu_mj/b2, when carried, to /tmp/mjstage)
-#   bash experiments/gpu/session.sh install      # + .gpu/assets.tgz (+ .gpu/warpcache.tgz): install ours
-#   bash experiments/gpu/session.sh calib        # + experiments/calibration/data/coulomb_friction_60s
-#   bash experiments/gpu/session.sh measure      # + .gpu_mj/b1 (CALIB_S=0 after calib): install mjlab; calibrator timing; bench
-#   bash experiments/gpu/session.sh mjlab        # mjlab's Go1 task and ours, right after the bench
-#   bash experiments/gpu/session.sh trainings    # the imitation tasks side by side (trainings.sh)
-#   bash experiments/gpu/session.sh multigpu     # velocity-go1 on one GPU, then torchrun on all (experiments/multigpu)
-#   bash experiments/gpu/session.sh solvercap    # what a solver cap of 20 buys on the GPU (bench + action_cost.py)
-#   bash experiments/gpu/session.sh latentcap    # latent-style-go1's env-steps/s captured (since 648a16e), then eager
-#   CKPT=... bash experiments/gpu/session.sh latenteval   # a committed latent policy: style switch + eval, another seed
+# The GPU calls of one lease, each one `run` call, back to back (the machine stays warm 30 s);
+# experiments/gpu/README.md says what each call carries. N: the number of .gpu/b* bundles (prepare.sh).
+#   bash experiments/gpu/call.sh stage K N    # K = 1..N: copy wheel bundle .gpu/bK to /tmp/stage
+#   bash experiments/gpu/call.sh stagemj K    # K = 1..: copy mjlab's bundle .gpu_mj/bK to /tmp/mjstage
+#   bash experiments/gpu/call.sh install      # + .gpu/assets.tgz, .gpu/warpcache.tgz: install ours
+#   bash experiments/gpu/call.sh calib        # + experiments/calibration/data/coulomb_friction_60s
+#   bash experiments/gpu/call.sh measure      # calibrator timing (CALIB_S=0: none), CUDA tests, bench rows
+#   bash experiments/gpu/call.sh mjlab        # install mjlab (after stagemj); its Go1 task, then ours
+#   bash experiments/gpu/call.sh trainings    # one training per call (trainings.sh: ONLY=...)
+#   bash experiments/gpu/call.sh multigpu     # velocity-go1 on one GPU, then torchrun on all (experiments/multigpu)
+#   bash experiments/gpu/call.sh solvercap    # velocity-go1 with the model's solver iterations and with a cap of 20
+#   bash experiments/gpu/call.sh latentcap    # latent-style-go1's env-steps/s, captured and then eager
+#   CKPT=... bash experiments/gpu/call.sh latenteval   # a committed latent policy: style switch + eval, another seed
 # Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
 set -uo pipefail
 : "${OUT:=/tmp/out}"
 export PYTHONPATH=/tmp/site MUJOCO_GL=glfw PYTHONUNBUFFERED=1 WARP_CACHE_PATH=/tmp/warpcache
-# Kernels compiled on the GPU machine leave a .cu beside their binary; the carried ones (aot_kernels.py) do not.
+# Kernels compiled on the GPU machine leave a .cu beside their binary; the carried ones (tools.gpu kernels) do not.
 WC=/tmp/warpcache/1.19.0
 compiled_here() { echo "warp kernel cache: $(ls $WC 2>/dev/null | wc -l) modules, $(ls $WC/*/*.cu 2>/dev/null | wc -l) compiled here"; }
 case $1 in
-  stage) mkdir -p /tmp/stage /tmp/mjstage && cp -r .gpu/b$2 .gpu/install.sh /tmp/stage/ && ls /tmp/stage
-    [ -d .gpu_mj/b2 ] && cp .gpu_mj/b2/* /tmp/mjstage/; true ;;
+  stage) mkdir -p /tmp/stage && cp -r .gpu/b$2 .gpu/install.sh /tmp/stage/ && echo "${3:?stage K N}" > /tmp/stage/count
+    ls /tmp/stage ;;
+  stagemj) mkdir -p /tmp/mjstage && cp .gpu_mj/b$2/* /tmp/mjstage/ && ls /tmp/mjstage | wc -l ;;
   install)
+    staged=$(ls -d /tmp/stage/b[0-9]* 2>/dev/null | wc -l)
+    [ "$staged" = "$(cat /tmp/stage/count 2>/dev/null)" ] || { echo "staged $staged of $(cat /tmp/stage/count 2>/dev/null) bundles"; exit 2; }
     mkdir -p $WC && { [ -f .gpu/warpcache.tgz ] && tar xzf .gpu/warpcache.tgz -C $WC; compiled_here; }
-    # The robot models travel packed (.gpu/assets.tgz, 5.8 MB against 15.9 MB as files).
-    bash /tmp/stage/install.sh | tail -1 && { if [ -f .gpu/assets.tgz ]; then tar xzf .gpu/assets.tgz -C /tmp/site;
-      else cp -r .gpu/assets/* /tmp/site/; fi; } &&
+    # The robot models travel packed (.gpu/assets.tgz, a third of their size as files).
+    bash /tmp/stage/install.sh | tail -1 && tar xzf .gpu/assets.tgz -C /tmp/site &&
     python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/site --upgrade . 2>&1 | tail -2
     python3 -c "import warp, mujoco_warp, rsl_rl, legged_lab, tasks.mimoc; print('ours ok', warp.__version__)"
     nvidia-smi --query-gpu=name,memory.total --format=csv,noheader ;;
@@ -34,8 +37,6 @@ case $1 in
     OUT=$R BUDGET=${CALIB_S:-200} bash experiments/calibration/gpu_run.sh 2>&1 | tail -8
     bash experiments/gpu/pack.sh $R calib ;;
   measure)
-    [ -d .gpu_mj/b1 ] && cp .gpu_mj/b1/* /tmp/mjstage/ && python3 -m pip install -q --no-index --no-deps --no-compile \
-      --target /tmp/mjsite /tmp/mjstage/*.whl 2>&1 | tail -1
     R=/tmp/r_measure; rm -rf $R; mkdir -p $R/calib $R/bench
     if [ "${CALIB_S:-130}" -gt 0 ]; then
       OUT=$R/calib timeout ${CALIB_S:-130} bash experiments/calibration/gpu_run.sh > $R/calib/stdout.txt 2>&1
@@ -44,6 +45,7 @@ case $1 in
     cat $R/bench/stdout.txt | grep -v "^Module" | tail -25; compiled_here
     bash experiments/gpu/pack.sh $R measure ;;
   mjlab)
+    python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/mjsite /tmp/mjstage/*.whl 2>&1 | tail -1
     R=/tmp/r_mjlab; rm -rf $R; mkdir -p $R
     OUT=$R timeout ${MJLAB_S:-250} bash experiments/bench/gpu_bench.sh mjlab 2>&1 | grep -v "^Module" | tail -12
     bash experiments/gpu/pack.sh $R mjlab ;;
@@ -58,17 +60,13 @@ case $1 in
     B="timeout ${ROW_S:-110} python3 -m legged_lab.bench task=velocity-go1 env.num_envs=$N device=$DEV env.capture_step=true env.compile_step=true repeats=5 bench_steps=40"
     $B out=$R/default 2>&1 | tail -1
     $B out=$R/cap20 env.scene.solver_iterations=20 2>&1 | tail -1
-    for cap in default cap20; do
-      ov=""; [ $cap = cap20 ] && ov="--overrides env.scene.solver_iterations=20"
-      timeout ${ROW_S:-110} python3 experiments/bench/action_cost.py --num-envs $N --steps 40 --action-std 0 1 --device $DEV \
-        $ov --out $R/action_cost_$cap.json 2>&1 | tail -2
-    done
     bash experiments/gpu/pack.sh $R solvercap ;;
-  latentcap)  # the latent step was never captured before commit 648a16e; captured row first, eager if time is left
+  latentcap)  # latent-style-go1 at N worlds: the captured step first, eager if time is left
     R=/tmp/r_latentcap; rm -rf $R; mkdir -p $R; N=${N:-4096}
     B="python3 -m legged_lab.bench task=latent-style-go1 env.num_envs=$N device=cuda repeats=${REPEATS:-3} bench_steps=${STEPS:-20} out=$R"
     timeout ${ROW_S:-90} $B env.capture_step=true env.compile_step=true > $R/captured.txt 2>&1; tail -1 $R/captured.txt
     timeout ${ROW2_S:-60} $B env.capture_step=false env.compile_step=false > $R/eager.txt 2>&1; tail -1 $R/eager.txt
     bash experiments/gpu/pack.sh $R latentcap ;;
   latenteval) OUT=$OUT bash experiments/latent/gpu_eval.sh ;;
+  *) sed -n '2,15p' "$0"; exit 2 ;;
 esac
