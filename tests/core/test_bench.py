@@ -6,7 +6,9 @@ import math
 import torch
 
 from legged_lab import bench
+from legged_lab.envs.env import COMPILED_PARTS
 from legged_lab.runner import load_run_cfg, make_env
+from tools.bench import bench_row, merge_rows, mjlab_comparison, training_result, update_section
 
 
 def test_bench_writes_consistent_figures(tmp_path):
@@ -24,7 +26,7 @@ def test_bench_writes_consistent_figures(tmp_path):
     assert len(pairs) == 3 and result["repeats"]["overhead_ratio"] == pairs
     assert result["overhead_ratio"] == sorted(pairs)[1]  # the median pair, not the ratio of the medians
     # No bound on the ratio itself: the env block and the physics block are timed separately, so on a
-    # loaded machine one pair can exceed 1 (CI once measured 1.32 beside 0.49 and 0.50).
+    # loaded machine one pair can exceed 1 while the others are near 0.5.
     assert all(p > 0 and math.isfinite(p) for p in pairs)
     assert "velocity-go1" in result["command"] and result["versions"]["torch"]
     assert result["step_compiled"] == []  # torch.compile fuses the step only on CUDA
@@ -61,3 +63,55 @@ def test_bench_rejects_bad_repeat_counts(capsys, tmp_path):
     assert (tmp_path / "results.json").read_text() == "{}"
     assert bench.main(["task=mimoc-go1", "device=cpu", "env.commands.width=wide", f"out={tmp_path}"]) == 2
     assert "error: env.commands.width: expected 'term' or 'element'" in capsys.readouterr().err
+
+
+def _result(task="velocity-go1", num_envs=4096, rate=1e5, command_extra="", compiled=COMPILED_PARTS):
+    return {"task": task, "num_envs": num_envs, "device": "cuda:0", "gpu": "GPU X", "step_captured": True,
+            "capture_mode": "whole", "step_compiled": list(compiled), "env_steps_per_s": rate,
+            "versions": {"torch": "2"}, "command": f"python -m legged_lab.bench task={task} {command_extra}"}
+
+
+def test_bench_row_labels_the_figures_and_keeps_them_exactly():
+    row = bench_row(_result(command_extra="env.scene.solver_iterations=20 out=/tmp/x"), "abc1234", "2026-01-02")
+    assert (row["step"], row["torch_compile"], row["settings"]) == ("whole", "all", ["env.scene.solver_iterations=20"])
+    assert row["env_steps_per_s"] == 1e5 and "command" not in row and "versions" not in row
+    assert row["provenance"] == {"commit": "abc1234", "date": "2026-01-02", "device": "GPU X",
+                                 "command": "python -m legged_lab.bench task=velocity-go1 env.scene.solver_iterations=20 "
+                                            "out=/tmp/x", "versions": {"torch": "2"}}
+    eager = _result(compiled=()) | {"step_captured": False, "gpu": "", "cpu": "x86_64", "cpu_count": 2}
+    assert bench_row(eager, "c", "d")["step"] == "eager" and bench_row(eager, "c", "d")["torch_compile"] == "none"
+    assert bench_row(eager, "c", "d")["provenance"]["device"] == "cpu (x86_64, 2 cores)"
+
+
+def test_merge_rows_replaces_the_same_measurement_in_place_and_appends_new_ones():
+    old = [bench_row(_result(num_envs=n, rate=1.0), "old", "d") for n in (4096, 8192)]
+    new = [bench_row(_result(num_envs=n, rate=2.0), "new", "d") for n in (8192, 16384)]
+    capped = bench_row(_result(num_envs=4096, command_extra="env.scene.solver_iterations=20"), "new", "d")
+    merged = merge_rows(old, new + [capped])
+    assert [(r["num_envs"], r["provenance"]["commit"]) for r in merged] == [
+        (4096, "old"), (8192, "new"), (16384, "new"), (4096, "new")]
+
+
+def test_mjlab_comparison_and_sections(tmp_path):
+    mjlab = {"task": "M", "num_envs": 4096, "decimation": 4, "physics_timestep_s": 0.005, "mjlab_env_steps_per_s": 2e5,
+             "repeats": [2e5], "gpu": "GPU X", "device": "cuda", "command": "mjlab_bench.py", "versions": {}}
+    comparison = mjlab_comparison(mjlab, _result(rate=6e5), "abc", "2026-01-02")
+    assert comparison["ours_over_mjlab_env_steps"] == 3.0 and comparison["provenance"]["device"] == "GPU X"
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps({"what": "w", "bench": [1]}))
+    update_section(path, "mjlab", comparison)
+    assert json.loads(path.read_text()) == {"what": "w", "bench": [1], "mjlab": comparison}
+    assert list(update_section(path, "bench", [2])) == ["what", "bench", "mjlab"]
+
+
+def test_training_result_finds_the_first_iteration_under_the_error():
+    summary = {"task": "velocity-go1", "iterations": 3, "wall_time_s": 30.04, "env_steps_per_s": 1000.4,
+               "num_envs": 8, "gpu": "GPU X",
+               "eval": {"lin_vel_error_mps": 0.05, "ang_vel_error_radps": 0.06, "falls_per_env_minute": 0.0},
+               "history": [{"iteration": i, "lin_vel_error_mps": e, "wall_time_s": 10.0 * i}
+                           for i, e in enumerate((0.5, 0.19, 0.1))]}
+    result = training_result(summary)
+    assert result["first_iteration_train_error_below_0.2"] == 1 and result["time_to_train_error_below_0.2_s"] == 10.0
+    assert (result["wall_time_s"], result["env_steps_per_s"]) == (30.0, 1000)
+    assert result["train_lin_vel_error_last_iteration_mps"] == 0.1
+    assert training_result(summary | {"history": summary["history"][:1]})["time_to_train_error_below_0.2_s"] is None
