@@ -1,4 +1,4 @@
-"""python -m legged_lab.bench task=NAME [env.num_envs=N] [repeats=5] [bench_steps=100] [out=experiments/bench]
+"""python -m legged_lab.bench task=NAME [env.num_envs=N] [repeats=5] [bench_steps=100] [out=out/bench]
 
 Measures, in one run on one device:
 1. raw MuJoCo Warp physics steps/s of the task's scene: the graph-captured ``step`` launches alone,
@@ -40,8 +40,8 @@ def physics_in_env(env, steps: int, repeats: int) -> list[float]:
     """Physics steps/s of the graph-captured ``mjw.step`` alone, timed inside the env's own rollout.
 
     The solver's work depends on the contacts, and a loop that holds the last torques lets the
-    robots fall, which changes them (on an H100 such a loop ran 2.6 M or 4.2 M steps/s depending on
-    where the rollout had left the worlds). So each physics launch of the env step is timed by
+    robots fall, which changes them (on an H100 such a loop can run 2.6 M or 4.2 M steps/s depending on
+    where the rollout left the worlds). So each physics launch of the env step is timed by
     itself (CUDA events on the step's stream; the host clock on CPU, where a launch is synchronous):
     the same graph, the same states and contacts the env simulates, resets included."""
     sim = env.sim
@@ -129,8 +129,8 @@ def paired_rates(env, steps: int, repeats: int, warmup: int = 50) -> tuple[list[
 
     The solver's cost follows the contacts, which drift as the worlds settle and walk, so an env
     block and a physics block far apart in the rollout compare different states (on an H100 three
-    env repeats ran 465 k to 819 k env-steps/s). Each repeat is ``steps`` env steps timed as the
-    product runs them, then the next ``steps`` with each physics launch timed
+    env repeats of one run can spread from 465 k to 819 k env-steps/s). Each repeat is ``steps`` env
+    steps timed as the product runs them, then the next ``steps`` with each physics launch timed
     (``physics_in_env``); the overhead ratio is taken per pair. Returns ``(env_rates, raw_rates)``,
     one of each per repeat."""
     env_rates, raw_rates = [], []
@@ -207,7 +207,7 @@ def ppo_iterations(env, cfg, repeats: int) -> list[dict]:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    bench_keys = {"repeats": 5, "out": "experiments/bench", "bench_steps": 100}
+    bench_keys = {"repeats": 5, "out": "out/bench", "bench_steps": 100}
     rest = []
     try:
         bench_args = [a for a in argv if a.split("=", 1)[0] not in bench_keys]
