@@ -16,7 +16,7 @@ case "${1:-ours}" in
     # CUDA_TESTS narrows the equivalence tests (a pytest -k expression, e.g. "whole and compiled") when time is
     # short; TESTS=0 skips them. ROWS picks the bench rows (TASK:N ...), PROFILE=0 / AB=0 skip the
     # profiles and the split A/B: a machine can be taken back mid-call, and then nothing of the call returns,
-    # so a short session spreads the rows over several calls.
+    # so with little device time left spread the rows over several calls.
     if [ "${TESTS:-1}" = 1 ]; then
       timeout ${CUDA_TESTS_S:-240} python3 -m pytest -q -m cuda -p no:cacheprovider -p no:logging --tb=short \
         ${CUDA_TESTS:+-k "$CUDA_TESTS"} tests/core/test_capture.py > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
@@ -33,7 +33,7 @@ case "${1:-ours}" in
       $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_split.json" device=cuda env.capture_step=true \
         env.compile_step=true env.capture_mode=split 2>&1 | tail -10
     fi
-    if [ "${EAGER:-0}" = 1 ]; then  # the step before this work: only the physics captured, torch eager
+    if [ "${EAGER:-0}" = 1 ]; then  # the uncaptured step: only the physics is a graph, the torch work eager
       timeout 100 python3 -m legged_lab.bench task=velocity-go1 env.num_envs=4096 device=cuda env.capture_step=false \
         out="$OUT" repeats=3 bench_steps=50 2>&1 | tail -1
     fi ;;
