@@ -7,6 +7,7 @@ to a fresh GPU machine, which then loads them instead of spending minutes of dev
 from __future__ import annotations
 
 import os
+import sys
 import tarfile
 import tempfile
 import time
@@ -21,6 +22,8 @@ def compile_kernels(out: str, tasks: Sequence[str], arch: int = 90, log: Callabl
 
     Each task's env is stepped on the CPU with 4 worlds first, which defines and hashes the
     model-specific kernels. Warp must not have been imported before: its cache path is set here."""
+    if "warp" in sys.modules:
+        raise RuntimeError("compile_kernels sets Warp's cache path, so it must run before warp is imported")
     os.environ["WARP_CACHE_PATH"] = tempfile.mkdtemp(prefix="warp_aot_")
     import torch
     import warp as wp
