@@ -58,3 +58,15 @@ def test_rollout_majority_and_round_trip(clf, tmp_path):
         clf.classify_rollout(roll[:, :10].float())
     with pytest.raises(ValueError, match=r"\(batch, T, 4\)"):
         clf.predict(roll[0])
+
+
+def test_contact_windows_stay_inside_one_data_piece(tmp_path):
+    from tools.latent import CLASSIFIER_WINDOW, contact_windows
+
+    assert CLASSIFIER_WINDOW == 50
+    contact = np.arange(30 * 4, dtype=np.float32).reshape(30, 4)
+    np.savez(tmp_path / "go1_trot.npz", foot_contact=contact, episode=np.repeat([0, 1], [18, 12]), gait=np.array("trot"))
+    windows = contact_windows(tmp_path, 8)
+    # stride 2: piece 0 (18 steps) gives starts 0..10 (6), piece 1 (12 steps) starts 0..4 (3)
+    assert set(windows) == {"trot"} and windows["trot"].shape == (9, 8, 4)
+    assert torch.equal(windows["trot"][6], torch.as_tensor(contact[18:26]))

@@ -22,10 +22,28 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import torch
 
 PAIRS = {"diagonal": ((0, 3), (1, 2)), "lateral": ((0, 2), (1, 3)), "fore_hind": ((0, 1), (2, 3))}
 FEATURES = tuple(PAIRS)
+CLASSIFIER_WINDOW = 50
+"""Steps of a classified window: 1 s at 50 Hz, three or more cycles of every MIMOC gait."""
+
+
+def contact_windows(folder, T: int) -> dict[str, torch.Tensor]:
+    """{gait: (N, T, 4) foot contacts} of every T-step window (stride T/4) inside one data piece of the
+    ``*.npz`` motion files in ``folder`` (``foot_contact``, ``episode`` and a file-level ``gait``), the
+    classifier's fit data."""
+    out: dict[str, list] = {}
+    for p in sorted(Path(folder).glob("*.npz")):
+        with np.load(p) as z:
+            c, ep, g = z["foot_contact"], z["episode"], str(z["gait"])
+        for e in np.unique(ep):
+            ce = c[ep == e]
+            for s in range(0, len(ce) - T + 1, T // 4):
+                out.setdefault(g, []).append(ce[s : s + T])
+    return {g: torch.as_tensor(np.stack(v)) for g, v in out.items()}
 
 
 def contact_features(contacts: torch.Tensor, dt: float) -> tuple[torch.Tensor, torch.Tensor]:

@@ -24,7 +24,9 @@ Everything is batched tensor work, no host synchronization (for use inside an en
 
 from __future__ import annotations
 
+import io
 import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +41,22 @@ from .models.cvae import CategoricalVAE, one_hot
 from .planner import plan as plan_best_of_k
 
 FORMAT = "legged_lab.latent_style/1"
+STYLE_FEATURES = "joint_pos,joint_vel,base_ang_vel_b,projected_gravity,base_height,foot_contact"
+"""The per-step features of latent-style-go1's style model: all measured by the env as in the data
+(``tasks.latent_style.command.env_feature``). Base linear velocity is left out: the task commands the
+velocity separately, and a style code that encoded speed would fight that command."""
+
+
+def save_deflated(obj, path) -> None:
+    """``torch.save(obj, path)`` with every entry of the zip file deflated; ``torch.load`` reads it as it
+    reads any torch file (not with ``mmap=True``). Float weights shrink by about 8 %."""
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    buffer.seek(0)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(buffer) as src, zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as dst:
+        for info in src.infolist():
+            dst.writestr(info.filename, src.read(info.filename))
 
 
 @torch.no_grad()
@@ -86,8 +104,7 @@ def export_style(ckpt_dir, data, path, classifier=None, max_codes: int = 64, min
             "T": model.T, "D": model.D, "command_dim": model.command_dim, "normalization": norm.to_dict(),
             "gait_names": [str(s) for s in eps.label_names], "library": lib, "library_weights": w, "library_stats": stats,
             "classifier": None if classifier is None else classifier.to_dict()}
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    torch.save(blob, path)
+    save_deflated(blob, path)
     return stats
 
 
@@ -205,9 +222,8 @@ class StyleModel(nn.Module):
         """(B,) long: for one-hot codes (B, n_codes, n_classes), the gait whose nearest decoded library
         window is nearest the code's decoded window (a library code: its own gait, at distance 0).
 
-        On the held-out MIMOC states, the best-of-8 plan's gait found this way is the data's gait for
-        92 % (bound), 99 % (pace) and 100 % (trot) of the states
-        (``experiments/latent/planner_reward_probe.json``)."""
+        With go1's style model, the best-of-8 plan's gait found this way is the data's gait for 92 %
+        (bound), 99 % (pace) and 100 % (trot) of held-out MIMOC states."""
         decoded = self.decode(code) * self.std + self.mean  # as raw features, which the distance takes
         d = self.library_motion_distance(decoded).masked_fill(self.library_weights[None] <= 0, math.inf)
         return d.min(-1).values.argmin(-1)
