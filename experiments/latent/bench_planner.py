@@ -2,9 +2,10 @@
 the planner over ``planner_batch`` of them, and one encoder pass over every world's window.
 
     python experiments/latent/bench_planner.py [--num-envs 4096] [--device cpu] [--threads 1] \
-        [--out experiments/latent/bench_planner_cpu.json]
+        [--out bench_planner.json]
 
 Median of ``--repeats`` timed calls after one warm-up, in ms; on CUDA each timing is synchronized.
+``results.json["planner_bench"]`` holds the CPU and H100 figures.
 """
 
 from __future__ import annotations
@@ -42,11 +43,11 @@ def main(argv=None) -> int:
     a.add_argument("--device", default="cpu")
     a.add_argument("--threads", type=int, default=1, help="torch CPU threads (CPU only)")
     a.add_argument("--repeats", type=int, default=7)
-    a.add_argument("--out", default=str(ROOT / "experiments/latent/bench_planner_cpu.json"))
+    a.add_argument("--out", default="bench_planner.json")
     args = a.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     from tasks.latent_style.command import LatentStyleCommandCfg
-    from tools.latent.style import StyleModel
+    from tools.latent import StyleModel
 
     torch.manual_seed(0)
     if args.device == "cpu":

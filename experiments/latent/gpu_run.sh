@@ -10,7 +10,7 @@
 #   TRAIN_ARG2="agent.min_noise_std=0.6" ...                           # a second
 #   TRAIN_ARG3="env.commands.start_with_history=true" ...              # a third
 #   TRAIN_ARG4="env.episode_length_s=5" ...                           # and a fourth (each may hold spaces)
-# Needs experiments/latent/style_go1.pt (committed; written by experiments/latent/run_models.py).
+# Needs tasks/latent_style/data/style_go1.pt (committed; written by experiments/latent/run_models.py).
 # Writes FLAT into $OUT: latent_style_go1.pt (checkpoint), policy.onnx, summary.json, config.yaml,
 # train.log, policy_eval.json (gait_recognition_rate/<gait>, vel_error_mps, ...), eval.log, timing.json.
 set -euo pipefail

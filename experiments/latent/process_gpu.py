@@ -1,12 +1,13 @@
 """Fold a policy run's evaluation into results.json (``policy``).
 
-    python experiments/latent/process_gpu.py [--results experiments/latent/gpu_results]
-    python experiments/latent/process_gpu.py --results experiments/latent/cpu_results --label "CPU run ..."
+    python experiments/latent/process_gpu.py --results DIR [--label "what run this is"] [--key policy]
 
-Reads ``policy_eval.json``, ``summary.json`` and ``timing.json`` written by ``gpu_run.sh`` and stores,
-under ``results.json["policy"]``: ``gait_recognition_rate`` {gait: rate}, ``vel_error_mps``, the per-gait
-velocity errors, fall rates, style agreement and classifier confusion, the training iterations and wall
-time, the GPU, and whether the issue's bar (every gait >= 0.8, velocity error <= 0.15 m/s) is met.
+Reads ``policy_eval.json``, ``summary.json`` and ``timing.json`` that ``gpu_run.sh`` wrote into DIR and
+stores, under ``results.json["policy"]``: ``gait_recognition_rate`` {gait: rate}, ``vel_error_mps``, the
+per-gait velocity errors, fall rates, style agreement and classifier confusion, the training iterations
+and wall time, the GPU, whether the bar (every gait >= 0.8, velocity error <= 0.15 m/s) is met, and
+``results.json["provenance"]["policy"]`` (this checkout's commit, the evaluation's device, the label,
+today's date).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -35,7 +37,7 @@ def train_totals(d: Path, summary: dict) -> dict:
 
 def main(argv=None) -> int:
     a = argparse.ArgumentParser(description=__doc__)
-    a.add_argument("--results", default=str(HERE / "gpu_results"))
+    a.add_argument("--results", required=True, help="the OUT folder of gpu_run.sh")
     a.add_argument("--label", default="GPU run: OUT=... bash experiments/latent/gpu_run.sh",
                    help="what run this is (stored as policy.run)")
     a.add_argument("--key", default="policy", help="results.json key to store it under (e.g. policy_amp for the "
@@ -69,11 +71,17 @@ def main(argv=None) -> int:
         "run": args.label,
         "results_dir": str(d.resolve().relative_to(HERE.parents[1]) if d.resolve().is_relative_to(HERE.parents[1]) else d),
     }
+    sys.path.insert(0, str(HERE.parents[1]))
+    from tools.latent import git_state
+
+    commit, _ = git_state(HERE.parents[1], "tasks/latent_style")
     policy["meets_issue_bar"] = bool(min(policy["gait_recognition_rate"].values()) >= 0.8
                                      and policy["vel_error_mps"] <= 0.15)
     path = HERE / "results.json"
     results = json.loads(path.read_text()) if path.exists() else {}
     results[args.key] = policy
+    results.setdefault("provenance", {})[args.key] = {"git_commit": commit, "device": ev.get("gpu") or ev["device"],
+                                                      "command": args.label, "date": time.strftime("%Y-%m-%d")}
     path.write_text(json.dumps(results, indent=1))
     print(json.dumps({k: policy[k] for k in ("gait_recognition_rate", "vel_error_mps", "meets_issue_bar")}, indent=1))
     return 0

@@ -1,20 +1,23 @@
 """Latent motion models on the MIMOC go1 multi-gait data: train all four types, evaluate, export the style model.
 
-    python experiments/latent/make_data.py && python experiments/latent/make_data.py --seed 1 --duration 32 --sweep 0 --skip 2 --split test
-    python experiments/latent/run_models.py [--steps 4000] [--out logs/latent/mimoc] [--device cpu]
+    python experiments/latent/run_models.py --steps 3000 [--out logs/latent/mimoc] [--device cpu]
 
+Needs the training data (``tasks/latent_style/data/train``) and the held-out test set
+(``experiments/latent/data/test``; ``results.json["settings"]["test_data"]`` says how to get it).
 Trains ``ae``, ``vae``, ``vqvae``, ``cvae_prior`` (categorical VAE + co-trained prior, the prior seeing
-m_0 and the velocity command) and ``cvae_prior_contacts`` (the same, foot contacts weighted) on ``data/train`` with ``tools.latent.train`` (same settings for all:
-window T = 24 steps = 0.48 s at 50 Hz, features measurable in the env), evaluates each on the held-out
-``data/test`` set (another seed of the generator, random commands only: no window repeats training, see ``test_overlap``) with ``tools.latent.evaluate``,
-fits the foot-contact gait classifier on the train data and scores it on the test data, and writes
+m_0 and the velocity command) and ``cvae_prior_contacts`` (the same, foot contacts weighted) on the
+training data with ``tools.latent.train`` (same settings for all: window T = 24 steps = 0.48 s at
+50 Hz, ``STYLE_FEATURES``), evaluates each on the test set (another seed of the generator, random
+commands only: no window repeats training, see ``test_overlap``) with ``tools.latent.evaluate``, fits
+the foot-contact gait classifier on the training data and scores it on the test data, and writes
 
 - ``results.json`` (``models`` per type: recon_mse, perplexity, dead_codes, nmi, ari, ...; ``planner``:
-  best-of-K vs K=1; ``gait_classifier``; ``policy`` is filled in by ``process_gpu.py``),
-- ``plots/<model>_*.png`` (latent clusters, reconstruction, losses; decoded plans for cvae_prior),
-- ``style_go1.pt`` (``STYLE_SOURCE``, the cvae_prior trained with the foot contacts weighted 3x, packed
-  with normalization, gait code libraries and the classifier: what ``latent-style-go1`` loads) and
-  ``gait_classifier.json``.
+  best-of-K vs K=1; ``gait_classifier``; ``policy`` is filled in by ``process_gpu.py``), with each
+  section's provenance under ``provenance``,
+- ``OUT/plots/<model>_*.png`` (latent clusters, reconstruction, losses; decoded plans for cvae_prior),
+- ``tasks/latent_style/data/style_go1.pt`` (``STYLE_SOURCE``, the cvae_prior trained with the foot
+  contacts weighted 3x, packed with normalization, gait code libraries and the classifier: what
+  ``latent-style-go1`` loads; its entry in ``provenance.json`` beside it) and ``OUT/gait_classifier.json``.
 """
 
 from __future__ import annotations
@@ -30,8 +33,14 @@ import numpy as np
 import torch
 
 HERE = Path(__file__).resolve().parent
-FEATURES = "joint_pos,joint_vel,base_ang_vel_b,projected_gravity,base_height,foot_contact"
-COMMON = {"features": FEATURES, "window": 24, "val_frac": 0.2, "hidden": 256, "layers": 2, "batch_size": 256,
+ROOT = HERE.parents[1]
+sys.path.insert(0, str(ROOT))
+from tools.latent import CLASSIFIER_WINDOW, STYLE_FEATURES, contact_windows  # noqa: E402
+
+TRAIN_DATA = ROOT / "tasks" / "latent_style" / "data" / "train"
+TEST_DATA = HERE / "data" / "test"
+STYLE_FILE = ROOT / "tasks" / "latent_style" / "data" / "style_go1.pt"
+COMMON = {"features": STYLE_FEATURES, "window": 24, "val_frac": 0.2, "hidden": 256, "layers": 2, "batch_size": 256,
           "lr": 1e-3, "progress": False, "val_every": 500, "log_every": 50}
 MODELS = {
     "ae": {"latent_dim": 16},
@@ -39,25 +48,11 @@ MODELS = {
     "vqvae": {"n_tokens": 2, "code_dim": 16, "n_embed": 64},
     "cvae_prior": {"n_codes": 4, "n_classes": 8, "command_key": "command", "tau_anneal_steps": 2000},
     # The same model with the foot contacts weighted 3x (9x in the loss): without it the encoder names a
-    # gait from the joints and the trunk and all but ignores the contacts (README, "Style model").
+    # gait from the joints and the trunk and all but ignores the contacts.
     "cvae_prior_contacts": {"model": "cvae_prior", "n_codes": 4, "n_classes": 8, "command_key": "command",
                             "tau_anneal_steps": 2000, "feature_weights": "foot_contact=3"},
 }
 STYLE_SOURCE = "cvae_prior_contacts"  # the model packed into style_go1.pt for latent-style-go1
-CLASSIFIER_WINDOW = 50  # steps = 1 s at 50 Hz: three or more cycles of every gait
-
-
-def contact_windows(paths, T: int) -> dict[str, torch.Tensor]:
-    """{gait: (N, T, 4) foot contacts} of every T-step window (stride T/4) inside one data piece."""
-    out: dict[str, list] = {}
-    for p in sorted(Path(paths).glob("*.npz")):
-        with np.load(p) as z:
-            c, ep, g = z["foot_contact"], z["episode"], str(z["gait"])
-        for e in np.unique(ep):
-            ce = c[ep == e]
-            for s in range(0, len(ce) - T + 1, T // 4):
-                out.setdefault(g, []).append(ce[s : s + T])
-    return {g: torch.as_tensor(np.stack(v)) for g, v in out.items()}
 
 
 @torch.no_grad()
@@ -69,8 +64,7 @@ def style_reward_oracle(style_file, data_dir, draws: int = 32) -> dict:
     geometric mean over slots). A usable style reward pays g == h clearly more than g != h. Returns
     {"g/h": value, "cluster/g/h": value, "stand/h": value}."""
     from tasks.latent_style.mdp import best_code_agreement
-    from tools.latent.data import load_episodes
-    from tools.latent.style import StyleModel
+    from tools.latent import StyleModel, load_episodes
 
     m = StyleModel.load(style_file)
     norm_names = ",".join(m.feature_names)
@@ -150,21 +144,23 @@ def main(argv=None) -> int:
     a.add_argument("--K", type=int, default=16)
     a.add_argument("--eval-only", action="store_true", help="re-evaluate the checkpoints in --out (no training)")
     args = a.parse_args(argv)
-    sys.path.insert(0, str(HERE.parents[1]))
+    from tools.latent import GaitClassifier, export_style, git_state, write_provenance
     from tools.latent.evaluate import evaluate
-    from tools.latent.gait_classifier import GaitClassifier
-    from tools.latent.style import export_style
     from tools.latent.train import train
 
-    train_dir, test_dir = HERE / "data" / "train", HERE / "data" / "test"
+    train_dir, test_dir = TRAIN_DATA, TEST_DATA
     for d in (train_dir, test_dir):
         if not any(d.glob("*.npz")):
-            raise SystemExit(f"{d}: no data; run experiments/latent/make_data.py first (see this file's docstring)")
+            raise SystemExit(f"{d}: no data; see results.json['settings'] for how to make or restore it")
     out = Path(args.out)
-    plots = HERE / "plots"
-    plots.mkdir(exist_ok=True)
+    plots = out / "plots"
+    plots.mkdir(parents=True, exist_ok=True)
     results_path = HERE / "results.json"
     results: dict = {"models": {}}
+    commit, changed = git_state(ROOT, "tools/latent")
+    command = "python experiments/latent/run_models.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    provenance = {"git_commit": commit, "code_changed_since_commit": changed, "device": args.device,
+                  "command": command, "date": time.strftime("%Y-%m-%d")}
     log = lambda m: print(f"[run_models {time.strftime('%H:%M:%S')}] {m}", file=sys.stderr, flush=True)
 
     # Gait classifier on foot contacts: fit on train windows, scored on held-out test windows.
@@ -172,7 +168,7 @@ def main(argv=None) -> int:
     clf = GaitClassifier.fit(contact_windows(train_dir, CLASSIFIER_WINDOW), dt)
     test_w = contact_windows(test_dir, CLASSIFIER_WINDOW)
     acc = {g: float((clf.predict(w) == clf.names.index(g)).float().mean()) for g, w in test_w.items()}
-    clf.save(HERE / "gait_classifier.json")
+    clf.save(out / "gait_classifier.json")
     results["gait_classifier"] = {"window_s": CLASSIFIER_WINDOW * dt, "test_window_accuracy": acc,
                                   "centroids": dict(zip(clf.names, clf.centroids.tolist())),
                                   "features": list(clf.to_dict()["features"])}
@@ -198,23 +194,32 @@ def main(argv=None) -> int:
         log(f"{name}: recon {m['recon_mse']:.4f}, nmi {m.get('nmi', float('nan')):.3f}, "
             f"perplexity {m.get('perplexity', '-')}, dead {m.get('dead_codes', '-')}")
         if name == STYLE_SOURCE:
-            stats = export_style(ckpt, str(train_dir), HERE / "style_go1.pt", classifier=clf)
+            stats = export_style(ckpt, str(train_dir), STYLE_FILE, classifier=clf)
+            write_provenance(STYLE_FILE.parent / "provenance.json", STYLE_FILE.name,
+                             {**provenance, "command": m["command"]})
             results["style_library"] = {"model": name, **stats}
-            results["style_reward_oracle"] = style_reward_oracle(HERE / "style_go1.pt", test_dir)
+            results["style_reward_oracle"] = style_reward_oracle(STYLE_FILE, test_dir)
             log(f"style reward of held-out data windows vs library codes: {results['style_reward_oracle']}")
         if name == "cvae_prior":
             keys = [k for k in m if k.startswith(("plan_", "ood_", "mismatch_", "distinct_", "prior_"))]
             results["planner"] = {k: m[k] for k in ["K"] + keys}
     results["settings"] = {"common": COMMON, "models": MODELS, "steps": args.steps, "seed": args.seed,
-                           "train_data": "experiments/latent/data/train (go1 trot/pace/bound, 60 s each, seed 0)",
+                           "train_data": "tasks/latent_style/data/train (go1 trot/pace/bound, 60 s each, seed 0)",
                            "test_data": "experiments/latent/data/test (go1 trot/pace/bound, 30 s each, seed 1, random commands only: "
-                                        "make_data.py --seed 1 --duration 32 --sweep 0 --skip 2)",
+                                        "make_data.py --seed 1 --duration 32 --sweep 0 --skip 2 --split test --out experiments/latent/data; "
+                                        "the committed set, 0.6 MB, is kept out of the tree: git restore --source=2a21e52 experiments/latent/data/test)",
                            }
+    sections = ["gait_classifier", "test_overlap", "settings", *(["planner"] if "planner" in results else []),
+                *(["style_library", "style_reward_oracle"] if "style_library" in results else [])]
     # Merge into what is there (the models may be trained by separate processes, --models a,b).
     merged = json.loads(results_path.read_text()) if results_path.exists() else {}
-    models = {**merged.get("models", {}), **results.pop("models")}
+    results_models = results.pop("models")
+    models = {**merged.get("models", {}), **results_models}
     merged.update(results)
     merged["models"] = {k: models[k] for k in MODELS if k in models}
+    merged.setdefault("provenance", {}).update({k: provenance for k in sections})
+    for name in results_models:
+        merged["provenance"][f"models/{name}"] = provenance
     results_path.write_text(json.dumps(merged, indent=1))
     log(f"wrote {results_path}")
     return 0

@@ -36,21 +36,22 @@ from legged_lab.config import ConfigError
 from legged_lab.envs.cfg import VelocityCommandCfg
 from legged_lab.mdp.commands import VelocityCommand
 from legged_lab.mdp.motion_prior import MotionPrior, MotionPriorCfg
-from tools.latent.style import StyleModel
+from tools.latent import DataError, StyleModel, load_episodes
 
 if TYPE_CHECKING:
     from legged_lab.envs.env import LeggedEnv
 
 PLANNER = -1  # source id of planner worlds in ``gait``
 
-DEFAULT_STYLE_FILE = str(Path(__file__).resolve().parents[2] / "experiments" / "latent" / "style_go1.pt")
-DEFAULT_START_DATA = str(Path(__file__).resolve().parents[2] / "experiments" / "latent" / "data" / "train")
+DATA = Path(__file__).resolve().parent / "data"  # what made each file: data/provenance.json
+DEFAULT_STYLE_FILE = str(DATA / "style_go1.pt")
+DEFAULT_START_DATA = str(DATA / "train")
 
 
 @dataclass
 class LatentStyleCommandCfg(VelocityCommandCfg):
     style_file: str = DEFAULT_STYLE_FILE
-    """Style model file written by ``tools.latent.style.export_style`` (model, normalization, libraries)."""
+    """Style model file written by ``tools.latent.export_style`` (model, normalization, libraries)."""
     planning_interval_s: float = 0.48
     """Time between planner calls of a planner world, s (one motion window of the style model)."""
     planner_k: int = 8
@@ -62,9 +63,9 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     planner_batch: float = 0.1
     """Most worlds the planner serves in one step, as a share of all worlds (1.0: every world that is
     due). The worlds due beyond it wait for a later step, the most overdue first. Planning every
-    world costs about 15 encoder passes (K decodes per world; ``experiments/latent/bench_planner.py``),
-    while in the training mix about 1 % of the worlds are due per step (a quarter of them are planner
-    worlds, each due once per ``planning_interval_s``)."""
+    world costs about 7.5 (H100) to 12 (one CPU thread) encoder passes over every window (K decodes
+    per world), while in the training mix about 1 % of the worlds are due per step (a quarter of them
+    are planner worlds, each due once per ``planning_interval_s``)."""
     library_hold_s: tuple[float, float] = (2.0, 4.0)
     """How long a library code is held before the next one is drawn from the same gait, s."""
     gait_weights: dict[str, float] = field(default_factory=dict)
@@ -75,9 +76,7 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     """Factor on each feature group of the style model (``joint_pos``, ``foot_contact``, ...) in the motion
     distance (``style_motion_distance``) that the style reward's motion factor and the evaluation take; a
     group not named keeps 1, {} = every group alike. ``{foot_contact: 3}`` counts a window's contact
-    pattern three times: session 43's policy shuffled under pace codes with the joints of pace and the
-    feet of a light trot, and 0.95 of its distance 1.42 was the contacts (the data's: 0.24 of 0.55;
-    ``experiments/latent/motion_gap_probe_s43.json``)."""
+    pattern three times, for a policy whose joints move like the gait while its feet do not."""
     forced_style: str = ""
     """"" (training mix), "planner", a gait name, or a schedule "GAIT@T_S;GAIT@T_S" (see module doc)."""
     start_from_data: float = 0.0
@@ -85,8 +84,8 @@ class LatentStyleCommandCfg(VelocityCommandCfg):
     random gait), through the ``reset_to_style_data`` event; 0 = every episode from the usual reset."""
     start_with_history: bool = False
     """Episodes started in data also take the frame's T-1 predecessors into the style window, so the style
-    reward scores them from the first step (otherwise it is zero for the first T-1 steps, by which time
-    session 40's policy had left the pace it started in). Needs ``start_from_data`` > 0."""
+    reward scores them from the first step (otherwise it is zero for the first T-1 steps, and a policy
+    that leaves the gait it started in meets no cost for it then). Needs ``start_from_data`` > 0."""
     start_data: str = DEFAULT_START_DATA
     """Motion data (file or folder, ``gait``-labelled) whose frames serve as start states."""
     motion_prior: MotionPriorCfg = field(default_factory=MotionPriorCfg)
@@ -236,8 +235,6 @@ class LatentStyleCommand:
         return (u[:, None] >= self.gait_cdf[None, :-1]).sum(-1)
 
     def _build_motion_prior(self, cfg: LatentStyleCommandCfg, env: LeggedEnv) -> MotionPrior:
-        from tools.latent.data import DataError, load_episodes
-
         frames = cfg.motion_prior.frames
         if not Path(cfg.prior_data).exists():
             raise ConfigError(f"env.commands.prior_data: {cfg.prior_data!r} not found (motion data files with the "
@@ -324,13 +321,11 @@ class LatentStyleCommand:
         """The commanded style as a set of codes: (codes (num_envs, M, n_codes) class ids, valid (num_envs, M)):
         the library of ``cluster_gait``, so any code of that gait's cluster fits.
 
-        Until session 35 a planner world's set was its planned code alone. That code describes the
-        window that starts at the planning step, while the reward scores the window that ends now:
-        on the held-out data, followed exactly, the planned code's agreement had a median of 0.00 at 0,
-        12 and 18 steps after the plan and 0.12-0.30 at 23, so planner worlds earned next to no style
-        reward; the planned code's gait earns 0.51-0.79 at every lag
-        (``experiments/latent/planner_reward_probe.json``). The gait keeps what the planner chose and
-        lets the phase be the motion's."""
+        A planner world's set is its planned code's gait's library, not the planned code alone: that
+        code describes the window that starts at the planning step, while the reward scores the window
+        that ends now. On held-out data followed exactly, the planned code's own agreement has a median
+        of 0.00 at 0, 12 and 18 steps after the plan and 0.12-0.30 at 23; its gait's library earns
+        0.51-0.79 at every lag. The gait keeps what the planner chose and lets the phase be the motion's."""
         gait = self.cluster_gait()
         return self.model.library[gait], self.model.library_weights[gait] > 0
 

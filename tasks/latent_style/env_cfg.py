@@ -37,7 +37,7 @@ def with_motion_prior(cfg: EnvCfg, weight: float = 2.0) -> EnvCfg:
     """``cfg`` plus an adversarial motion prior on the style data (``legged_lab.mdp.motion_prior``): a
     discriminator, trained beside the policy, pays steps that look like any gait of the data. The style
     reward picks which gait; the prior rules out motion no gait of the data has (a shuffle, a crouch),
-    which the encoder alone cannot (``experiments/latent/style_reward_probe.py``)."""
+    which the encoder alone cannot: it pays standing still and a shuffle as much as the data."""
     cfg.commands.motion_prior.enabled = True
     cfg.rewards["motion_prior"] = RewardTermCfg(motion_prior_reward, weight=weight)
     return cfg
@@ -68,8 +68,8 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
         rewards={
             # The best code of the commanded cluster (a held code cannot follow a gait's phase), gated by
             # stepping: the encoder pays standing still more than bounding (see mdp.style_agreement).
-            # Since session 35, times the window's closeness to the cluster's decoded motion: that run's
-            # policy had the encoder agree 0.87-0.93 while crouched, far from every decoded window.
+            # Times the window's closeness to the cluster's decoded motion: without it a policy can have
+            # the encoder agree 0.87-0.93 while crouched, far from every decoded window.
             "style": RewardTermCfg(mdp.style_cluster_agreement, weight=4.0,
                                    params={"stepping_gate": True, "motion_scale": 2.0}),
             "track_lin_vel_xy": RewardTermCfg(rewards.track_lin_vel_xy_exp, weight=1.5, params={"std": 0.5}),
@@ -86,11 +86,10 @@ def latent_style_env_cfg(robot: RobotCfg, commands: LatentStyleCommandCfg) -> En
 
 
 def latent_style_agent_cfg(experiment_name: str) -> AgentCfg:
-    # Since session 34: under rsl-rl's defaults (std 1.0, entropy 0.01, no ceiling) the action std grew
-    # all run, to 1.84-1.93 in both GPU runs, while 32-43 % of their episodes ended on a knee or trunk
-    # contact and velocity tracking fell behind session 33's. Starting lower (0.5) learned the style
-    # reward several times slower on the CPU (random stepping passes the stepping gate), so the std
-    # starts where it did and may fall but not rise past it, and the entropy bonus is halved
-    # (experiments/latent/README.md, session 34; cpu_noise_ab.json).
+    # Under rsl-rl's defaults (std 1.0, entropy 0.01, no ceiling) the action std grows all run (to
+    # 1.84-1.93 in 4096-world GPU trainings), while a third of the episodes end on a knee or trunk
+    # contact and velocity tracking suffers. Starting lower (0.5) learns the style reward several times
+    # slower (random stepping passes the stepping gate), so the std starts at 1.0 and may fall but not
+    # rise past it, and the entropy bonus is halved.
     return AgentCfg(max_iterations=1500, num_steps_per_env=24, save_interval=50, experiment_name=experiment_name,
                     init_noise_std=1.0, max_noise_std=1.0, algorithm=PpoCfg(entropy_coef=0.005))

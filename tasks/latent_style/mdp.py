@@ -63,8 +63,8 @@ def style_agreement(env: LeggedEnv, stepping_gate: bool = False, after_step: boo
 
     ``stepping_gate``: times the share of feet that lift and land within the window. The encoder has
     only seen gaits, and gives a robot standing still a bound code with more confidence than it gives
-    bounding itself (``experiments/latent/style_reward_probe.py``); every foot steps in 81-100 % of
-    the data's windows, so the gate costs real gaits little and takes the reward from not stepping.
+    bounding itself; every foot steps in 81-100 % of the data's windows, so the gate costs real gaits
+    little and takes the reward from not stepping.
     ``after_step`` as in ``scored_window``."""
     cmd = env.command
     window, full = scored_window(env, after_step)
@@ -97,14 +97,14 @@ def style_cluster_agreement(env: LeggedEnv, stepping_gate: bool = True, motion_s
     A library code names a gait at one phase and speed; a held code cannot match a gait through its
     cycle, so the best code of the cluster is taken. With the committed style model, on held-out data
     this pays the right gait 0.85-0.98 and a wrong one at most 0.0003, against 0.22-0.26 and 0.08-0.11
-    for the held code's mean over slots (``experiments/latent/style_reward_probe.json``).
+    for the held code's mean over slots.
     ``stepping_gate`` as in ``style_agreement``.
 
     ``motion_scale`` (normalized squared feature units; None: off): times ``exp(-d / motion_scale)``,
     ``d`` the distance from the window to the nearest decoded window of the cluster
-    (``LatentStyleCommand.style_motion_distance``). The encoder alone can be fooled: session 35's
-    policy earned agreement 0.87-0.93 (the data: 0.85-0.98) with windows 6-14 from every decoded
-    library window (the data's: 0.46-1.0), crouched and with none of the gait's foot pattern. A code
+    (``LatentStyleCommand.style_motion_distance``). The encoder alone can be fooled: a policy trained
+    without this factor earned agreement 0.87-0.93 (the data: 0.85-0.98) with windows 6-14 from every
+    decoded library window (the data's: 0.46-1.0), crouched and with none of the gait's foot pattern. A code
     names a motion the decoder can show; this asks the window to look like it. ``after_step`` as in
     ``scored_window``."""
     cmd = env.command

@@ -43,11 +43,11 @@ class StartFrames:
 
     def __init__(self, path: str, gait_names: list[str], num_joints: int, device, max_frames: int = 4096,
                  history: tuple[list[str], int] | None = None):
-        from tools.latent.data import DataError, load_episodes
+        from tools.latent import DataError, load_episodes
 
         if not Path(path).exists():
             raise ConfigError(f"env.commands.start_data: {path!r} not found (a folder of motion data files "
-                              "with a 'gait' label, e.g. experiments/latent/data/train)")
+                              "with a 'gait' label, e.g. tasks/latent_style/data/train)")
         try:
             eps = load_episodes(path, ",".join(FIELDS), "gait", None)
         except DataError as e:

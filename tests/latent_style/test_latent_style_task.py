@@ -6,8 +6,14 @@ import torch
 
 from legged_lab.runner import load_run_cfg, make_env
 from tasks.latent_style import mdp
-from tasks.latent_style.command import PLANNER, env_feature, parse_schedule
-from tools.latent.style import StyleModel
+from tasks.latent_style.command import (
+    DEFAULT_START_DATA,
+    DEFAULT_STYLE_FILE,
+    PLANNER,
+    env_feature,
+    parse_schedule,
+)
+from tools.latent import StyleModel, load_episodes
 
 
 def make(style_file, *overrides, n=6):
@@ -302,20 +308,16 @@ def test_motion_weights_scale_each_feature_groups_part_of_the_reward_distance(st
 
 
 def test_a_library_code_decodes_to_its_own_gait_and_plans_from_data_to_the_datas():
-    """The committed style model: each library code's gait_of is its gait; best-of-8 plans from held-out
-    states of a gait decode to that gait for most states (92-100 % in planner_reward_probe.json)."""
-    from pathlib import Path
-
-    from tools.latent.data import load_episodes
+    """The committed style model: each library code's gait_of is its gait; best-of-8 plans from states
+    of a gait's data decode to that gait for most states (92-100 % on the held-out set)."""
     from tools.latent.models.cvae import one_hot
 
-    here = Path(__file__).resolve().parents[2] / "experiments" / "latent"
-    m = StyleModel.load(here / "style_go1.pt")
+    m = StyleModel.load(DEFAULT_STYLE_FILE)
     torch.manual_seed(0)
     for g, name in enumerate(m.gait_names):
         keep = m.library_weights[g] > 0
         assert (m.gait_of(one_hot(m.library[g][keep], m.n_classes).float()) == g).all(), name
-        eps = load_episodes(str(here / "data" / "test" / f"go1_{name}.npz"), ",".join(m.feature_names), None, "command")
+        eps = load_episodes(f"{DEFAULT_START_DATA}/go1_{name}.npz", ",".join(m.feature_names), None, "command")
         states = torch.as_tensor(np.concatenate([f[::12] for f in eps.feats])).float()
         commands = torch.as_tensor(np.concatenate([c[::12] for c in eps.commands])).float()
         planned = m.gait_of(m.plan(states, commands, K=8))
@@ -334,16 +336,11 @@ def test_motion_scale_pays_a_window_on_its_decoded_motion_in_full(style_file):
     assert float(dist[0]) < 1e-4 and 1.0 < float(dist[1]) <= 9.0 + 1e-3
 
 
-def test_cluster_reward_pays_the_right_gait_of_held_out_data_most():
-    """The committed style model on the held-out MIMOC windows: own gait's cluster >> any other's."""
-    from pathlib import Path
-
-    from tools.latent.data import load_episodes
-
-    here = Path(__file__).resolve().parents[2] / "experiments" / "latent"
-    m = StyleModel.load(here / "style_go1.pt")
+def test_cluster_reward_pays_the_right_gait_of_the_data_most():
+    """The committed style model on its MIMOC windows: own gait's cluster >> any other's."""
+    m = StyleModel.load(DEFAULT_STYLE_FILE)
     for g, name in enumerate(m.gait_names):
-        eps = load_episodes(str(here / "data" / "test" / f"go1_{name}.npz"), ",".join(m.feature_names), None, None)
+        eps = load_episodes(f"{DEFAULT_START_DATA}/go1_{name}.npz", ",".join(m.feature_names), None, None)
         windows = torch.stack([torch.as_tensor(f[s : s + m.T]) for f in eps.feats
                                for s in range(0, len(f) - m.T + 1, 8)]).float()
         log_probs = torch.log_softmax(m.encode_logits(windows), -1)
