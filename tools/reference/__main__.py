@@ -13,6 +13,11 @@ precision (64 | 32: float bits in the file; 32 halves it, 64 replays bitwise), o
 replaces an existing dataset at out; without it an existing one is an error), wbc (force |
 id: the whole-body step, torque-feasible force allocation or the Pinocchio inverse-dynamics QP;
 default per robot and gait, WBC_DEFAULT).
+
+    python -m tools.reference compact src=PATH out=PATH fields=a,b,... [key=value ...]
+
+writes a compact copy of a dataset (only the named fields, lossless) and its provenance.json
+entry; keys in ``compact_cli``.
 """
 
 from __future__ import annotations
@@ -54,7 +59,12 @@ def pair(args: dict[str, str], key: str, size: int = 2, meaning: str = "LOW,HIGH
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        if argv[:1] == ["compact"]:
+            from .compact_cli import main as compact_main
+
+            return compact_main(argv[1:])
         return run(argv)
     except (KeyError, ValueError) as e:  # bad robot, gait or value
         print(f"error: {e}", file=sys.stderr)

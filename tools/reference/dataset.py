@@ -2,9 +2,10 @@
 loader that serves random states and time windows on a torch device.
 
 Files: ``PATH.npz`` (arrays, leading dimension T = control steps; fields and shapes in
-``rollout.FIELDS``, also written into the metadata) and ``PATH.json`` (robot, controller settings,
-rates, gait, command ranges, fields, baseline report). Windows never cross an episode boundary
-(a fall and reset starts a new episode).
+``fields.FIELDS``, also written into the metadata) and ``PATH.json`` (robot, controller settings,
+rates, gait, command ranges, fields, baseline report). ``PATH.npz`` is either a full dataset
+(every field) or a compact copy of some fields (``compact``); ``load`` reads both. Windows never
+cross an episode boundary (a fall and reset starts a new episode).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from . import compact
 from .fields import FIELDS
 
 FORMAT_VERSION = 1
@@ -50,19 +52,24 @@ def save(path: str | Path, log: dict[str, np.ndarray], metadata: dict, float_dty
     return npz, meta_path
 
 
-def load(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
-    """The arrays and metadata of a dataset; a ``ValueError`` naming the file when either is not
-    what ``save`` writes (not an .npz, not JSON, a field or the rates missing)."""
+def load(path: str | Path, fields: list[str] | None = None) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays and metadata of a dataset (``fields``: the fields needed, default all; a compact
+    copy gives back exactly what was written into it). A ``ValueError`` naming the file when either
+    file is not what ``save`` or ``compact.save`` writes (not an .npz, not JSON, a needed field or the
+    robot missing)."""
     npz, meta_path = paths(path)
     try:
         with np.load(npz, allow_pickle=False) as f:
             arrays = {k: f[k] for k in f.files}
+        if compact.is_compact(list(arrays)):
+            arrays = compact.decode(arrays)
     except (ValueError, OSError, EOFError) as e:  # numpy's message for a non-zip file talks of pickles
         raise ValueError(f"{npz}: not a reference dataset's arrays (.npz of python -m tools.reference; "
                          f"{type(e).__name__})") from None
-    missing = [k for k in FIELDS if k not in arrays]
+    missing = [k for k in (FIELDS if fields is None else fields) if k not in arrays]
     if missing:
-        raise ValueError(f"{npz}: lacks the fields {missing}; not a dataset of python -m tools.reference")
+        raise ValueError(f"{npz}: lacks the fields {missing}; not a dataset of python -m tools.reference"
+                         + (" (or a compact copy without them)" if fields is not None else ""))
     try:
         meta = json.loads(meta_path.read_text())
     except json.JSONDecodeError as e:
