@@ -1,6 +1,7 @@
 """Imitation of model-based (convex MPC) references: mimoc-go1, mimoc-mini_cheetah.
 
-``-no_torque`` variants drop the torque-tracking term (the ablation of experiments/mimoc).
+``-no_torque`` variants drop the torque-tracking term (an ablation). The reference datasets are in
+``data/`` (``provenance.json`` says what made them).
 """
 
 from legged_lab.registry import register

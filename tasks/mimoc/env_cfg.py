@@ -28,7 +28,7 @@ from tasks.mimoc.reference import ReferenceCommand, ReferenceCommandCfg
 # importance / elements, so each quantity contributes at most its importance per second. The
 # dataset widths are wide (sigma = (2 / range)^2: a 0.5 m/s velocity error still earns 76 % of the
 # term), so the base velocities, what the commands ask for, get the largest importance: with them
-# at 2 / 1 (and per-term widths) a 96-env CPU run learned to stand on the spot (episodes 0.5 -> 2.9 s,
+# at 2 / 1 (and per-term widths) the policy learns to stand on the spot (96 envs on CPU: episodes 0.5 -> 2.9 s,
 # velocity error flat at 0.47 m/s).
 TRACKING = {
     "joint_pos": ("joint_pos", 1.0, 12),
@@ -44,7 +44,7 @@ TRACKING = {
 
 
 def policy_observations(noise: bool, gait_period_s: float) -> ObsGroupCfg:
-    """What the issue lists, nothing more: joint positions and velocities, base height, base linear
+    """What MIMOC observes, nothing more: joint positions and velocities, base height, base linear
     velocity (base frame), angular velocity, the command, and cos/sin of the gait phase."""
     return ObsGroupCfg(noise=noise, terms={
         "joint_pos_rel": ObsTermCfg(obs.joint_pos_rel, noise=0.01),
@@ -64,7 +64,7 @@ def mimoc_env_cfg(robot: RobotCfg, datasets: list[str], gait_period_s: float, ad
     how the reward widths come from the dataset: "element" (default), the formula over each element's
     own reference values (a sigma per joint and per foot), or "term", one sigma over all elements of
     a quantity (all 12 joints share one: the joints' ranges differ, so that width is 3-50x wider
-    than each joint's own, and joint imitation earns nearly nothing; a CPU run that way stood still)."""
+    than each joint's own, and joint imitation earns nearly nothing; trained that way the policy stands still)."""
     critic = policy_observations(noise=False, gait_period_s=gait_period_s)
     # Privileged robot state for the value function (still no reference).
     critic.terms["projected_gravity"] = ObsTermCfg(obs.projected_gravity)

@@ -35,19 +35,22 @@ import torch
 
 from legged_lab.config import ConfigError
 from legged_lab.utils.math import quat_rotate
-from tools.reference import dataset as ref_dataset
+from tools.reference import dataset_paths, load_dataset
 
 if TYPE_CHECKING:
     from legged_lab.envs.env import LeggedEnv
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+DATA_DIR = Path(__file__).resolve().parent / "data"
+"""The task's reference datasets (``provenance.json`` there says what made them)."""
 
-# Fields the task reads, with their per-frame shapes, in the column order of ``frames``.
+# Fields the task reads, with their per-frame shapes, in the column order of ``frames``; with
+# ``episode`` what a dataset (or its compact copy in ``DATA_DIR``) must hold.
 TASK_FIELDS = {
     "joint_pos": (12,), "joint_vel": (12,), "joint_torque": (12,),
     "base_pos": (3,), "base_quat": (4,), "base_lin_vel_b": (3,), "base_rpy": (3,), "base_ang_vel_b": (3,),
     "foot_pos": (4, 3), "foot_vel": (4, 3), "phase": (), "command": (3,), "qpos": (None,), "qvel": (None,),
 }
+LOADED_FIELDS = ["episode", *TASK_FIELDS]
 
 
 @dataclass
@@ -56,7 +59,7 @@ class ReferenceCommandCfg:
 
     datasets: list[str] = field(default_factory=list)
     """Reference datasets (``tools.reference`` output, path without suffix, or .npz); relative
-    paths are taken from the working directory, else from the repository root."""
+    paths are taken from the working directory, else from the task's ``DATA_DIR``."""
     episode_length_s: tuple[float, float] = (1.0, 5.0)
     """Range each world's episode length is drawn from at reset, s."""
     min_start_margin_s: float = 1.0
@@ -95,12 +98,12 @@ class ReferenceMotion:
         offset = 0
         for p in paths:
             path = resolve(p)
-            npz, meta_json = ref_dataset.paths(path)
+            npz, meta_json = dataset_paths(path)
             if not npz.is_file() or not meta_json.is_file():
                 raise ConfigError(f"env.commands.datasets: reference dataset {str(path)!r} not found "
                                  f"(expected {npz.name} and {meta_json.name}; make one with python -m tools.reference)")
             try:
-                arrays, meta = ref_dataset.load(path)
+                arrays, meta = load_dataset(path, LOADED_FIELDS)
             except ValueError as e:
                 raise ConfigError(f"env.commands.datasets: {e}") from None
             if not isinstance(meta.get("rates"), dict) or "log_hz" not in meta["rates"]:
@@ -111,7 +114,7 @@ class ReferenceMotion:
                 raise ConfigError(f"env.commands.datasets: {npz} is logged at {hz} Hz but the policy runs at "
                                  f"{1.0 / control_dt:g} Hz (env.decimation x env.scene.timestep); they must match")
             self.metadata.append(meta)
-            n = len(arrays["time"])
+            n = len(arrays["episode"])
             for k in TASK_FIELDS:
                 parts[k].append(np.asarray(arrays[k], dtype=np.float64).reshape(n, -1))
             ep = np.asarray(arrays["episode"])
@@ -254,12 +257,12 @@ class FootPoints:
 
 def resolve(path: str | Path) -> Path:
     """A dataset path: absolute, or relative to the working directory if it is there, else to the
-    repository root (an installed copy of the package has no data beside it)."""
+    task's ``DATA_DIR``."""
     p = Path(path)
     if p.is_absolute():
         return p
     here = Path.cwd() / p
-    return here if ref_dataset.paths(here)[0].is_file() else REPO_ROOT / p
+    return here if dataset_paths(here)[0].is_file() else DATA_DIR / p
 
 
 def gait_period_s(paths: list[str]) -> float:
@@ -268,7 +271,7 @@ def gait_period_s(paths: list[str]) -> float:
 
     periods = set()
     for p in paths:
-        meta = ref_dataset.paths(resolve(p))[1]
+        meta = dataset_paths(resolve(p))[1]
         if not meta.is_file():
             raise ConfigError(f"env.commands.datasets: reference metadata {str(meta)!r} not found")
         periods.add(float(json.loads(meta.read_text())["gait"]["period"]))

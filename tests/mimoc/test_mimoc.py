@@ -2,6 +2,7 @@
 foot kinematics, observations, and both robots building and stepping."""
 
 import json
+from pathlib import Path
 
 import mujoco
 import mujoco_warp as mjw
@@ -12,8 +13,10 @@ import torch
 from legged_lab import registry
 from legged_lab.envs.env import LeggedEnv
 from tasks.mimoc import mdp
-from tasks.mimoc.reference import REPO_ROOT, ReferenceMotion, reward_width
-from tools.reference import dataset as ref_dataset
+from tasks.mimoc.reference import DATA_DIR, LOADED_FIELDS, ReferenceMotion, reward_width
+from tools.reference import load_dataset
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
 
 N = 6
 
@@ -33,7 +36,7 @@ def env():
 
 @pytest.fixture(scope="module")
 def arrays():
-    a, meta = ref_dataset.load(REPO_ROOT / "experiments/mimoc/data/go1_trot")
+    a, meta = load_dataset(DATA_DIR / "go1_trot", LOADED_FIELDS)
     return a, meta
 
 
@@ -187,7 +190,7 @@ def test_observation_has_no_reference(env):
                      "gait_clock"]
     assert env.observations.group_dim("policy") == 12 + 12 + 1 + 3 + 3 + 3 + 2
     assert env.physics_dt == pytest.approx(0.002) and env.decimation == 5 and env.dt == pytest.approx(0.01)
-    meta = json.loads((REPO_ROOT / "experiments/mimoc/data/go1_trot.json").read_text())
+    meta = json.loads((DATA_DIR / "go1_trot.json").read_text())
     period = [t for t in env.observation_layout("policy") if t["name"] == "gait_clock"][0]["params"]["period_s"]
     assert period == meta["gait"]["period"]
 
@@ -217,7 +220,7 @@ def test_bad_dataset_paths_are_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="not found"):
         ReferenceMotion([str(tmp_path / "missing")], "cpu", 0.01)
     with pytest.raises(ValueError, match="logged at 100.0 Hz"):
-        ReferenceMotion(["experiments/mimoc/data/go1_trot"], "cpu", 0.02)
+        ReferenceMotion(["go1_trot"], "cpu", 0.02)  # a relative name is looked up in DATA_DIR
 
 
 def test_train_smoke(tmp_path):
@@ -247,3 +250,16 @@ def test_step_updates_state_in_place(env):
     rebound = sorted(k for k, v in after.items() if k in before and before[k] is not v
                      and k.split(".")[-1] not in env._derived_names())
     assert rebound == []
+
+
+def test_task_datasets_live_with_the_task_and_say_how_they_were_made():
+    from tasks.mimoc.robots import go1, mini_cheetah
+
+    provenance = json.loads((DATA_DIR / "provenance.json").read_text())["datasets"]
+    for module in (go1, mini_cheetah):
+        for path in module.DATASETS:
+            assert Path(path).parent == DATA_DIR
+            entry = provenance[Path(path).name]
+            assert entry["command"].startswith("python -m tools.reference compact ") and entry["commit"]
+            assert entry["source"]["command"] and entry["source"]["commit"]
+            assert set(LOADED_FIELDS) <= set(entry["fields"])

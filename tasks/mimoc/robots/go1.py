@@ -1,11 +1,11 @@
-"""mimoc-go1: Unitree Go1 imitating the convex-MPC trot of ``experiments/mimoc/data/go1_trot``."""
+"""mimoc-go1: Unitree Go1 imitating the convex-MPC trot of ``tasks/mimoc/data/go1_trot``."""
 
 from assets import go1
 from tasks.mimoc.env_cfg import mimoc_agent_cfg, mimoc_env_cfg
-from tasks.mimoc.reference import gait_period_s
+from tasks.mimoc.reference import DATA_DIR, gait_period_s
 
-# Made by experiments/mimoc/make_datasets.sh (python -m tools.reference robot=go1 gait=trot ...).
-DATASETS = ["experiments/mimoc/data/go1_trot"]
+# A compact copy of a 90 s tools.reference trot; tasks/mimoc/data/provenance.json says how it was made.
+DATASETS = [str(DATA_DIR / "go1_trot")]
 
 
 def env_cfg(torque_term: bool = True):

@@ -1,11 +1,11 @@
 """mimoc-mini_cheetah: MIT Mini Cheetah imitating the convex-MPC trot of
-``experiments/mimoc/data/mini_cheetah_trot``."""
+``tasks/mimoc/data/mini_cheetah_trot`` (see ``tasks/mimoc/data/provenance.json``)."""
 
 from assets import mini_cheetah
 from tasks.mimoc.env_cfg import mimoc_agent_cfg, mimoc_env_cfg
-from tasks.mimoc.reference import gait_period_s
+from tasks.mimoc.reference import DATA_DIR, gait_period_s
 
-DATASETS = ["experiments/mimoc/data/mini_cheetah_trot"]
+DATASETS = [str(DATA_DIR / "mini_cheetah_trot")]
 
 
 def env_cfg(torque_term: bool = True):
