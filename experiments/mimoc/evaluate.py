@@ -1,10 +1,11 @@
-"""Turn the GPU run's files into experiments/mimoc/results.json, plots and the README table (CPU).
+"""Turn GPU trainings' files into results.json, results.md and plots (CPU).
 
-    python experiments/mimoc/evaluate.py --results experiments/mimoc/gpu_results [DIR ...] [--quick]
+    python experiments/mimoc/evaluate.py --results DIR [DIR ...] --dest DEST [--snapshot-stride 2]
 
 ``--results`` takes one or more folders of runs' files (``{tag}_summary.json``, ``_metrics.jsonl``,
-``_policy.onnx``, ``_snapshots.pt``); each run is read from the first folder that holds it, so runs
-of different sessions are evaluated (or, with ``--plots-only``, redrawn) together.
+``_policy.onnx``, ``_snapshots.pt``; ``gpu_run.sh`` writes them); each run is read from the first
+folder that holds it, so runs of different GPU calls are evaluated (or, with ``--plots-only``,
+redrawn) together.
 
 1. Time to threshold: every actor snapshot of each run is rolled out deterministically in plain
    C MuJoCo on the training model (``sim2sim.py`` setting ``train``, no pushes) over the command
@@ -16,7 +17,9 @@ of different sessions are evaluated (or, with ``--plots-only``, redrawn) togethe
    settings (different integrator, timestep and actuator model): velocity error, torque
    smoothness, falls under pushes, ground-reaction-force profiles.
 
-Writes ``results.json``, ``results.md`` (the tables) and ``plots/*.png`` under ``--dest``.
+Writes ``results.json``, ``results.md`` (the tables) and ``plots/*.png`` under ``--dest``. Reading
+the runs' files, the time to threshold, the summaries and the tables are
+``tasks.mimoc.evaluation``'s; the rollouts are ``sim2sim``'s.
 """
 
 from __future__ import annotations
@@ -36,29 +39,17 @@ sys.path.insert(0, str(HERE))
 
 import sim2sim  # noqa: E402
 
-THRESHOLD = 0.1
-RUNS = {  # tag: (robot, task, variant)
-    "go1": ("go1", "mimoc-go1", "torque_term"),
-    "go1_no_torque": ("go1", "mimoc-go1-no_torque", "no_torque_term"),
-    "mini_cheetah": ("mini_cheetah", "mimoc-mini_cheetah", "torque_term"),
-    "go1_term": ("go1", "mimoc-go1", "torque_term_per_term_widths"),
-}
-
-
-def read_metrics(path: Path) -> list[dict]:
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-
-
-def holding(folders: list[Path], name: str) -> Path | None:
-    """The first of ``folders`` that holds the file ``name``."""
-    return next((f for f in folders if (f / name).is_file()), None)
-
-
-def first_below(rows, key, threshold=THRESHOLD):
-    for r in rows:
-        if r[key] is not None and r[key] < threshold:
-            return r
-    return None
+from tasks.mimoc.evaluation import (  # noqa: E402
+    EQUAL_ITERATIONS,
+    RUNS,
+    THRESHOLD,
+    metrics_of,
+    read_metrics,
+    run_folders,
+    summarize,
+    tables,
+    training_record,
+)
 
 
 @functools.lru_cache(maxsize=4)
@@ -81,9 +72,6 @@ def snapshot_curve(results: Path, tag: str, task: str, robot: str, duration: flo
                       "falls": res["falls"]})
         print(f"  {tag} it {it}: {res['vel_rms_error_mps']:.3f} m/s, falls {res['falls']}", flush=True)
     return curve
-
-
-EQUAL_ITERATIONS = "mimoc_torque_term_at_equal_iterations"
 
 
 def equal_iteration_snapshot(run_dirs: dict[str, Path], training: dict, robot: str) -> dict | None:
@@ -219,20 +207,20 @@ def main(argv=None) -> int:
                   f"or point --dest at a folder that has one)", file=sys.stderr)
             return 2
         done = json.loads((dest / "results.json").read_text())
-        metrics_dirs = {tag: holding(results_dirs, f"{tag}_metrics.jsonl") for tag in done["training"]}
-        if missing := [tag for tag, d in metrics_dirs.items() if d is None]:
-            print(f"error: --results: no {', '.join(t + '_metrics.jsonl' for t in missing)} in {named} "
-                  f"({dest / 'results.json'} has these runs); name every run's folder", file=sys.stderr)
+        try:
+            metrics = metrics_of(done, results_dirs, dest / "results.json")
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
             return 2
-        metrics = {tag: read_metrics(d / f"{tag}_metrics.jsonl") for tag, d in metrics_dirs.items()}
         print("\n".join(plots(dest, done, metrics)))
         return 0
-    run_dirs = {t: d for t in a.tags.split(",") if (d := holding(results_dirs, f"{t}_summary.json")) is not None}
-    if not run_dirs and not a.mpc_robots:  # would replace the committed tables with empty ones
-        states = "; ".join(f"{r}: {'not a folder' if not r.is_dir() else 'nothing to evaluate'}" for r in results_dirs)
-        print(f"error: --results: no {{tag}}_summary.json for any of --tags {a.tags} in {named} "
-              f"({states}); nothing written", file=sys.stderr)
-        return 2
+    try:
+        run_dirs = run_folders(results_dirs, a.tags.split(","))
+    except ValueError as e:
+        if not a.mpc_robots:  # would replace the committed tables with empty ones
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        run_dirs = {}
     t0 = time.time()
     out: dict = {"threshold_mps": THRESHOLD, "source": named, "label": a.label, "training": {}, "comparison": {},
                  "settings": {k: vars(v) for k, v in sim2sim.SETTINGS.items()},
@@ -255,23 +243,7 @@ def main(argv=None) -> int:
                                    sim2sim.SETTINGS["train"], a.curve_duration, 0.0, 3.0, seed=0)
             curve = [{"iteration": summary["iterations"] - 1, "wall_time_s": summary["wall_time_s"],
                       "vel_rms_error_mps": res["vel_rms_error_mps"], "falls": res["falls"], "final_only": True}]
-        hit = first_below(curve, "vel_rms_error_mps")
-        train_hit = first_below(rows, "vel_rms_error_mps")
-        final = curve[-1]
-        out["training"][tag] = {
-            "robot": robot, "variant": variant, "task": task, "gpu": summary.get("gpu", ""), "num_envs": summary["num_envs"],
-            "iterations_total": summary["iterations"], "wall_time_total_s": summary["wall_time_s"],
-            "iterations": hit["iteration"] + 1 if hit else None,
-            "wall_time_s": hit["wall_time_s"] if hit else None,
-            "vel_rms_error_mps": final["vel_rms_error_mps"],
-            "reached_threshold": hit is not None,
-            "training_metric_first_below": {"iteration": train_hit["iteration"] + 1, "wall_time_s": train_hit["wall_time_s"]}
-            if train_hit else None,
-            "final_training_metric_vel_rms_mps": rows[-1]["vel_rms_error_mps"],
-            "final_eval_in_training_env": summary.get("final_eval_deterministic"),
-            "env_steps_per_s": summary.get("env_steps_per_s"),
-            "snapshot_curve": curve,
-        }
+        out["training"][tag] = training_record(tag, summary, rows, curve)
     policies = {tag: run_dirs[tag] / f"{tag}_policy.onnx" for tag in tags}
     for robot in sorted({RUNS[t][0] for t in tags} | {r for r in a.mpc_robots.split(",") if r}):
         factories = {}
@@ -284,69 +256,13 @@ def main(argv=None) -> int:
             out.setdefault("ablation_equal_iterations", {})[robot] = {k: v for k, v in matched.items() if k != "factory"}
         factories["mpc"] = lambda model, rb, dt: sim2sim.MPCController(model, rb, "trot", dt)
         out["comparison"][robot] = compare(robot, factories, a.duration, a.push, list(range(a.seeds)))
-    # The same numbers under keys that say what they are.
-    out["per_robot"] = {}
-    for r in out["training"].values():
-        out["per_robot"].setdefault(r["robot"], {})[r["variant"]] = {
-            k: r[k] for k in ("iterations", "wall_time_s", "vel_rms_error_mps", "reached_threshold", "iterations_total",
-                              "wall_time_total_s", "gpu", "num_envs")}
-    for tag, (robot, _task, variant) in RUNS.items():
-        if tag not in tags:
-            out["per_robot"].setdefault(robot, {})[variant] = {
-                "iterations": None, "wall_time_s": None, "vel_rms_error_mps": None, "reached_threshold": None,
-                "status": f"not trained here{': ' + a.note if a.note else ''}"}
-    go1 = out["comparison"].get("go1", {})
-    out["ablation_torque_term"] = {
-        sname: {variant: {"vel_rms_error_mps": c["no_push"]["vel_rms_error_mps"],
-                          "vel_rms_error_under_pushes_mps": c["push"]["vel_rms_error_mps"],
-                          "falls_under_pushes_per_min": c["push"]["falls_per_min"],
-                          "torque_rate_rms_Nm_per_s": c["no_push"]["torque_rate_rms_Nm_per_s"],
-                          "torque_rms_Nm": c["no_push"]["torque_rms_Nm"],
-                          "grf_z_peak_N": c["no_push"]["grf_z_peak_N"]}
-                for variant, c in ctrls.items() if variant in ("mimoc_torque_term", "mimoc_no_torque_term", EQUAL_ITERATIONS)}
-        for sname, ctrls in go1.items()}
-    out["mpc_comparison"] = {
-        robot: {sname: {name: {"vel_rms_error_mps": c["no_push"]["vel_rms_error_mps"],
-                               "falls_under_pushes_per_min": c["push"]["falls_per_min"],
-                               "torque_rate_rms_Nm_per_s": c["no_push"]["torque_rate_rms_Nm_per_s"]}
-                        for name, c in ctrls.items() if name in ("mimoc_torque_term", "mpc")}
-                for sname, ctrls in comp.items()}
-        for robot, comp in out["comparison"].items()}
+    summarize(out, tags, a.note)
     out["eval_wall_s"] = round(time.time() - t0, 1)
     out["plots"] = plots(dest, out, metrics)
     (dest / "results.json").write_text(json.dumps(out, indent=2))
     (dest / "results.md").write_text(tables(out))
     print(tables(out))
     return 0
-
-
-def fmt(v, nd=3):
-    return "-" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
-
-
-def tables(out: dict) -> str:
-    lines = [f"Source: {out['source']} ({out['label']})", "",
-             "| run | GPU | envs | iterations to < 0.1 m/s | wall time to < 0.1 m/s | final vel RMS (MuJoCo C) | training-metric first < 0.1 | total iterations / s |",
-             "|---|---|---|---|---|---|---|---|"]
-    for tag, r in out["training"].items():
-        tm = r["training_metric_first_below"]
-        lines.append(f"| {tag} | {r['gpu']} | {r['num_envs']} | {fmt(r['iterations'])} | {fmt(r['wall_time_s'], 1)} | "
-                     f"{fmt(r['vel_rms_error_mps'])} | {'-' if not tm else str(tm['iteration']) + ' it, ' + fmt(tm['wall_time_s'], 1) + ' s'} | "
-                     f"{r['iterations_total']} / {fmt(r['wall_time_total_s'], 1)} |")
-    lines += ["", "| robot | setting | controller | vel RMS m/s | yaw RMS rad/s | falls (pushes) / min | vel RMS under pushes | torque RMS N·m | torque rate RMS N·m/s | peak GRF N |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
-    for robot, comp in out["comparison"].items():
-        for sname, ctrls in comp.items():
-            for cname, runs in ctrls.items():
-                n, p = runs["no_push"], runs["push"]
-                lines.append(f"| {robot} | {sname} | {cname} | {fmt(n['vel_rms_error_mps'])} | {fmt(n['yaw_rate_rms_error_radps'])} | "
-                             f"{p['falls']} ({fmt(p['falls_per_min'], 2)}) | {fmt(p['vel_rms_error_mps'])} | {fmt(n['torque_rms_Nm'], 2)} | "
-                             f"{fmt(n['torque_rate_rms_Nm_per_s'], 0)} | {fmt(float(max(n['grf_z_peak_N'])), 0)} |")
-    for robot, m in out.get("ablation_equal_iterations", {}).items():
-        lines += ["", f"{robot}: `{EQUAL_ITERATIONS}` is run `{m['run']}` at its snapshot of iteration {m['iterations']} "
-                  f"({fmt(m['wall_time_s'], 1)} s of its training), to match the no-torque run's {m['no_torque_iterations']} "
-                  "iterations: the ablation at equal samples."]
-    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":
