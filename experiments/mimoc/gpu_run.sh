@@ -6,7 +6,8 @@
 #   go1_term       mimoc-go1 with env.commands.width=term (one reward width per tracked quantity
 #                  instead of one per joint/foot: the formula read literally; its widths are wide)
 # Each stops at a shared deadline (BUDGET_S after the start, less a reserve for its evaluation and
-# saving) or at ITERATIONS; every file lands flat in $OUT (see experiments/mimoc/train.py).
+# saving) or at ITERATIONS; every file lands flat in $OUT (see experiments/mimoc/train.py);
+# python experiments/mimoc/evaluate.py --results $OUT evaluates them (README).
 # Local check: OUT=/tmp/t SMOKE=1 bash experiments/mimoc/gpu_run.sh
 set -euo pipefail
 : "${OUT:?set OUT to the output folder}"
@@ -31,8 +32,8 @@ run() {  # tag task [key=value overrides]
     --iterations $ITERATIONS --deadline $DEADLINE --reserve $RESERVE --snapshot-every $SNAP --eval-steps $EVAL_STEPS \
     --seed 1 "$@" > "$OUT/${tag}_log.txt" 2>&1
 }
-# RUNS picks the variants; running one alone gives it the whole GPU (seven runs sharing an H100 each
-# got 34 k env-steps/s and none learned: experiments/gpu/h100_2026-12-12_concurrent).
+# RUNS picks the variants; running one alone gives it the whole GPU (seven runs sharing an H100 got
+# 34 k env-steps/s each and none learned within a call).
 RUNS=${RUNS:-go1 go1_no_torque mini_cheetah go1_term}
 pids=()
 for t in $RUNS; do

@@ -1,6 +1,6 @@
 """Evaluation of mimoc trainings from their files: finding each run's files, time to threshold, the
-result summaries and tables. No simulation here: the rollouts that give the numbers are the
-caller's (``experiments/mimoc/evaluate.py``).
+result summaries and tables. No simulation here: the rollouts that give the numbers (snapshot
+curves, the comparison of controllers) are the caller's.
 
 A run's files, named by its tag: ``{tag}_summary.json`` (iterations, wall time, device, final
 deterministic evaluation in the training env), ``{tag}_metrics.jsonl`` (one JSON row per
