@@ -124,6 +124,18 @@ def compare(robot: str, factories: dict, duration: float, push: float, seeds: li
     return out
 
 
+def save_png(fig, path: Path) -> None:
+    """``fig`` as a 64-colour palette PNG: line plots look the same at a quarter of the bytes."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    Image.open(buf).convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT,
+                                            dither=Image.Dither.NONE).save(path, optimize=True)
+
+
 def plots(dest: Path, results: dict, metrics: dict) -> list[str]:
     import matplotlib
 
@@ -158,7 +170,7 @@ def plots(dest: Path, results: dict, metrics: dict) -> list[str]:
     ax[2].set_ylabel("mean episode length, steps")
     ax[2].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(dest / "plots" / "training.png", dpi=110)
+    save_png(fig, dest / "plots" / "training.png")
     written.append("plots/training.png")
     plt.close(fig)
     for robot, comp in results.get("comparison", {}).items():
@@ -176,7 +188,7 @@ def plots(dest: Path, results: dict, metrics: dict) -> list[str]:
             axes[0].legend(fontsize=7)
             fig.tight_layout()
             name = f"plots/grf_{robot}_{sname}.png"
-            fig.savefig(dest / name, dpi=110)
+            save_png(fig, dest / name)
             written.append(name)
             plt.close(fig)
     return written
