@@ -60,9 +60,10 @@ def main(argv: list[str]) -> int:
     fields = [f for f in args["fields"].split(",") if f]
     out_npz, out_json = dataset.paths(args["out"])
     refuse_to_replace([out_npz, out_json], args)
-    arrays, meta_path = dataset.load(args["src"])[0], dataset.paths(args["src"])[1]
+    arrays, _ = dataset.load(args["src"])
+    src_npz, src_json = dataset.paths(args["src"])
     compact.save(args["out"], arrays, fields)
-    out_json.write_bytes(meta_path.read_bytes())
+    out_json.write_bytes(src_json.read_bytes())
     # The copy must give back the source's arrays bit for bit.
     back, _ = dataset.load(args["out"], fields)
     for k in fields:
@@ -73,7 +74,7 @@ def main(argv: list[str]) -> int:
         **git_state(),
         "fields": fields,
         "source": {"path": str(args["src"]), "command": args.get("source_command"), "commit": args.get("source_commit")},
-        "bytes": {"full_npz": dataset.paths(args["src"])[0].stat().st_size, "compact_npz": out_npz.stat().st_size},
+        "bytes": {"full_npz": src_npz.stat().st_size, "compact_npz": out_npz.stat().st_size},
     }
     record(out_npz.parent / "provenance.json", out_npz.name.removesuffix(".npz"), entry)
     print(f"wrote {out_npz} ({entry['bytes']['compact_npz']} bytes, from {entry['bytes']['full_npz']}) and {out_json}",
