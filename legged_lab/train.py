@@ -11,21 +11,21 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import torch
 
 from legged_lab.config import ConfigError
-from legged_lab.runner import (
-    EVAL_SETTLE_S,
+from legged_lab.runner.checkpoint import check_checkpoint_fits, load_checkpoint
+from legged_lab.runner.distributed import close_distributed, distributed_rank
+from legged_lab.runner.evaluation import EVAL_SETTLE_S, evaluate_tracking
+from legged_lab.runner.ppo import Iteration, Runner, StopTraining
+from legged_lab.runner.run_setup import (
     RunCfg,
-    Runner,
-    TimeLimitReached,
-    check_checkpoint_fits,
-    close_distributed,
-    distributed_rank,
-    evaluate_tracking,
     help_text,
-    load_checkpoint,
     load_run_cfg,
     make_env,
     run_dir,
@@ -38,7 +38,27 @@ from legged_lab.utils.cli_args import check_creatable
 _LAUNCHER_VARS = ("RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT")
 
 
-def train(cfg: RunCfg) -> dict:
+@dataclass
+class TrainHooks:
+    """What a script adds to :func:`train` instead of rebuilding its loop. All are optional."""
+
+    on_start: Callable[[Runner], None] | None = None
+    """Called once the runner is built (and resumed), right before the first iteration."""
+    on_iteration: Callable[[Iteration], None] | None = None
+    """Called once per iteration, after the PPO update (see :class:`Iteration`)."""
+    should_stop: Callable[[Iteration], bool] | None = None
+    """Checked once per iteration after it is logged; True ends training there, like ``time_limit_s``."""
+    evaluate: Callable[[Runner], Any] | None = None
+    """Replaces the tracking evaluation after training; what it returns is ``summary["eval"]``."""
+
+
+def train(cfg: RunCfg, hooks: TrainHooks | None = None, *, log_dir: Path | None = None,
+          init_at_random_ep_len: bool = True) -> dict:
+    """Train ``cfg`` and return its summary (also written to ``LOG_DIR/summary.json``).
+
+    ``log_dir``: the run folder (default ``log_root/TASK/DATE_RUN``). ``init_at_random_ep_len``:
+    start the worlds at random points of their episodes, so that they do not all time out together."""
+    hooks = hooks or TrainHooks()
     if cfg.distributed and (missing := [v for v in _LAUNCHER_VARS if v not in os.environ]):
         raise ConfigError(f"distributed=true: expected a torchrun launch (torchrun --nproc_per_node=N -m "
                           f"legged_lab.train ...), but the launcher's variables {', '.join(missing)} are not set; "
@@ -46,9 +66,9 @@ def train(cfg: RunCfg) -> dict:
     # The log folder is made after the env is built; a log_root under a file would fail only then.
     check_creatable(cfg.log_root, "log_root", folder=True, error=ConfigError)
     rank, world = distributed_rank() if cfg.distributed else (0, 1)
-    log_dir = run_dir(cfg)
+    log_dir = run_dir(cfg) if log_dir is None else Path(log_dir)
     env = make_env(cfg)
-    if 0 < cfg.eval_steps * env.dt <= EVAL_SETTLE_S:
+    if hooks.evaluate is None and 0 < cfg.eval_steps * env.dt <= EVAL_SETTLE_S:
         raise ConfigError(f"eval_steps={cfg.eval_steps}: the evaluation counts a step only {EVAL_SETTLE_S:g} s after a "
                           f"command change, so at {env.dt:g} s per policy step it needs more than "
                           f"{int(EVAL_SETTLE_S / env.dt)} steps (eval_steps=0 skips it)")
@@ -58,21 +78,24 @@ def train(cfg: RunCfg) -> dict:
         save_config(cfg, log_dir)
     # Only rank 0 logs, saves checkpoints and exports.
     runner = Runner(env, cfg.agent, str(log_dir) if rank == 0 else None, str(env.device), cfg.task,
-                    cfg.time_limit_s, distributed=cfg.distributed)
+                    cfg.time_limit_s, distributed=cfg.distributed, on_iteration=hooks.on_iteration,
+                    should_stop=hooks.should_stop)
     if cfg.resume:
         load_checkpoint(runner, cfg.resume, str(env.device), "resume")
         print(f"resumed from {cfg.resume} at iteration {runner.current_learning_iteration}")
     start_it = runner.current_learning_iteration
+    if hooks.on_start is not None:
+        hooks.on_start(runner)
     t0 = time.time()
     try:
-        # A resumed run starts fresh worlds too: without random episode lengths all of them would
-        # time out together, every episode length, until falls spread them out again.
-        runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=True)
-    except TimeLimitReached as stop:
+        # A resumed run starts fresh worlds too (by default): without random episode lengths all of
+        # them would time out together, every episode length, until falls spread them out again.
+        runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=init_at_random_ep_len)
+    except StopTraining as stop:
         runner.current_learning_iteration = stop.args[0]
         if rank == 0:
             runner.save(str(log_dir / f"model_{stop.args[0]}.pt"))
-            print(f"time limit of {cfg.time_limit_s} s reached at iteration {stop.args[0]}")
+            print(f"{runner.stop_reason} at iteration {stop.args[0]}")
     wall = time.time() - t0
     iterations = runner.current_learning_iteration - start_it + 1
     steps = iterations * cfg.agent.num_steps_per_env * env.num_envs * world
@@ -86,12 +109,14 @@ def train(cfg: RunCfg) -> dict:
     }
     if rank != 0:
         return summary
-    if cfg.eval_steps > 0:
+    if hooks.evaluate is not None:
+        summary["eval"] = hooks.evaluate(runner)
+    elif cfg.eval_steps > 0:
         summary["eval"] = evaluate_tracking(env, runner.get_inference_policy(str(env.device)), cfg.eval_steps)
     write_json(log_dir / "summary.json", summary)
     print(f"trained {iterations} iterations in {wall:.1f} s ({summary['env_steps_per_s']:.0f} env-steps/s); "
           f"logs in {log_dir}")
-    if "eval" in summary:
+    if isinstance(summary.get("eval"), dict) and "lin_vel_error_mps" in summary["eval"]:
         print(f"evaluation: lin-vel error {summary['eval']['lin_vel_error_mps']:.3f} m/s, "
               f"yaw-rate error {summary['eval']['ang_vel_error_radps']:.3f} rad/s")
     return summary

@@ -62,7 +62,7 @@ def replay_reference(env):
     return act
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--task", default="jump-mini_cheetah")
     ap.add_argument("--tag", default=None)
@@ -75,68 +75,72 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--log-root", default=os.path.join(tempfile.gettempdir(), "jump_runs"))
     ap.add_argument("overrides", nargs="*", help="extra key=value config overrides")
-    a = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
     tag = a.tag or a.task
 
-    from legged_lab.runner import Runner, TimeLimitReached, load_run_cfg, make_env, save_config
+    from legged_lab.runner import load_run_cfg
+    from legged_lab.train import TrainHooks, train
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     log_dir = Path(a.log_root) / tag
     cfg = load_run_cfg([f"task={a.task}", f"env.num_envs={a.num_envs}", f"agent.max_iterations={a.iterations}",
                         f"device={a.device}", f"seed={a.seed}", "eval_steps=0", *a.overrides])
-    save_config(cfg, log_dir)
     t_build = time.time()
-    env = make_env(cfg)
-    limit = None if a.deadline is None else a.deadline - time.time() - a.reserve
-    cfg.time_limit_s = limit
-    runner = Runner(env, cfg.agent, str(log_dir), str(env.device), cfg.task, cfg.time_limit_s)
-    build_s = time.time() - t_build
-    print(f"[{tag}] env and runner built in {build_s:.1f} s; {env.command.library.num_jumps} jumps of up to "
-          f"{env.command.T} frames; training time limit {limit} s", flush=True)
     metrics = open(out / f"{tag}_metrics.jsonl", "w")
-    t0 = time.time()
-    inner_log = runner.logger.log
+    run: dict = {}  # what the hooks learn: the runner, the time limit, the build and start times
 
-    def log(*args, **kwargs):
-        it = kwargs.get("it", args[0] if args else 0)
-        s = env.command.read_success(clear=True)  # one host read per iteration, outside the env step
-        buf = runner.logger.rewbuffer
-        row = {"iteration": it, "wall_time_s": round(time.time() - t0, 3),
+    def start(runner) -> None:
+        limit = None if a.deadline is None else a.deadline - time.time() - a.reserve
+        runner.time_limit_s = limit
+        run.update(runner=runner, limit=limit, build_s=time.time() - t_build)
+        env = runner.legged_env
+        print(f"[{tag}] env and runner built in {run['build_s']:.1f} s; {env.command.library.num_jumps} jumps of up to "
+              f"{env.command.T} frames; training time limit {limit} s", flush=True)
+        run["t0"] = time.time()
+
+    def record(it) -> None:
+        runner = it.runner
+        s = it.env.command.read_success(clear=True)  # one host read per iteration, outside the env step
+        buf, lengths = runner.logger.rewbuffer, runner.logger.lenbuffer
+        row = {"iteration": it.number, "wall_time_s": round(time.time() - run["t0"], 3),
                "train_success_rate": s["success_rate"], "train_episodes": s["episodes"],
                "mean_reward": round(sum(buf) / len(buf), 5) if len(buf) else None,
-               "mean_episode_length": round(sum(runner.logger.lenbuffer) / len(runner.logger.lenbuffer), 2)
-               if len(runner.logger.lenbuffer) else None}
+               "mean_episode_length": round(sum(lengths) / len(lengths), 2) if len(lengths) else None}
         metrics.write(json.dumps(row) + "\n")
         metrics.flush()
-        inner_log(*args, **kwargs)
 
-    runner.logger.log = log
-    stopped = False
-    try:
-        runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=False)
-    except TimeLimitReached as stop:
-        runner.current_learning_iteration = stop.args[0]
-        stopped = True
-    wall = time.time() - t0
+    def evaluate(runner) -> dict:
+        t_eval = time.time()
+        env = runner.legged_env
+        policy = runner.get_inference_policy(str(env.device))
+        ev = one_episode_each(env, policy)
+        ev_replay = one_episode_each(env, replay_reference(env))
+        return {"policy": ev, "reference_joint_replay": ev_replay, "eval_s": time.time() - t_eval}
+
+    result = train(cfg, TrainHooks(on_start=start, on_iteration=record, evaluate=evaluate), log_dir=log_dir,
+                   init_at_random_ep_len=False)
     metrics.close()
+    runner, ev, wall = run["runner"], result["eval"], result["wall_time_s"]
+    env = runner.legged_env
     final = log_dir / "model_final.pt"
     runner.save(str(final))
     shutil.copy(final, out / f"{tag}_model.pt")
     if (log_dir / "policy.onnx").exists():
         shutil.copy(log_dir / "policy.onnx", out / f"{tag}_policy.onnx")
-    t_eval = time.time()
-    policy = runner.get_inference_policy(str(env.device))
-    ev = one_episode_each(env, policy)
-    ev_replay = one_episode_each(env, replay_reference(env))
     summary = {
         "task": a.task, "tag": tag, "num_envs": env.num_envs, "device": str(env.device),
         "gpu": torch.cuda.get_device_name(env.device) if env.device.type == "cuda" else "",
-        "iterations": runner.current_learning_iteration + 1, "wall_time_s": round(wall, 2), "build_s": round(build_s, 2),
-        "stopped_by_time_limit": stopped, "time_limit_s": limit,
+        "iterations": runner.current_learning_iteration + 1, "wall_time_s": round(wall, 2), "build_s": round(run["build_s"], 2),
+        "stopped_by_time_limit": runner.stopped_at is not None, "time_limit_s": run["limit"],
         "env_steps_per_s": (runner.current_learning_iteration + 1) * cfg.agent.num_steps_per_env * env.num_envs / wall,
         "library": str(env.command.library.path.name), "library_jumps": env.command.library.num_jumps,
-        "eval_policy": ev, "eval_reference_joint_replay": ev_replay, "eval_s": round(time.time() - t_eval, 2),
+        "eval_policy": ev["policy"], "eval_reference_joint_replay": ev["reference_joint_replay"],
+        "eval_s": round(ev["eval_s"], 2),
         "command_ranges": env.command.ranges(),
         "reward_weights": {k: t.weight for k, t in cfg.env.rewards.items()},
         "health": env.check_health(), "seed": a.seed,

@@ -54,7 +54,7 @@ def actor_snapshot(runner) -> dict:
             for k, v in runner.alg.get_policy().state_dict().items()}
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--task", required=True)
     ap.add_argument("--tag", required=True)
@@ -73,9 +73,14 @@ def main(argv=None) -> int:
     ap.add_argument("--log-root", default=os.path.join(tempfile.gettempdir(), "mimoc_runs"))
     ap.add_argument("--init-actor", default=None, help="actor weights to start from (bc_warmstart.py output)")
     ap.add_argument("overrides", nargs="*", help="extra key=value config overrides")
-    a = ap.parse_args(argv)
+    return ap.parse_args(argv)
 
-    from legged_lab.runner import Runner, TimeLimitReached, load_run_cfg, make_env, save_config
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+
+    from legged_lab.runner import load_run_cfg
+    from legged_lab.train import TrainHooks, train
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -83,77 +88,72 @@ def main(argv=None) -> int:
     log_dir = Path(a.log_root) / a.tag
     cfg = load_run_cfg([f"task={a.task}", f"env.num_envs={a.num_envs}", f"agent.max_iterations={a.iterations}",
                         f"device={a.device}", f"seed={a.seed}", "eval_steps=0", *a.overrides])
-    save_config(cfg, log_dir)
     t_build = time.time()
-    env = make_env(cfg)
-    limit = a.time_limit
-    if a.deadline is not None:
-        left = a.deadline - time.time() - a.reserve
-        limit = left if limit is None else min(limit, left)
-    cfg.time_limit_s = limit
-    runner = Runner(env, cfg.agent, str(log_dir), str(env.device), cfg.task, cfg.time_limit_s)
-    build_s = time.time() - t_build
-    if a.init_actor:
-        init = torch.load(a.init_actor, map_location="cpu", weights_only=False)
-        if init["task"].split("-")[:2] != a.task.split("-")[:2]:
-            raise SystemExit(f"--init-actor: {a.init_actor} was fitted for {init['task']!r}, not {a.task!r}")
-        missing = runner.alg.get_policy().load_state_dict(init["state"], strict=False)
-        print(f"[{a.tag}] actor initialized from {a.init_actor} (kept: {missing.missing_keys})", flush=True)
-    print(f"[{a.tag}] env and runner built in {build_s:.1f} s; training time limit {limit} s", flush=True)
-    metrics_path = out / f"{a.tag}_metrics.jsonl"
-    metrics = open(metrics_path, "w")
+    metrics = open(out / f"{a.tag}_metrics.jsonl", "w")
     snapshots: dict[int, dict] = {}
     first_below = {"iteration": None, "wall_time_s": None}
-    t0 = time.time()
-    inner_log = runner.logger.log
+    run: dict = {}  # what the hooks learn: the runner, the time limit, the build and start times
 
-    def log(*args, **kwargs):
-        it = kwargs.get("it", args[0] if args else 0)
+    def start(runner) -> None:
+        limit = a.time_limit
+        if a.deadline is not None:
+            left = a.deadline - time.time() - a.reserve
+            limit = left if limit is None else min(limit, left)
+        runner.time_limit_s = limit
+        run.update(runner=runner, limit=limit, build_s=time.time() - t_build)
+        if a.init_actor:
+            init = torch.load(a.init_actor, map_location="cpu", weights_only=False)
+            if init["task"].split("-")[:2] != a.task.split("-")[:2]:
+                raise SystemExit(f"--init-actor: {a.init_actor} was fitted for {init['task']!r}, not {a.task!r}")
+            missing = runner.alg.get_policy().load_state_dict(init["state"], strict=False)
+            print(f"[{a.tag}] actor initialized from {a.init_actor} (kept: {missing.missing_keys})", flush=True)
+        print(f"[{a.tag}] env and runner built in {run['build_s']:.1f} s; training time limit {limit} s", flush=True)
+        run["t0"] = time.time()
+
+    def record(it) -> None:
+        runner, env = it.runner, it.env
         m = env.command.read_metric()  # one host read per iteration, outside the env step
-        buf = runner.logger.rewbuffer
-        row = {"iteration": it, "wall_time_s": round(time.time() - t0, 3),
+        buf, lengths = runner.logger.rewbuffer, runner.logger.lenbuffer
+        row = {"iteration": it.number, "wall_time_s": round(time.time() - run["t0"], 3),
                "vel_rms_error_mps": round(float(m["vel_rms_error_mps"]), 5),
                "ref_vel_rms_error_mps": round(float(m["ref_vel_rms_error_mps"]), 5),
                "mean_reward": round(sum(buf) / len(buf), 5) if len(buf) else None,
-               "mean_episode_length": round(sum(runner.logger.lenbuffer) / len(runner.logger.lenbuffer), 2)
-               if len(runner.logger.lenbuffer) else None,
-               "action_std": round(float(kwargs["action_std"].mean()), 4) if "action_std" in kwargs else None}
+               "mean_episode_length": round(sum(lengths) / len(lengths), 2) if len(lengths) else None,
+               "action_std": round(float(it.stats["action_std"].mean()), 4) if "action_std" in it.stats else None}
         metrics.write(json.dumps(row) + "\n")
         metrics.flush()
         if first_below["iteration"] is None and row["vel_rms_error_mps"] < THRESHOLD_MPS:
-            first_below.update(iteration=it, wall_time_s=row["wall_time_s"])
-        if it % a.snapshot_every == 0:
-            snapshots[it] = {"wall_time_s": row["wall_time_s"], "state": actor_snapshot(runner)}
-        inner_log(*args, **kwargs)  # the Runner's own hook (history, time limit) comes last
+            first_below.update(iteration=it.number, wall_time_s=row["wall_time_s"])
+        if it.number % a.snapshot_every == 0:
+            snapshots[it.number] = {"wall_time_s": row["wall_time_s"], "state": actor_snapshot(runner)}
 
-    runner.logger.log = log
-    stopped_early = False
-    try:
-        runner.learn(cfg.agent.max_iterations, init_at_random_ep_len=True)
-    except TimeLimitReached as stop:
-        runner.current_learning_iteration = stop.args[0]
-        stopped_early = True
-    wall = time.time() - t0
-    iterations = runner.current_learning_iteration + 1
+    def evaluate(runner) -> dict:
+        t_eval = time.time()
+        env = runner.legged_env
+        ev = deterministic_eval(env, runner.get_inference_policy(str(env.device)), a.eval_steps) if a.eval_steps > 0 else None
+        return {"deterministic": ev, "eval_s": time.time() - t_eval}
+
+    result = train(cfg, TrainHooks(on_start=start, on_iteration=record, evaluate=evaluate), log_dir=log_dir)
+    metrics.close()
+    runner, ev, wall = run["runner"], result["eval"], result["wall_time_s"]
+    env = runner.legged_env
     final = log_dir / "model_final.pt"
     runner.save(str(final))
-    metrics.close()
     snapshots[runner.current_learning_iteration] = {
         "wall_time_s": wall, "state": {k: v.detach().cpu().clone() for k, v in runner.alg.get_policy().state_dict().items()}}
     torch.save({"task": a.task, "snapshots": snapshots}, out / f"{a.tag}_snapshots.pt")
     shutil.copy(final, out / f"{a.tag}_model.pt")
     shutil.copy(log_dir / "policy.onnx", out / f"{a.tag}_policy.onnx")
-    t_eval = time.time()
-    ev = deterministic_eval(env, runner.get_inference_policy(str(env.device)), a.eval_steps) if a.eval_steps > 0 else None
+    iterations = runner.current_learning_iteration + 1
     summary = {
         "task": a.task, "tag": a.tag, "num_envs": env.num_envs, "device": str(env.device),
         "gpu": torch.cuda.get_device_name(env.device) if env.device.type == "cuda" else "",
-        "iterations": iterations, "wall_time_s": round(wall, 2), "build_s": round(build_s, 2),
-        "stopped_by_time_limit": stopped_early, "time_limit_s": limit,
+        "iterations": iterations, "wall_time_s": round(wall, 2), "build_s": round(run["build_s"], 2),
+        "stopped_by_time_limit": runner.stopped_at is not None, "time_limit_s": run["limit"],
         "env_steps_per_s": iterations * cfg.agent.num_steps_per_env * env.num_envs / wall,
         "threshold_mps": THRESHOLD_MPS,
         "first_below_threshold_training_metric": first_below,
-        "final_eval_deterministic": ev, "eval_s": round(time.time() - t_eval, 2),
+        "final_eval_deterministic": ev["deterministic"], "eval_s": round(ev["eval_s"], 2),
         "command_ranges": env.command.ranges(), "reward_sigma": {k: v.tolist() if torch.is_tensor(v) else v for k, v in env.command.sigma.items()},
         "reward_weights": {k: t.weight for k, t in cfg.env.rewards.items()},
         "health": env.check_health(), "seed": a.seed,

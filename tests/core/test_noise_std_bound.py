@@ -5,7 +5,8 @@ import torch
 from rsl_rl.modules.distribution import GaussianDistribution
 
 from legged_lab.agent import AgentCfg
-from legged_lab.runner import Runner, _project_noise_std
+from legged_lab.runner import Runner
+from legged_lab.runner.ppo import _project_noise_std
 from legged_lab.train import main as train_main
 
 

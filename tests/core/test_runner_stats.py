@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import torch
 
-from legged_lab.runner import _sync_free_episode_stats
+from legged_lab.runner.ppo import _sync_free_episode_stats
 
 
 def _fake_logger(num_envs):
