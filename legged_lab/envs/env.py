@@ -9,7 +9,6 @@ value back to the host.
 from __future__ import annotations
 
 import contextlib
-import logging
 import math
 from typing import Any
 
@@ -23,6 +22,9 @@ from legged_lab.actuators import JointActuator
 from legged_lab.envs.cfg import EnvCfg, config_error
 from legged_lab.envs.managers import EventManager, ObservationManager, RewardManager, TerminationManager
 from legged_lab.mdp.commands import VelocityCommand
+from legged_lab.sim import capture
+from legged_lab.sim.capture import COMPILED_PARTS  # noqa: F401  (imported from here by the bench)
+from legged_lab.sim.capture import state_tensors as _tensor_attributes  # noqa: F401  (and by tests)
 from legged_lab.sim.scene import build_model, default_qpos, joint_indices
 from legged_lab.sim.simulation import Simulation, resolve_device
 from legged_lab.utils.math import quat_rotate_inverse
@@ -31,144 +33,11 @@ from legged_lab.utils.math import quat_rotate_inverse
 _BLOWUP_SPEED = 1.0e3
 # Per-step decay of the running per-episode statistics that are logged.
 _EPISODE_STAT_DECAY = 0.99
-# Eager steps before the step is captured: kernels compile and the allocator warms up first.
-_CAPTURE_AFTER_STEPS = 3
-# The pure-torch parts of the step that ``compile_step`` fuses with torch.compile, one graph each.
-COMPILED_PARTS = ("_pre_physics", "_actuator_substep", "_evaluate_step", "_reset_state", "_prepare_next_step")
 # Tensors that ``update_state`` recomputes from scratch every step; any other tensor attribute
 # must be updated in place, or a captured step would keep reading the tensor of the capture.
 _DERIVED_STATE = ("base_pos_w", "base_quat_w", "base_lin_vel_w", "base_lin_vel_b", "base_ang_vel_b",
                   "projected_gravity_b", "joint_pos", "joint_vel", "joint_torque", "body_contact", "feet_contact",
                   "feet_pos_w")
-
-log = logging.getLogger(__name__)
-
-
-def _tensor_attributes(env) -> dict[str, torch.Tensor]:
-    """{"name" or "owner.name": tensor} over the env and the objects that keep its state."""
-    found = {}
-    owners = {"": env, "command.": env.command, "actuator.": env.actuator, "actuator.delay.": env.actuator.delay,
-              "rewards.": env.rewards, "terminations.": env.terminations, "events.": env.events}
-    for prefix, owner in owners.items():
-        for k, v in vars(owner).items():
-            if isinstance(v, torch.Tensor):
-                found[prefix + k] = v
-            elif isinstance(v, dict):
-                found.update({f"{prefix}{k}[{kk}]": vv for kk, vv in v.items() if isinstance(vv, torch.Tensor)})
-    found.pop("terminations.term_dones", None)
-    return {k: v for k, v in found.items() if not k.startswith("terminations.term_dones[")}
-
-
-def _compiled_or_eager(fn):
-    """``torch.compile(fn)`` that falls back to ``fn`` for good if its first call fails to compile
-    (a missing compiler or an unsupported op must cost speed, not the run). Compilation happens
-    before anything runs, so the eager retry does not repeat side effects. ``fullgraph``: a graph
-    break is such a failure too, since the pieces around it would be specialized per call site's
-    constants and, past Dynamo's recompile limit, run slower than eager."""
-    compiled = torch.compile(fn, dynamic=False, fullgraph=True)
-    chosen = [compiled]
-
-    def call():
-        if chosen[0] is compiled and not getattr(call, "ok", False):
-            try:
-                result = compiled()
-                call.ok = True
-                return result
-            except Exception as e:  # noqa: BLE001 (any compiler failure)
-                log.warning("torch.compile of %s failed (%s: %s); it runs unfused", fn.__name__, type(e).__name__, e)
-                chosen[0] = fn
-        return chosen[0]()
-
-    return call
-
-
-class _StepGraph:
-    """The env step as CUDA graphs, in one of two layouts (``EnvCfg.capture_mode``):
-
-    - "whole": one graph holds the step: the torch work and MuJoCo Warp's kernels, its solver loop
-      a conditional node. torch begins the capture and registers it with Warp as external, so Warp
-      builds its conditional nodes into torch's graph; one launch per step.
-    - "split": ``pre``, ``decimation`` x (``actuator``, Warp's physics graph), ``post``; three torch
-      graphs replayed around the physics graph, ``2 + 2 * decimation`` launches per step.
-
-    With ``record=False`` (CPU, where torch cannot be captured) the parts are kept as the functions
-    themselves, so that the replayed step's control flow runs and is tested without a GPU.
-    """
-
-    def __init__(self, env: LeggedEnv, record: bool = True, mode: str = "whole"):
-        self.env, self.mode = env, mode
-        self._warp_capture = None
-        split_parts = (env._pre_physics, env._actuator_substep, env._post_physics)
-        if not record:
-            self.graphs = [_Replayable(fn) for fn in ((env._step_body,) if mode == "whole" else split_parts)]
-            return
-        stream = torch.cuda.current_stream(env.device)  # Warp's stream (see Simulation)
-        pool = torch.cuda.graph_pool_handle()
-        if mode == "whole":
-            try:
-                self.graphs = [self._capture_whole(stream, pool)]
-                return
-            except Exception as e:  # noqa: BLE001 (a driver or library that cannot nest the captures)
-                log.warning("capturing the whole step as one CUDA graph failed (%s: %s); capturing it split around "
-                            "the physics graph", type(e).__name__, e)
-                torch.cuda.synchronize(env.device)
-                self.mode = "split"
-                pool = torch.cuda.graph_pool_handle()
-        self.graphs = []
-        for fn in split_parts:
-            graph = torch.cuda.CUDAGraph()
-            # Warp launches inside (the masked reset_data, set_const) join the capture on this stream.
-            with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
-                fn()
-            self.graphs.append(graph)
-
-    def _capture_whole(self, stream, pool) -> torch.cuda.CUDAGraph:
-        env, sim = self.env, self.env.sim
-        graph = torch.cuda.CUDAGraph()
-        device_index = env.device.index or 0
-        # Warp pauses and resumes the capture around each conditional node (the solver loop). torch's
-        # allocator sends a capture's tensors to the graph's pool by the stream's capture id; should a
-        # resumed capture carry a new id, the torch work after the physics would allocate outside any
-        # pool, in memory that others may reuse between replays. So this thread's allocations are
-        # routed as well, to a side pool of their own: torch (2.11) refuses a second routing to the
-        # graph's pool ("already recording to mempool_id", H100, 2026-12-17), and it tries the
-        # capture-id route first, so the side pool only takes what that route would miss. Nothing
-        # frees the side pool, so its blocks stay the graph's for the env's life.
-        route = getattr(torch._C, "_cuda_beginAllocateCurrentThreadToPool", None)
-        self._side_pool = torch.cuda.graph_pool_handle() if route is not None else None
-        with torch.cuda.graph(graph, pool=pool, stream=stream, capture_error_mode="thread_local"):
-            if route is not None:
-                try:
-                    route(device_index, self._side_pool)
-                except RuntimeError as e:
-                    log.warning("routing the capture thread's allocations failed (%s); relying on the capture id", e)
-                    route = None
-            wp.capture_begin(stream=sim.wp_stream, external=True, force_module_load=False)
-            try:
-                with sim.stepping_kernels():
-                    env._step_body()
-            finally:
-                # Holds the Warp resources the capture allocated (solver scratch, module references).
-                self._warp_capture = wp.capture_end(stream=sim.wp_stream)
-                if route is not None:
-                    torch._C._cuda_endAllocateToPool(device_index, self._side_pool)
-        return graph
-
-    def replay(self) -> None:
-        if self.mode == "whole":
-            self.graphs[0].replay()
-            return
-        pre, actuator, post = self.graphs
-        pre.replay()
-        for _ in range(self.env.decimation):
-            actuator.replay()
-            self.env.sim.physics_step()
-        post.replay()
-
-
-class _Replayable:
-    def __init__(self, fn):
-        self.replay = fn
 
 
 class LeggedEnv:
@@ -181,24 +50,39 @@ class LeggedEnv:
         self.seed = seed
         torch.manual_seed(seed)
         self.num_envs = cfg.num_envs
-        robot = cfg.robot
+        self._build_simulation()
+        self._read_joints()
+        if (error := config_error(cfg)) is not None:
+            raise ValueError(error)
+        self._build_actuator()
+        self._read_bodies()
+        self._allocate_buffers()
+        self._build_managers()
+        self._start_worlds()
+        self._prepare_stepping()
 
+    def _tensor(self, x, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(x), dtype=dtype, device=self.device)
+
+    def _build_simulation(self) -> None:
+        """The scene's MjModel (robot, terrain, actuators) and its MuJoCo Warp worlds; the time steps."""
+        cfg, robot = self.cfg, self.cfg.robot
         self.mj_model: mujoco.MjModel = build_model(robot, cfg.scene, cfg.terrain)
         # A solver limit the user set is expected to bind; Health/solver_limit_worlds counts it.
         capped = cfg.scene.solver_iterations is not None or cfg.scene.solver_ls_iterations is not None
         self.sim = Simulation(self.mj_model, cfg.num_envs, str(self.device), robot.nconmax, robot.njmax,
                               tuple(cfg.randomized_fields), warn_solver_limit=not capped)
-        m = self.mj_model
-        self.physics_dt = float(m.opt.timestep)
+        self.physics_dt = float(self.mj_model.opt.timestep)
         self.decimation = cfg.decimation
         self.dt = self.physics_dt * cfg.decimation
         self.max_episode_length = int(math.ceil(cfg.episode_length_s / self.dt))
 
-        # --- joints ---------------------------------------------------------------------------
+    def _read_joints(self) -> None:
+        """The actuated joints' addresses in qpos/qvel, default pose, gains and limits, (num_joints,) each."""
+        robot, m, as_t = self.cfg.robot, self.mj_model, self._tensor
         self.joint_names = list(robot.joint_names)
         self.num_joints = len(self.joint_names)
         qadr, vadr = joint_indices(m, self.joint_names)
-        as_t = lambda x, dtype=torch.float32: torch.as_tensor(np.asarray(x), dtype=dtype, device=self.device)
         self.joint_qpos_idx, self.joint_qvel_idx = as_t(qadr, torch.long), as_t(vadr, torch.long)
         self.default_joint_pos = as_t(robot.per_joint(robot.default_joint_pos, "default_joint_pos"))
         self.kp = as_t(robot.per_joint(robot.kp, "kp"))
@@ -207,11 +91,11 @@ class LeggedEnv:
         self.velocity_limit = as_t(robot.per_joint(robot.velocity_limit, "velocity_limit"))
         lo, hi = m.jnt_range[[m.joint(n).id for n in self.joint_names]].T
         self.joint_pos_limits = as_t(np.stack([lo, hi], axis=-1))
-        self.action_scale = cfg.actions.scale if cfg.actions.scale is not None else robot.action_scale
+        self.action_scale = self.cfg.actions.scale if self.cfg.actions.scale is not None else robot.action_scale
 
-        if (error := config_error(cfg)) is not None:
-            raise ValueError(error)
-        act = cfg.actuator
+    def _build_actuator(self) -> None:
+        """The joint actuator model, with the actuator-level effects of the robot's calibration."""
+        robot, act = self.cfg.robot, self.cfg.actuator
         no_load = self.velocity_limit * act.no_load_speed_scale if act.type == "dc_motor" else math.inf
         calibrated_delay = [0]
         if robot.calibration:
@@ -227,7 +111,9 @@ class LeggedEnv:
             apply_actuator_effects(self.actuator, effects, self.joint_names, self.physics_dt)
         self._nominal_actuator = {k: v.clone() for k, v in self.actuator.params.items()}
 
-        # --- bodies ---------------------------------------------------------------------------
+    def _read_bodies(self) -> None:
+        """The base (with its free joint), the feet, the bodies allowed to touch the ground, the default qpos."""
+        robot, m, as_t = self.cfg.robot, self.mj_model, self._tensor
         base_id = m.body(robot.base_body).id
         jnt = m.body_jntadr[base_id]
         if m.body_jntnum[base_id] != 1 or m.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
@@ -241,8 +127,9 @@ class LeggedEnv:
         self.default_qpos = as_t(default_qpos(m, robot))
         self.gravity_w = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
 
-        # --- buffers --------------------------------------------------------------------------
-        n, j, dev = self.num_envs, self.num_joints, self.device
+    def _allocate_buffers(self) -> None:
+        """The env's per-world state, (num_envs, ...) each, and its health counters."""
+        n, j, dev, m = self.num_envs, self.num_joints, self.device, self.mj_model
         self.actions = torch.zeros(n, j, device=dev)
         self.last_actions = torch.zeros(n, j, device=dev)
         self.joint_pos_target = self.default_joint_pos.expand(n, j).clone()
@@ -251,7 +138,7 @@ class LeggedEnv:
         self.reset_qpos = self.default_qpos.expand(n, -1).clone()
         self.reset_qvel = torch.zeros(n, m.nv, device=dev)
         self.last_joint_vel = torch.zeros(n, j, device=dev)
-        nf = len(robot.foot_bodies)
+        nf = len(self.cfg.robot.foot_bodies)
         self.feet_air_time = torch.zeros(n, nf, device=dev)
         self.feet_contact_time = torch.zeros(n, nf, device=dev)
         self.last_feet_air_time = torch.zeros(n, nf, device=dev)
@@ -269,6 +156,9 @@ class LeggedEnv:
         self._skip_idle_sim_reset = self.device.type == "cpu"
         """Skip MuJoCo Warp's reset when no world resets (see ``_reset_worlds``); CPU only."""
 
+    def _build_managers(self) -> None:
+        """The command, the event, reward and termination managers, and the logged episode statistics."""
+        cfg, dev = self.cfg, self.device
         self.learners: dict[str, Any] = {}
         """Parts of the task that learn beside the policy (e.g. a motion prior's discriminator): objects
         with ``update() -> dict[str, float]`` (called by the runner after every PPO update, outside the
@@ -285,6 +175,9 @@ class LeggedEnv:
         self._episode_stat_scale = torch.tensor([1.0 / cfg.episode_length_s] * len(self.rewards.episode_sums)
                                                 + [self.dt] + [1.0] * len(self.terminations.term_dones), device=dev)
 
+    def _start_worlds(self) -> None:
+        """Startup events, the physics graph, the first reset of every world and its observations."""
+        cfg = self.cfg
         self.events.apply("startup", self.all_worlds)
         self.sim.commit_fields()
         if cfg.capture_graph:
@@ -294,6 +187,10 @@ class LeggedEnv:
         self.observations = ObservationManager(self, cfg.observations)
         self.obs = self.observations.compute()
         """{group: (num_envs, dim)}, overwritten in place by every step."""
+
+    def _prepare_stepping(self) -> None:
+        """The step's input and output buffers, and the state of its capture and compilation."""
+        cfg, n, j, dev = self.cfg, self.num_envs, self.num_joints, self.device
         self.reward_buf = torch.zeros(n, device=dev)
         self.done_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self._actions_in = torch.zeros(n, j, device=dev)
@@ -307,7 +204,7 @@ class LeggedEnv:
         self._capture_record = self.device.type == "cuda"
         """False only in tests: the 'captured' step then replays the parts as plain functions."""
         if cfg.compile_step and self.device.type == "cuda":
-            self._compile_pure_torch_parts()
+            capture.compile_parts(self)
 
     # --- rsl-rl-facing attributes --------------------------------------------------------------
     @property
@@ -332,8 +229,8 @@ class LeggedEnv:
         """
         with torch.inference_mode():
             self._actions_in.copy_(actions)
-            if self._step_graph is None and self._capture_wanted and self._eager_steps == _CAPTURE_AFTER_STEPS:
-                self._step_graph = self._capture_step()
+            if self._step_graph is None and self._capture_wanted and self._eager_steps == capture.CAPTURE_AFTER_STEPS:
+                self._step_graph = capture.capture_step(self, _DERIVED_STATE)
             if self._step_graph is not None and not self._hold_graph:
                 self._step_graph.replay()
             else:
@@ -348,18 +245,6 @@ class LeggedEnv:
             self._actuator_substep()
             self.sim.physics_step()
         self._post_physics()
-
-    def _compile_pure_torch_parts(self) -> None:
-        """Fuse the pure-torch parts of the step (the actuator law, the terms) into few kernels with
-        ``torch.compile``; in a captured step each unfused op would cost a kernel of its own."""
-        if self.device.type == "cuda":
-            try:
-                import triton  # noqa: F401  (Inductor's GPU backend)
-            except ImportError:
-                log.info("triton is not installed; the step's terms run unfused")
-                return
-        for name in COMPILED_PARTS:
-            setattr(self, name, _compiled_or_eager(getattr(self, name)))
 
     def _pre_physics(self) -> None:
         self.last_actions.copy_(self.actions)
@@ -417,54 +302,14 @@ class LeggedEnv:
         for k, v in obs.items():
             self.obs[k].copy_(v)
 
-    # --- CUDA graph capture of the step ------------------------------------------------------------
-    def _capture_step(self):
-        """Record the step as CUDA graphs (``_StepGraph``, in ``cfg.capture_mode``); None (eager)
-        if that fails. Either way a step costs no host work that grows with the terms."""
-        before = _tensor_attributes(self)
-        try:
-            step = _StepGraph(self, record=self._capture_record, mode=self.cfg.capture_mode)
-        except Exception as e:  # keep training (slower) rather than die on a driver/runtime quirk
-            log.warning("CUDA graph capture of the env step failed (%s: %s); stepping eagerly", type(e).__name__, e)
-            if self.device.type == "cuda":
-                torch.cuda.synchronize(self.device)
-            return None
-        reassigned = sorted(k for k, v in _tensor_attributes(self).items()
-                            if k in before and before[k] is not v and k.split(".")[-1] not in self._derived_names())
-        if reassigned:
-            log.warning("the step reassigns state tensors %s instead of updating them in place, so a captured "
-                        "step would not carry them over; stepping eagerly (write them with copy_ or [:] =)",
-                        reassigned)
-            return None
-        self._graph_attrs = {k: getattr(self, k) for k in _DERIVED_STATE}
-        return step
-
     @contextlib.contextmanager
     def stepping_uncaptured(self):
-        """Step with the torch work issued op by op and each physics step launched on its own, even
-        once the step is captured (the bench times the physics launches inside the env's rollout
-        this way); the captured step resumes afterwards from the state reached."""
-        self._hold_graph = True
-        try:
+        """Step eagerly even once the step is captured; see :func:`legged_lab.sim.capture.stepping_uncaptured`."""
+        with capture.stepping_uncaptured(self):
             yield
-        finally:
-            self._hold_graph = False
-            with torch.inference_mode():
-                self._restore_graph_attrs()
 
     def _derived_names(self) -> set[str]:
         return set(_DERIVED_STATE) | set(getattr(self.command, "derived_attributes", ()))
-
-    def _restore_graph_attrs(self) -> None:
-        """After eager work on a captured env, point the derived-state names back at the graph's
-        tensors (holding the eager values) so that readers see what each replay writes."""
-        if self._step_graph is None:
-            return
-        for name, tensor in self._graph_attrs.items():
-            value = getattr(self, name)
-            if value is not tensor:
-                tensor.copy_(value)
-                setattr(self, name, tensor)
 
     def get_observations(self) -> dict[str, torch.Tensor]:
         return {k: v.clone() for k, v in self.obs.items()}
@@ -554,7 +399,7 @@ class LeggedEnv:
             self._reset_worlds(self.all_worlds)
             self.update_state()
             self._write_obs(self.observations.compute())
-            self._restore_graph_attrs()
+            capture.restore_graph_attrs(self)
         return {k: v.clone() for k, v in self.obs.items()}
 
     # --- logging ---------------------------------------------------------------------------------

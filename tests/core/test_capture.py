@@ -11,7 +11,9 @@ import pytest
 import torch
 
 from legged_lab import registry
-from legged_lab.envs.env import _DERIVED_STATE, COMPILED_PARTS, LeggedEnv, _tensor_attributes
+from legged_lab.envs.env import _DERIVED_STATE, LeggedEnv
+from legged_lab.sim.capture import COMPILED_PARTS, compile_parts
+from legged_lab.sim.capture import state_tensors as _tensor_attributes
 
 CUDA_EQUIVALENCE_TASKS = ("velocity-go1", "mimoc-go1", "jump-go1")
 """Tasks whose captured step the CUDA test compares with the eager one: their step draws no random
@@ -46,8 +48,8 @@ IN_PLACE_CASES = [(t, None) for t in registry.names() if t.endswith("go1")] + [
 @pytest.mark.parametrize("task,commands", IN_PLACE_CASES, ids=[t + ("-history" if c else "") for t, c in IN_PLACE_CASES])
 def test_step_keeps_state_tensors_in_place(task, commands, traced):
     """On the GPU the step is compiled and then captured; a rebound tensor makes the env step
-    eagerly for the whole run (latent-style-go1's ``command.next_draw -= dt`` did so under torch.compile in
-    every GPU run up to session 40, found from the warning in the training log)."""
+    eagerly for the whole run (an augmented assignment such as ``command.next_draw -= dt`` does so
+    under torch.compile, which the "compiled" case traces)."""
     env = _env(task, 4, "cpu", commands=commands)
     if traced:
         _trace_compiled_parts(env, "aot_eager")
@@ -70,7 +72,7 @@ def test_compiled_parts_trace_as_one_graph_each(task):
     """Each part that ``compile_step`` hands to torch.compile traces whole (no graph break) and once
     (no recompile), resets included. A graph break (there, an ``.item()``) inside a helper called with
     several field names splits the part into resumed pieces, which Dynamo then specializes per name;
-    that made mimoc-go1's compiled bench rows time out on the H100 (2026-12-21). Dynamo's own tracer
+    which runs slower than eager and can make a compiled GPU bench time out. Dynamo's own tracer
     (the "eager" backend) is enough to see it, and needs no compiler."""
     env = _env(task, 4, "cpu", capture=False)
     _trace_compiled_parts(env)
@@ -212,7 +214,7 @@ def test_compiled_step_matches_eager_step_on_cpu():
     for env in (compiled, eager):
         for group in env.cfg.observations.values():
             group.noise = False
-    compiled._compile_pure_torch_parts()
+    compile_parts(compiled)
     parts = COMPILED_PARTS
     torch.manual_seed(0)
     reset_step, resetting = 3, torch.arange(n) < n // 2
