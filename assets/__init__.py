@@ -1,8 +1,10 @@
-"""Robot configurations, one module per robot.
+"""Robot configurations, one module per robot, registered into ``legged_lab.robots``.
 
 ``ROBOTS`` maps a robot name to a factory that returns a fresh ``RobotCfg`` on every call, so a
-caller may edit its copy (gains, calibration path) without touching anyone else's. The model files
-themselves stay in the installed packages named by each config; nothing is copied here.
+caller may edit its copy (gains, calibration path) without touching anyone else's. Importing this
+package registers them (pyproject names it in the ``legged_lab.robots`` entry-point group), so
+``legged_lab.robots.get_robot(name)`` finds them. The model files themselves stay in the installed
+packages named by each config; nothing is copied here.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from assets import g1, go1, mini_cheetah, spot
-from legged_lab.robots import RobotCfg
+from legged_lab.robots import RobotCfg, register_robot
 
 ROBOTS: dict[str, Callable[[], RobotCfg]] = {
     "go1": go1.make,
@@ -19,11 +21,5 @@ ROBOTS: dict[str, Callable[[], RobotCfg]] = {
     "g1": g1.make,
 }
 
-
-def get(name: str) -> RobotCfg:
-    """A fresh config of the robot called ``name``; ``KeyError`` listing the valid names otherwise."""
-    try:
-        factory = ROBOTS[name]
-    except KeyError:
-        raise KeyError(f"unknown robot {name!r}; valid robots: {sorted(ROBOTS)}") from None
-    return factory()
+for _name, _factory in ROBOTS.items():
+    register_robot(_name, _factory)

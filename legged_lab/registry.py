@@ -1,7 +1,9 @@
 """Task registry: ``register(name, env_cfg, agent_cfg)``; tasks are found through entry points.
 
 A package adds tasks by declaring, in its pyproject, an entry point in the group
-``legged_lab.tasks`` that names a module; importing that module calls ``register``.
+``legged_lab.tasks`` that names a module; importing that module calls ``register``. Robots are
+found the same way (``legged_lab.robots``, see :mod:`legged_lab.robots`), so the core never
+imports the packages that fill it.
 """
 
 from __future__ import annotations
@@ -37,16 +39,21 @@ def register(name: str, env_cfg: Callable[[], Any], agent_cfg: Callable[[], Any]
     _TASKS[name] = TaskSpec(name, env_cfg, agent_cfg, description)
 
 
+def load_entry_points(group: str, what: str) -> None:
+    """Import every module named by an entry point of ``group``; one that fails is logged and skipped."""
+    for ep in importlib.metadata.entry_points(group=group):
+        try:
+            ep.load()
+        except Exception as e:  # one broken plugin must not hide the others
+            log.warning("%s entry point %s (%s) failed to load: %s", what, ep.name, ep.value, e)
+
+
 def _load_entry_points() -> None:
     global _loaded
     if _loaded:
         return
     _loaded = True
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        try:
-            ep.load()
-        except Exception as e:  # one broken plugin must not hide the other tasks
-            log.warning("task entry point %s (%s) failed to load: %s", ep.name, ep.value, e)
+    load_entry_points(ENTRY_POINT_GROUP, "task")
 
 
 def names() -> list[str]:

@@ -1,14 +1,15 @@
 """Robot configuration: which model file, joint order, default pose, gains, limits and feet.
 
 A robot config is data. The model itself is loaded from an installed package (never copied into
-this repository), then edited through MjSpec by the scene builder. The instances live in
-``assets/``; this module holds the dataclass and the helpers that turn its pattern dicts into
-per-joint lists in joint order.
+this repository), then edited through MjSpec by the scene builder. This module holds the dataclass,
+the helpers that turn its pattern dicts into per-joint lists in joint order, and the robot
+registry: a package registers factories with ``register_robot(name, factory)`` from a module that
+it names in an entry point of the group ``legged_lab.robots`` (this repository's robots are in
+``assets/``); ``get_robot`` and ``robot_names`` load those modules on first use.
 """
 
 from __future__ import annotations
 
-import importlib
 import importlib.resources
 import re
 from collections.abc import Callable
@@ -109,11 +110,40 @@ def resolve_joint_values(values: dict[str, float], joint_names: list[str], where
     return out
 
 
+ENTRY_POINT_GROUP = "legged_lab.robots"
+
+_ROBOTS: dict[str, Callable[[], RobotCfg]] = {}
+_loaded = False
+
+
+def register_robot(name: str, factory: Callable[[], RobotCfg]) -> None:
+    """Make ``get_robot(name)`` return ``factory()``, a fresh config on every call."""
+    if name in _ROBOTS and _ROBOTS[name] is not factory:
+        raise ValueError(f"robot {name!r} is registered twice")
+    _ROBOTS[name] = factory
+
+
+def _load_entry_points() -> None:
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    from legged_lab.registry import load_entry_points
+
+    load_entry_points(ENTRY_POINT_GROUP, "robot")
+
+
 def get_robot(name: str) -> RobotCfg:
-    """A fresh copy of the robot config called ``name`` from ``assets/``."""
-    assets = importlib.import_module("assets")
-    return assets.get(name)
+    """A fresh config of the robot called ``name``, which the caller may edit; ``KeyError`` listing
+    the registered names otherwise."""
+    _load_entry_points()
+    try:
+        factory = _ROBOTS[name]
+    except KeyError:
+        raise KeyError(f"unknown robot {name!r}; valid robots: {robot_names()}") from None
+    return factory()
 
 
 def robot_names() -> list[str]:
-    return sorted(importlib.import_module("assets").ROBOTS)
+    _load_entry_points()
+    return sorted(_ROBOTS)

@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import math
 import re
+import subprocess
+import sys
 
 import mujoco
 import numpy as np
 import pytest
 
 import assets
-from legged_lab.robots import RobotCfg, get_robot, robot_names
+from legged_lab.robots import RobotCfg, get_robot, register_robot, robot_names
 from legged_lab.sim.scene import build_model
 
 ROBOT_NAMES = sorted(assets.ROBOTS)
@@ -24,7 +26,7 @@ def built() -> dict[str, tuple[RobotCfg, mujoco.MjModel]]:
     """Each robot's config and its scene model (torque motors, ground), built once."""
     out = {}
     for name in ROBOT_NAMES:
-        robot = assets.get(name)
+        robot = get_robot(name)
         out[name] = (robot, build_model(robot))
     return out
 
@@ -78,17 +80,32 @@ def test_registry_gives_fresh_configs():
     assert ROBOT_NAMES == ["g1", "go1", "mini_cheetah", "spot"]
     assert robot_names() == ROBOT_NAMES
     for name in ROBOT_NAMES:
-        a, b = assets.get(name), get_robot(name)
+        a, b = get_robot(name), get_robot(name)
         assert isinstance(a, RobotCfg) and a.name == name
         assert a is not b and a.kp is not b.kp and a.joint_names is not b.joint_names
         a.kp[".*"] = -1.0
         a.joint_names.append("nope")
-        assert assets.get(name).kp == b.kp and assets.get(name).joint_names == b.joint_names
+        assert get_robot(name).kp == b.kp and get_robot(name).joint_names == b.joint_names
+
+
+def test_the_core_finds_the_robots_through_the_entry_point():
+    """A fresh interpreter that imports only legged_lab finds assets' robots: pyproject names
+    ``assets`` in the ``legged_lab.robots`` group, and the core never imports it by name."""
+    code = ("import sys; from legged_lab.robots import robot_names; assert 'assets' not in sys.modules; "
+            "print(robot_names()); assert 'assets' in sys.modules")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == str(ROBOT_NAMES)
+
+
+def test_registering_a_name_twice_is_refused():
+    register_robot("go1", assets.ROBOTS["go1"])  # the same factory again is fine
+    with pytest.raises(ValueError, match="registered twice"):
+        register_robot("go1", assets.ROBOTS["spot"])
 
 
 def test_unknown_robot_lists_valid_names():
     with pytest.raises(KeyError) as err:
-        assets.get("anymal")
+        get_robot("anymal")
     assert "anymal" in str(err.value) and all(name in str(err.value) for name in ROBOT_NAMES)
 
 
@@ -302,7 +319,7 @@ def test_contact_budget_holds_in_a_fall(name, mode, built):
 def test_every_pattern_matches_a_joint():
     """Each pattern of a per-joint dict fully matches at least one joint (no dead or misspelt entries)."""
     for name in ROBOT_NAMES:
-        robot = assets.get(name)
+        robot = get_robot(name)
         for field in PER_JOINT_FIELDS:
             for pattern in getattr(robot, field):
                 re.compile(pattern)
