@@ -13,8 +13,8 @@ import pytest  # noqa: E402
 import torch  # noqa: E402
 
 # Under pytest-xdist every worker would otherwise start one torch thread per core (N workers x N
-# threads on a large machine). At least two each: on 2 cores, one thread per worker was no faster
-# (16.2 min for the suite, against 11.7 and 15.3 min with two).
+# threads on a large machine). At least two each: on 2 cores the suite runs slower with one thread
+# per worker than with two.
 _workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
 if _workers > 1:
     torch.set_num_threads(max(2, (os.cpu_count() or 1) // _workers))

@@ -113,7 +113,8 @@ class EnvCfg:
     capture_step: bool = True
     """On CUDA, also capture the rest of the step (actions, actuator law, terms, masked resets) as
     CUDA graphs, after a few eager steps; a capture that fails leaves the step eager, with a
-    warning. Needs ``capture_graph``; no effect on CPU. Measured in experiments/bench/README.md."""
+    warning. Needs ``capture_graph``; no effect on CPU. It removes the host's launch of each eager op
+    between the physics steps, which at thousands of worlds costs more than the ops themselves."""
     capture_mode: str = "whole"
     """How ``capture_step`` records the step: "whole" (one CUDA graph: the torch work and MuJoCo
     Warp's physics, its solver loop a conditional node, one launch per step; falls back to "split"

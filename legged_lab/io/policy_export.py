@@ -166,7 +166,17 @@ def validate_metadata(metadata: Mapping[str, Any], obs_dim: int, num_actions: in
     for key in FLOAT_KEYS:
         _seconds(key, md[key])
 
-    terms = md["observation"]
+    _check_observation_terms(md["observation"], n, obs_dim)
+    try:
+        json.dumps(md["commands"], allow_nan=False)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"policy metadata 'commands' is not JSON-serializable: {e}") from None
+    return md
+
+
+def _check_observation_terms(terms: Any, num_joints: int, obs_dim: int) -> None:
+    """The 'observation' entry of policy.md: terms with name, dim and scale whose dims add up to ``obs_dim``."""
+    n = num_joints
     if not isinstance(terms, list) or not terms:
         raise ValueError("policy metadata 'observation' must be a non-empty list of terms")
     total = 0
@@ -197,11 +207,6 @@ def validate_metadata(metadata: Mapping[str, Any], obs_dim: int, num_actions: in
         total += dim
     if total != obs_dim:
         raise ValueError(f"policy metadata 'observation' terms add up to {total} but obs_dim is {obs_dim}")
-    try:
-        json.dumps(md["commands"], allow_nan=False)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"policy metadata 'commands' is not JSON-serializable: {e}") from None
-    return md
 
 
 def _encode_props(md: Mapping[str, Any]) -> dict[str, str]:
@@ -296,7 +301,12 @@ def export_policy_onnx(
         entry.key, entry.value = key, value
     onnx.checker.check_model(model)
 
-    final = Path(path)
+    _replace_export(Path(path), model.SerializeToString())
+
+
+def _replace_export(final: Path, data: bytes) -> None:
+    """Write ``data`` to ``final`` through a temporary file and ``os.replace``, refusing to
+    overwrite a file that is not a previous legged_lab export."""
     if final.exists() and not _is_our_export(final):
         # Replacing our own previous export (every checkpoint save) is expected; replacing
         # some other file that happens to sit at this path is not.
@@ -304,7 +314,7 @@ def export_policy_onnx(
     tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
     try:
         with open(tmp, "wb") as f:
-            f.write(model.SerializeToString())
+            f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, final)

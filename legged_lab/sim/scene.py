@@ -38,7 +38,8 @@ class SceneCfg:
     solver_iterations: int | None = None
     """Most constraint-solver iterations per physics step; None keeps the robot model's own (MuJoCo's
     default, 100, for the Menagerie models). MuJoCo Warp iterates every world until the last one
-    converges, so one hard world sets the cost of the whole batch (``experiments/bench/solver_work.py``)."""
+    converges, so one hard world sets the cost of the whole batch: a step costs the largest iteration
+    count over the worlds, not their mean."""
     solver_ls_iterations: int | None = None
     """Most line-search iterations per solver iteration; None keeps the model's own (50)."""
     fixed_base: bool = False
