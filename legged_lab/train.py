@@ -4,6 +4,8 @@ Trains a registered task with rsl-rl PPO. Any config field can be overridden, e.
 ``env.num_envs=64 agent.max_iterations=2 device=cpu seed=1 robot.calibration=out/calibrated.yaml``.
 Writes TensorBoard logs, checkpoints, ``policy.onnx`` and ``summary.json`` under
 ``logs/TASK/DATE_RUN/``; ``resume=PATH`` continues from a checkpoint (or a run folder's last).
+A script that needs more than this (its own metrics, a stop condition, another evaluation) calls
+``train(cfg, TrainHooks(...))`` rather than rebuilding the loop.
 """
 
 from __future__ import annotations
