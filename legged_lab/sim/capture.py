@@ -166,8 +166,12 @@ class Replayable:
 
 
 def capture_step(env, derived_state: tuple[str, ...]) -> StepGraph | None:
-    """Record the step as CUDA graphs (``_StepGraph``, in ``cfg.capture_mode``); None (eager)
-    if that fails. Either way a step costs no host work that grows with the terms."""
+    """Record ``env``'s step as CUDA graphs (:class:`StepGraph`, in ``cfg.capture_mode``); None (eager)
+    if that fails. Either way a step costs no host work that grows with the terms.
+
+    ``derived_state``: the attributes the step rebinds to fresh tensors every time (the env's
+    ``_DERIVED_STATE``); the graph's are kept so that :func:`restore_graph_attrs` can point readers
+    back at them after eager work."""
     before = state_tensors(env)
     try:
         step = StepGraph(env, record=env._capture_record, mode=env.cfg.capture_mode)
