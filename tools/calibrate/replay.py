@@ -8,8 +8,8 @@ window of a trial. The ``Replayer`` runs (model, segment) pairs as the worlds of
 joints; floating base: also the base pose from /base_pose, its velocity by finite differences and
 the IMU gyro), its delay line pre-filled with the commands sent before, and replays the commands
 through ``legged_lab.actuators.JointActuator`` (the training actuator) at the physics rate with the
-recorded gains. Per-world model fields carry the candidate's joint friction, damping, armature,
-payload and foot friction; the actuator's per-world params carry the rest.
+recorded gains. Each world's candidate ``ModelParams`` reaches the model's per-world fields and the
+actuator's per-world params through the effect catalogue (``legged_lab.effects``).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from legged_lab.actuators import JointActuator
-from legged_lab.calibration import foot_geom_ids, payload_inertial
+from legged_lab.effects import WorldModelFields, write_actuator_params
 from legged_lab.sim.scene import SceneCfg, build_model, joint_indices
 from legged_lab.sim.simulation import Simulation
 
@@ -171,9 +171,8 @@ class Replayer:
         m = self.mj_model
         self.qadr, self.dadr = joint_indices(m, robot.joint_names)
         self.J = len(robot.joint_names)
-        fields = ["dof_frictionloss", "dof_damping", "dof_armature"]
+        fields = WorldModelFields.fields(self.floating)
         if self.floating:
-            fields += ["body_mass", "body_ipos", "body_inertia", "geom_friction"]
             nconmax, njmax = max(robot.nconmax, 16), max(robot.njmax, 64)
         else:
             nconmax, njmax = 8, 48
@@ -189,12 +188,7 @@ class Replayer:
         self.t_qadr = torch.as_tensor(self.qadr, device=self.device)
         self.t_dadr = torch.as_tensor(self.dadr, device=self.device)
         self.qpos0 = torch.as_tensor(m.qpos0, dtype=torch.float32, device=self.device)
-        if self.floating:
-            self.base_id = m.body(robot.base_body).id
-            self.feet = foot_geom_ids(m, robot)
-            self.base_inertial0 = (float(m.body_mass[self.base_id]), m.body_ipos[self.base_id].copy(),
-                                   m.body_iquat[self.base_id].copy(), m.body_inertia[self.base_id].copy())
-            self.foot_mu0 = float(m.geom_friction[self.feet[0], 0]) if self.feet else 1.0
+        self.world_fields = WorldModelFields(m, robot, self.t_dadr, self.floating)
         # the trials' arrays on the device
         t = lambda a: torch.as_tensor(np.nan_to_num(a, nan=0.0), dtype=torch.float32, device=self.device)
         self.d_cmd = [torch.as_tensor(tr.cmd, device=self.device) for tr in trials]
@@ -212,29 +206,9 @@ class Replayer:
 
     # -- per-chunk setup ----------------------------------------------------------------------
     def _set_params(self, params: list[ModelParams]) -> None:
-        dev = self.device
-        f = lambda xs: torch.as_tensor(np.stack(xs), dtype=torch.float32, device=dev)
-        sim = self.sim
-        sim.field("dof_frictionloss")[:, self.t_dadr] = f([p.frictionloss for p in params])
-        sim.field("dof_damping")[:, self.t_dadr] = f([p.damping for p in params])
-        sim.field("dof_armature")[:, self.t_dadr] = f([p.armature for p in params])
-        if self.floating:
-            m0, ipos0, iquat0, inertia0 = self.base_inertial0
-            inert = [payload_inertial(m0, ipos0, iquat0, inertia0, p.payload_mass, p.payload_com) for p in params]
-            sim.field("body_mass")[:, self.base_id] = f([np.float64(x[0]) for x in inert])
-            sim.field("body_ipos")[:, self.base_id] = f([x[1] for x in inert])
-            sim.field("body_inertia")[:, self.base_id] = f([x[2] for x in inert])
-            mu = f([np.full(len(self.feet), self.foot_mu0 if p.foot_mu is None else p.foot_mu) for p in params])
-            gf = sim.field("geom_friction")
-            gf[:, self.feet, 0] = mu
-        sim.commit_fields()
-        a = self.act.params
-        for key in ("backlash", "encoder_offset", "motor_strength", "stall_torque", "no_load_speed"):
-            a[key].copy_(f([getattr(p, key) for p in params]))
-        a["kp_scale"].copy_(f([np.full(self.J, p.kp_scale) for p in params]))
-        a["kd_scale"].copy_(f([np.full(self.J, p.kd_scale) for p in params]))
-        self.act.set_joint_delay(torch.as_tensor(np.stack([p.delay_steps for p in params]), device=dev))
-        self._offset = a["encoder_offset"]
+        self.world_fields.write(self.sim, params)
+        write_actuator_params(self.act, params)
+        self._offset = self.act.params["encoder_offset"]
 
     def _set_state(self, segs: list[Segment]) -> torch.Tensor:
         """Initial state and delay history of each world; returns the (W, L, 5J) commands."""
