@@ -41,10 +41,13 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import torch
 
 REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
+
+from legged_lab.actuators import DelayBuffer, clip_torque, pd_torque, torque_speed_limit  # noqa: E402
 
 NO_LOAD_SCALE = 1.25
 """No-load speed of the sim2sim motors relative to the robot's velocity limit."""
@@ -82,7 +85,18 @@ def quat_rpy(q):
 
 
 class Actuator:
-    """Per-physics-step torque of the setting's actuator model from a PD target or a torque command."""
+    """Per-physics-step torque of the setting's actuator model from a PD target or a torque command.
+
+    The laws are ``legged_lab.actuators``' own (``pd_torque``, ``torque_speed_limit``,
+    ``clip_torque``, ``DelayBuffer``), here on numpy arrays and a float64 CPU delay line of one
+    world, so the numbers are the ones the plain numpy expressions give. Order per step: the command
+    is delayed, the PD law (or the torque command) is scaled by the motor strength, then clipped to
+    the strength-scaled torque limit (``sim2sim``: its torque-speed line). The motors act on the
+    command pushed ``delay_steps + 1`` physics steps before, one step more than ``DELAY_S``: the
+    first physics step after a new command still runs the previous one. The torch delay line costs
+    about 20 us per physics step on this 2-core CPU (measured: ``Actuator.torque`` 33 us against 13 us
+    for a Python list queue), a few percent of a sim2sim run, whose time goes to the policy and MuJoCo.
+    """
 
     def __init__(self, setting: Setting, kp, kd, torque_limit, velocity_limit):
         self.s = setting
@@ -90,21 +104,33 @@ class Actuator:
         self.limit = np.asarray(torque_limit) * setting.strength
         self.no_load = np.asarray(velocity_limit) * NO_LOAD_SCALE
         self.delay_steps = int(round(setting.delay_s / setting.timestep))
-        self.queue: list = []
+        self.delay = DelayBuffer(1, len(self.limit), self.delay_steps + 1, "cpu", torch.float64)
+        self.delay.set_delay(self.delay_steps + 1)
+        self.kind = "pd"
+
+    @staticmethod
+    def _row(value) -> torch.Tensor:
+        return torch.from_numpy(np.array(value, dtype=float).reshape(1, -1))
 
     def reset(self, cmd):
-        self.queue = [cmd] * (self.delay_steps + 1)
+        """Fill the delay line with ``cmd`` = ("pd", q_target) or ("tau", tau)."""
+        self.kind = cmd[0]
+        self.delay.reset(torch.ones(1, dtype=torch.bool), self._row(cmd[1]))
 
     def torque(self, cmd, q, qd):
-        """``cmd`` = ("pd", q_target) or ("tau", tau); the delayed command drives the motor."""
-        self.queue.append(cmd)
-        kind, value = self.queue.pop(0)
-        tau = self.kp * (value - q) - self.kd * qd if kind == "pd" else np.asarray(value, dtype=float)
+        """``cmd`` = ("pd", q_target) or ("tau", tau), of the kind ``reset`` had; the delayed
+        command drives the motor."""
+        kind, value = cmd
+        if kind != self.kind:
+            raise ValueError(f"command of kind {kind!r}; the delay line holds {self.kind!r} commands")
+        self.delay.push(self._row(value))
+        value = self.delay.read()[0].numpy()
+        tau = pd_torque(value, q, qd, self.kp, self.kd) if kind == "pd" else value
         tau = tau * self.s.strength
         limit = self.limit
         if self.s.dc_motor:
-            limit = np.clip(limit * (1.0 - np.abs(qd) / self.no_load), 0.0, None)
-        return np.clip(tau, -limit, limit)
+            limit = torque_speed_limit(qd, limit, self.no_load)
+        return clip_torque(tau, limit)
 
 
 class PolicyController:

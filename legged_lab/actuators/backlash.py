@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import torch
 
+from legged_lab.actuators.pd import pd_torque
+
 
 def backlash_pd(
     q_measured: torch.Tensor,
@@ -57,7 +59,7 @@ def backlash_pd(
     half = 0.5 * width
     s = torch.maximum(torch.minimum(slack, half), -half)  # a band narrowed since the last step
     q_motor = q_measured + s
-    tau0 = kp * (q_target - q_motor) + kd * (qd_target - qd) + tau_ff
+    tau0 = pd_torque(q_target, q_motor, qd, kp, kd, qd_target, tau_ff)
     engaged = ((s >= half) & (tau0 >= 0)) | ((s <= -half) & (tau0 <= 0))
     kd_safe = kd.clamp_min(1e-6)
     sdot = torch.where(engaged, torch.zeros_like(tau0), tau0 / kd_safe)

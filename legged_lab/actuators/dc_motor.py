@@ -1,20 +1,30 @@
-"""Torque limits of an electric motor: a constant limit and the torque-speed line."""
+"""Torque limits of an electric motor: a constant limit and the torque-speed line.
+
+Both functions take torch tensors or numpy arrays (all arguments of one kind), so training and
+the plain-MuJoCo loops (sim2sim, the jump rollout check) run the same law.
+"""
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
+from legged_lab.actuators.pd import Array
 
-def torque_speed_limit(qd: torch.Tensor, stall_torque: torch.Tensor, no_load_speed: torch.Tensor) -> torch.Tensor:
+
+def torque_speed_limit(qd: Array, stall_torque: Array, no_load_speed: Array) -> Array:
     """Largest torque magnitude the motor can give at joint speed ``qd``, N·m.
 
     ``stall_torque * (1 - |qd| / no_load_speed)``, never below zero. An infinite
     ``no_load_speed`` turns the line into the constant ``stall_torque``.
     Shapes broadcast to (num_worlds, num_joints).
     """
-    return (stall_torque * (1.0 - qd.abs() / no_load_speed)).clamp_min(0.0)
+    line = stall_torque * (1.0 - abs(qd) / no_load_speed)
+    return line.clamp_min(0.0) if isinstance(line, torch.Tensor) else np.maximum(line, 0.0)
 
 
-def clip_torque(tau: torch.Tensor, limit: torch.Tensor) -> torch.Tensor:
-    """Clip ``tau`` to ``[-limit, limit]`` elementwise, N·m."""
-    return torch.maximum(torch.minimum(tau, limit), -limit)
+def clip_torque(tau: Array, limit: Array) -> Array:
+    """Clip ``tau`` to ``[-limit, limit]`` elementwise, N·m (``limit`` >= 0)."""
+    if isinstance(tau, torch.Tensor):
+        return torch.maximum(torch.minimum(tau, limit), -limit)
+    return np.maximum(np.minimum(tau, limit), -limit)

@@ -17,11 +17,12 @@ class DelayBuffer:
     every lag, as a driver that holds its first command would.
     """
 
-    def __init__(self, num_worlds: int, dim: int, max_delay: int, device: torch.device | str):
+    def __init__(self, num_worlds: int, dim: int, max_delay: int, device: torch.device | str,
+                 dtype: torch.dtype | None = None):
         if max_delay < 0:
             raise ValueError(f"max_delay: expected >= 0 physics steps, got {max_delay}")
         self.length = max_delay + 1
-        self.buffer = torch.zeros(self.length, num_worlds, dim, device=device)
+        self.buffer = torch.zeros(self.length, num_worlds, dim, device=device, dtype=dtype)
         self.head = torch.zeros((), dtype=torch.long, device=device)
         self.delay = torch.zeros(num_worlds, dtype=torch.long, device=device)
         self._worlds = torch.arange(num_worlds, device=device)

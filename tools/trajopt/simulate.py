@@ -2,8 +2,9 @@
 
 The scene is ``legged_lab.sim.scene.build_spec`` (torque motors, ground) plus the command's
 obstacle as a box geom. The robot starts in the plan's first configuration. At every physics step
-the joint torques are joint PD (``KP``, ``KD``) on the plan's joint positions and velocities
-(linearly interpolated / held per interval) plus feedforward torques:
+the joint torques are joint PD (``KP``, ``KD``; ``legged_lab.actuators.pd_torque`` on numpy arrays)
+on the plan's joint positions and velocities (linearly interpolated / held per interval) plus
+feedforward torques, clipped to the torque limits (``clip_torque``):
 
 * the ground reaction forces of the feet the plan has in contact, tau_ff = -J_i(q)^T f_i, with
   J_i MuJoCo's translational Jacobian of foot sphere i at the current state; the forces can get a
@@ -30,6 +31,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from legged_lab.actuators import clip_torque, pd_torque
 from legged_lab.sim.scene import SceneCfg, build_spec, joint_indices
 
 from .command import LANDING_TOL, YAW_TOL, JumpCommand
@@ -183,7 +185,7 @@ def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float |
         if push_gains is not None and t < t_end and k < first_flight:
             stance = np.repeat(traj.contact[k], 3)
             kp_now[stance], kd_now[stance] = push_gains
-        tau = kp_now * (q_ref - d.qpos[qadr]) + kd_now * (qd_ref - d.qvel[vadr])
+        tau = pd_torque(q_ref, d.qpos[qadr], d.qvel[vadr], kp_now, kd_now, qd_ref)
         if inverse_dynamics:
             # leg rows of M qacc + bias at the planned accelerations (base: the plan's CoM acceleration),
             # plus the model's passive joint damping, armature and friction loss
@@ -203,7 +205,7 @@ def rollout(model: TrajoptModel, traj: Trajectory, cmd: JumpCommand, kp: float |
             mujoco.mj_jac(m, d, jac, None, d.geom_xpos[g], m.geom_bodyid[g])
             tau -= jac[:, vadr].T @ fi * (np.arange(12) // 3 == i)
         max_frac = max(max_frac, float(np.max(np.abs(tau) / tau_lim)))
-        d.ctrl[:] = np.clip(tau, -tau_lim, tau_lim)
+        d.ctrl[:] = clip_torque(tau, tau_lim)
         mujoco.mj_step(m, d)
         feet_down = False
         for c in d.contact[: d.ncon]:
