@@ -121,36 +121,6 @@ def test_cli_bad_content(tmp_path):
     assert r.returncode != 0 and "too short" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
-def test_backlash_core_and_synth_implement_the_same_physics():
-    """The training actuator's backlash (legged_lab.actuators.backlash, torch) and the synth
-    generator's (tools.calibrate.synth.effects, numpy) are written independently; on random states
-    (engaged on either stop, free in the band, no band) they agree on the transmitted torque, the
-    motor-side velocity and the slack after the step."""
-    import torch
-
-    from legged_lab.actuators.backlash import backlash_pd
-    from tools.calibrate.synth.effects import backlash_step
-
-    rng = np.random.default_rng(0)
-    n, dt = 4000, 0.002
-    width = rng.choice([0.0, 0.02, 0.05], n)
-    half = width / 2
-    slack = np.where(rng.random(n) < 0.5, rng.choice([-1.0, 1.0], n) * half, rng.uniform(-1, 1, n) * half)
-    q, qd = rng.normal(0, 0.5, n), rng.normal(0, 2.0, n)
-    q_cmd, qd_cmd, ff = q + rng.normal(0, 0.05, n), rng.normal(0, 1.0, n), rng.normal(0, 1.0, n)
-    kp, kd = rng.uniform(5, 60, n), rng.uniform(0.2, 3.0, n)
-    tau0 = kp * (q_cmd - q - slack) + kd * (qd_cmd - qd) + ff
-    engaged, sdot, s_next = backlash_step(slack, tau0, kp, kd, width, dt)
-    T = lambda a: torch.tensor(a, dtype=torch.float64)  # a copy: the slack is updated in place
-    s_t = T(slack)
-    tau, q_motor, qd_motor = backlash_pd(T(q), T(qd), T(q_cmd), T(qd_cmd), T(ff), T(kp), T(kd), T(width), s_t, dt)
-    assert engaged.mean() > 0.3 and (~engaged).mean() > 0.2  # both regimes are exercised
-    np.testing.assert_allclose(tau.numpy(), np.where(engaged, tau0, 0.0), atol=1e-9)
-    np.testing.assert_allclose(q_motor.numpy(), q + slack, atol=1e-12)
-    np.testing.assert_allclose(qd_motor.numpy(), qd + sdot, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(s_t.numpy(), s_next, rtol=1e-7, atol=1e-10)
-
-
 def test_trace_figure_of_a_held_joint_draws_without_nan(tmp_path):
     """A joint held still (constant signal) and a model far from the data used to give equal bin
     edges and empty histograms, 0/0 densities; the figure is drawn without a RuntimeWarning."""

@@ -1,7 +1,10 @@
 """Synthetic ground truth for the calibrator: Go1 recordings with known hidden effects.
 
-Its own code path (plain MuJoCo, its own PD driver and effect implementations), sharing nothing
-with ``legged_lab.sim`` / ``legged_lab.actuators`` / the calibrator, so it cannot share their bugs.
+THE INDEPENDENT ORACLE. This package implements the motor driver and every effect of the contract
+a second time on purpose (plain MuJoCo, numpy): it must not import ``legged_lab.actuators``,
+``legged_lab.effects``, ``legged_lab.calibration``, ``legged_lab.sim`` or the calibrator, so that it
+cannot share their bugs. ``tests/calibrate/test_oracle.py`` checks both that it stays independent
+and that it agrees with the library's implementation on the same inputs.
 
 - ``effects``: the hidden effects of the calibrator contract, as applied here;
 - ``excitation``: command programs on the stand and on the floor;

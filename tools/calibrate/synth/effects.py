@@ -1,4 +1,5 @@
-"""Hidden physics effects, as the synthetic generator applies them.
+"""Hidden physics effects, as the synthetic generator applies them: the independent oracle's own
+implementation of the effect table and the driver law (see the package docstring).
 
 One class per effect type of the calibrator contract (``/work/shared/specs/calibration.md``).  Every
 parameter is the effect's *absolute* value in SI units, in exactly the contract's json form::
@@ -17,7 +18,9 @@ The driver math itself is in the small functions below (``measured_position``, `
 every physics step.  Sign conventions: a joint angle, velocity or torque is positive about the joint's axis as
 written in ``go1.xml`` (right-hand rule); ``effort`` is the torque the motor applies to the joint.
 
-Effects never share code with ``legged_lab.actuators`` / ``legged_lab.sim`` / the calibrator.
+Effects never share code with ``legged_lab.actuators`` / ``legged_lab.effects`` / ``legged_lab.sim`` /
+the calibrator: keep it so (``tests/calibrate/test_oracle.py`` checks it, and checks that the same
+inputs give the library's torques and effect values).
 """
 
 from __future__ import annotations
