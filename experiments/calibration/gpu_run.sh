@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# GPU timing of the calibrator (results in experiments/calibration/README.md). Run from the repo root:
+# GPU timing of the calibrator (fold its output into results.json with run_benchmark.py --fold-gpu). From the repo root:
 #   OUT=/some/dir bash experiments/calibration/gpu_run.sh
 # Writes flat into $OUT: timing_coulomb_friction.json (the 60 s @ 500 Hz recording end to end on cuda,
 # the number for results.json's gpu_seconds_60s_recording), its diagnosis/report, then, while the
@@ -8,7 +8,7 @@
 set -uo pipefail
 : "${OUT:?set OUT to the output folder}"
 mkdir -p "$OUT"
-BUDGET=${BUDGET:-145}            # s of wall time for the whole script (the lead's limit is 150)
+BUDGET=${BUDGET:-145}            # s of wall time for the whole script (the GPU call allows 150)
 DEVICE=cuda; DURATION=60; CASE_DURATION=30
 EXTRA="concealed_latency_one_joint null backlash"
 if [ "${SMOKE:-0}" = "1" ]; then DEVICE=cpu; DURATION=8; CASE_DURATION=8; EXTRA="null"; BUDGET=${SMOKE_BUDGET:-1500}; fi

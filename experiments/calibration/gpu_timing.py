@@ -5,8 +5,8 @@
 
 Generates the case's fit and holdout recordings (``tools.calibrate.synth``, plain MuJoCo on the CPU;
 not timed), then times ``tools.calibrate`` end to end on them (the benchmark's ``run_case``: the CLI's
-code path) and writes ``DIR/<tag>_<case>.json`` (the benchmark's case record plus the device, its name
-and the generation time) and the calibrator's ``diagnosis.json`` / ``report.md`` as
+code path) and writes ``DIR/<tag>_<case>.json`` (the benchmark's case record plus the device, its name,
+the generation time and the provenance) and the calibrator's ``diagnosis.json`` / ``report.md`` as
 ``DIR/<tag>_<case>_diagnosis.json`` / ``..._report.md``. Everything goes flat into ``DIR``. With
 ``--warmup`` a tiny replay first compiles the MuJoCo Warp kernels (``warmup_seconds``), so that
 ``seconds`` is the calibrator itself, as on a machine that has run it before.
@@ -80,6 +80,7 @@ def main():
     r["warmup_seconds"] = warm_s
     r["device_name"] = torch.cuda.get_device_name(0) if args.device.startswith("cuda") else "cpu"
     r["torch"] = torch.__version__
+    r["provenance"] = rb.provenance(args.device)
     (out / f"{name}.json").write_text(json.dumps(r, indent=2))
     run_dir = HERE / "runs" / f"{args.case}{tag}"
     for f in ("diagnosis.json", "report.md"):

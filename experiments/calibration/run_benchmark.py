@@ -1,13 +1,16 @@
 """Synthetic benchmark of the calibrator (tools.calibrate) on tools.calibrate.synth cases.
 
     python experiments/calibration/run_benchmark.py [--device cpu|cuda] [--duration S] [--cases A B ...]
-        [--timing]   # also time one 60 s @ 500 Hz recording end to end
+        [--threads N] [--timing]   # --timing: also time one 60 s @ 500 Hz recording end to end
+    python experiments/calibration/run_benchmark.py --table          # results.json as a Markdown table
+    python experiments/calibration/run_benchmark.py --fold-gpu DIR   # gpu_run.sh's output into results.json
 
 For each case: generate the fit and holdout recordings (cached under data/), run the calibrator
 end to end through its Python API (the same code path as the CLI, outputs in runs/<case>/), score
 effect type + joints and parameter error (within 20 %), and record the holdout gap before/after.
-Per-case results go to cases/<case>.json; results.json and results.md aggregate every case file
-present, so cases can be run in several invocations.
+Each case row is written to cases/<case>.json (scratch, so that several processes can run cases at
+once) and merged into results.json, the one tracked result: a new row replaces the case's old one,
+and every row carries its provenance (commit, device, command, date).
 """
 
 from __future__ import annotations
@@ -95,15 +98,43 @@ def run_case(name: str, duration: float, device: str, seed: int, tag: str = "") 
             "seconds": sec, "device": device}
 
 
-def aggregate(device_timing: dict | None = None):
-    rows = [json.loads(p.read_text()) for p in sorted((HERE / "cases").glob("*.json"))]
-    order = {n: i for i, n in enumerate(DEFAULT_CASES)}
-    rows.sort(key=lambda r: order.get(r["case"], 99))
+def provenance(device: str) -> dict:
+    """Commit (with ``+dirty`` for uncommitted changes), device, command and UTC date of this run."""
+    import datetime
+    import platform
+    import subprocess
+
+    def git(*a):
+        r = subprocess.run(["git", *a], cwd=HERE, capture_output=True, text=True)
+        return r.stdout.strip() if r.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    if commit and git("status", "--porcelain", "--untracked-files=no"):
+        commit += "+dirty"
+    if device.startswith("cuda"):
+        import torch
+
+        dev = f"{torch.cuda.get_device_name(0)}, torch {torch.__version__}"
+    else:
+        import os
+
+        dev = f"cpu: {platform.processor() or platform.machine()}, {os.cpu_count()} cores"
+    return {"commit": commit, "device": dev, "command": "python " + " ".join(sys.argv),
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")}
+
+
+def aggregate(device_timing: dict | None = None, gpu_cases: list[dict] | None = None) -> dict:
+    """Merge the case rows in cases/ (and a new timing) into results.json; returns its content."""
     prev = json.loads((HERE / "results.json").read_text()) if (HERE / "results.json").exists() else {}
+    rows = {r["case"]: r for r in prev.get("results", [])}
+    rows.update({r["case"]: r for r in (json.loads(p.read_text()) for p in sorted((HERE / "cases").glob("*.json")))})
+    order = {n: i for i, n in enumerate(DEFAULT_CASES)}
+    rows = sorted(rows.values(), key=lambda r: order.get(r["case"], 99))
     timing = prev.get("timing", {})
     if device_timing:
         timing.update(device_timing)
     out = {
+        "experiment": "calibrator benchmark: tools.calibrate on the synthetic cases of tools.calibrate.synth",
         "cases": len(rows),
         "identified": sum(r["identified"] for r in rows),
         "non_null_halved": sum(1 for r in rows if r["truth"] and r["holdout_gap_reduction"] >= 0.5),
@@ -111,49 +142,43 @@ def aggregate(device_timing: dict | None = None):
         "cpu_seconds_60s_recording": timing.get("cpu"),
         "gpu_seconds_60s_recording": timing.get("cuda"),
         "timing": timing,
+        "gpu_cases": gpu_cases if gpu_cases is not None else prev.get("gpu_cases", []),
         "results": rows,
     }
-    (HERE / "results.json").write_text(json.dumps(out, indent=2))
-    L = ["# Calibrator benchmark", "",
-         f"{out['identified']} of {out['cases']} cases identified (type, joints and every parameter within 20 %); "
-         f"{out['non_null_halved']} of {out['non_null']} non-null cases halve the holdout gap. "
-         f"60 s @ 500 Hz recording end to end: CPU {timing.get('cpu')} s, GPU {timing.get('cuda')} s.", "",
-         "| case | setup | truth | verdict | max param error | identified | holdout gap before | after | reduction | s |",
+    (HERE / "results.json").write_text(json.dumps(out, indent=2) + "\n")
+    return out
+
+
+def table(out: dict) -> str:
+    """The results as the Markdown table of the README."""
+    fmt = lambda es: "; ".join(f"{e['type']} {','.join(j.replace('_joint', '') for j in e['joints']) or 'all'} "
+                               f"{json.dumps(round_floats(e['params'], 3))}" for e in es) or "none"
+    L = ["| case | setup | truth | verdict | max param error | identified | holdout gap before | after | reduction | s |",
          "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        fmt = lambda es: "; ".join(f"{e['type']} {','.join(j.replace('_joint', '') for j in e['joints']) or 'all'} "
-                                   f"{json.dumps(round_floats(e['params'], 3))}" for e in es) or "none"
+    for r in out["results"]:
         err = r["max_param_rel_error"]
         L.append(f"| {r['case']} | {r['setup']} | {fmt(r['truth'])} | {fmt(r['verdict'])} | "
                  f"{'-' if err is None else f'{err:.1%}'} | {'yes' if r['identified'] else 'NO'} | "
                  f"{r['holdout_gap_before']:.3f} | {r['holdout_gap_after']:.3f} | {r['holdout_gap_reduction']:.0%} | {r['seconds']:.0f} |")
-    L += ["", "Gap: aligned excess RMS error in sensor-noise units (see tools/calibrate/metrics.py); recordings "
-          f"of {rows[0]['duration_s'] if rows else '?'} s fit + the same holdout, device {rows[0]['device'] if rows else '?'}.",
-          "Wall seconds per case (and the 60 s timing run) were measured on the 2-core CPU while three "
-          "benchmark processes (one torch thread each) and other users' jobs shared it, so they are upper bounds "
-          "for a machine running one."]
-    if timing.get("cuda") is not None:
-        L.append(f"GPU: the 60 s recording ({timing.get('cuda_case')}) end to end on {timing.get('cuda_device')} in "
-                 f"{timing['cuda']} s (identified: {timing.get('cuda_identified')}), after a "
-                 f"{timing.get('cuda_warmup_seconds') or 0:.1f} s one-off compile of the MuJoCo Warp kernels on the fresh "
-                 f"machine (Warp caches them on disk, so later runs skip it; gpu_run.sh, "
-                 f"{timing.get('cuda_results_dir', 'gpu_results')}/).")
-    (HERE / "results.md").write_text("\n".join(L) + "\n")
-    return out
+    return "\n".join(L)
 
 
-
-
-def fold_gpu(folder: Path) -> dict:
-    """The ``timing`` entries of a ``gpu_run.sh`` output folder (``timing_<case>.json``)."""
-    files = sorted(folder.glob("timing_*.json"))
-    files = [f for f in files if not f.name.endswith(("_diagnosis.json", "_progress.json"))]
+def fold_gpu(folder: Path) -> tuple[dict, list[dict]]:
+    """The ``timing`` entries and the extra cases of a ``gpu_run.sh`` output folder
+    (``timing_<case>.json``, ``case_<case>.json``), each with the provenance gpu_timing.py wrote."""
+    pick = lambda pattern: [f for f in sorted(folder.glob(pattern))
+                            if not f.name.endswith(("_diagnosis.json", "_progress.json"))]
+    files = pick("timing_*.json")
     if not files:
         raise SystemExit(f"--fold-gpu: no timing_<case>.json in {folder}")
     r = json.loads(files[0].read_text())
-    return {"cuda": round(r["seconds"], 1), "cuda_case": r["case"], "cuda_identified": r["identified"],
-            "cuda_device": r.get("device_name"), "cuda_warmup_seconds": r.get("warmup_seconds"),
-            "cuda_duration_s": r["duration_s"], "cuda_results_dir": folder.name}
+    timing = {"cuda": round(r["seconds"], 1), "cuda_case": r["case"], "cuda_identified": r["identified"],
+              "cuda_device": r.get("device_name"), "cuda_warmup_seconds": r.get("warmup_seconds"),
+              "cuda_duration_s": r["duration_s"], "cuda_provenance": r.get("provenance")}
+    keys = ("case", "duration_s", "verdict", "identified", "holdout_gap_before", "holdout_gap_after", "seconds",
+            "device_name", "provenance")
+    cases = [{k: c.get(k) for k in keys} for c in (json.loads(f.read_text()) for f in pick("case_*.json"))]
+    return timing, cases
 
 
 def main():
@@ -165,11 +190,15 @@ def main():
     ap.add_argument("--timing", action="store_true", help="time one 60 s @ 500 Hz recording end to end")
     ap.add_argument("--timing-case", default="coulomb_friction")
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--table", action="store_true", help="print results.json as a Markdown table and exit")
     ap.add_argument("--fold-gpu", metavar="DIR", default=None,
-                    help="fold the GPU timing of gpu_run.sh (DIR/timing_*.json) into results.json/md and exit")
+                    help="fold the GPU timing of gpu_run.sh (DIR/timing_*.json, DIR/case_*.json) into results.json and exit")
     args = ap.parse_args()
+    if args.table:
+        print(table(json.loads((HERE / "results.json").read_text())))
+        return
     if args.fold_gpu:
-        out = aggregate(fold_gpu(Path(args.fold_gpu)))
+        out = aggregate(*fold_gpu(Path(args.fold_gpu)))
         print(f"gpu_seconds_60s_recording = {out['gpu_seconds_60s_recording']}")
         return
     import torch
@@ -178,9 +207,11 @@ def main():
     if args.threads:
         torch.set_num_threads(args.threads)
     device = "cuda" if args.device.startswith("cuda") else "cpu"
+    prov = provenance(args.device)
     (HERE / "cases").mkdir(exist_ok=True)
     for name in args.cases if args.cases is not None else DEFAULT_CASES:
         r = run_case(name, args.duration, args.device, args.seed)
+        r["provenance"] = prov
         (HERE / "cases" / f"{name}.json").write_text(json.dumps(r, indent=2))
         print(f"{name}: identified={r['identified']} verdict={r['verdict']} gap {r['holdout_gap_before']:.3f} -> "
               f"{r['holdout_gap_after']:.3f} ({r['seconds']:.0f} s)", flush=True)
@@ -189,7 +220,7 @@ def main():
     if args.timing:
         r = run_case(args.timing_case, 60.0, args.device, args.seed, tag="_60s")
         timing = {device: round(r["seconds"], 1), f"{device}_case": args.timing_case,
-                  f"{device}_identified": r["identified"]}
+                  f"{device}_identified": r["identified"], f"{device}_provenance": prov}
         print(f"timing 60 s recording on {device}: {r['seconds']:.1f} s", flush=True)
     out = aggregate(timing)
     print(f"identified {out['identified']} / {out['cases']}")

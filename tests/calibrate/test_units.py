@@ -122,8 +122,8 @@ def test_cli_bad_content(tmp_path):
 
 
 def test_trace_figure_of_a_held_joint_draws_without_nan(tmp_path):
-    """A joint held still (constant signal) and a model far from the data used to give equal bin
-    edges and empty histograms, 0/0 densities; the figure is drawn without a RuntimeWarning."""
+    """A joint held still (constant signal) and a model far from the data (equal bin edges, empty
+    histograms, 0/0 densities): the figure is drawn without a RuntimeWarning."""
     import types
     import warnings
 
