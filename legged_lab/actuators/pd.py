@@ -4,15 +4,18 @@ calibration, sim2sim (``experiments/mimoc/sim2sim.py``) and the jump rollout che
 
 Written with arithmetic operators only, so it takes torch tensors (training, on any device, inside
 a captured graph) and numpy arrays (the plain-MuJoCo loops) alike and gives the same IEEE result
-as the expression written out in either library.
+as the expression written out in either library. This module imports neither.
 """
 
 from __future__ import annotations
 
-import numpy as np
-import torch
+from typing import TYPE_CHECKING, Union
 
-Array = torch.Tensor | np.ndarray
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+    import torch
+
+Array = Union["torch.Tensor", "np.ndarray"]
 
 
 def pd_torque(q_target: Array, q: Array, qd: Array, kp: Array | float, kd: Array | float,

@@ -53,6 +53,49 @@ def test_effect_contract_roundtrip():
         fx.apply(mp, typ, idx, vals)
 
 
+def test_catalogue_follows_the_contract_table():
+    """The catalogue's effect types, joints rule, parameter names and SI units are the contract's."""
+    from legged_lab.effects import EFFECT_TYPES
+
+    table = {
+        "coulomb_friction": ("required", {"frictionloss": "N·m"}),
+        "viscous_damping": ("required", {"damping": "N·m·s/rad"}),
+        "armature": ("required", {"armature": "kg·m²"}),
+        "backlash": ("required", {"backlash": "rad"}),
+        "encoder_offset": ("required", {"encoder_offset": "rad"}),
+        "motor_strength": ("required", {"motor_strength": "1"}),
+        "torque_speed_limit": ("required", {"stall_torque": "N·m", "no_load_speed": "rad/s"}),
+        "actuator_latency": ("optional", {"latency": "s"}),
+        "pd_gain_scale": ("none", {"kp": "1", "kd": "1"}),
+        "payload": ("none", {"mass": "kg", "com": "m"}),
+        "foot_friction": ("none", {"mu": "1"}),
+    }
+    assert list(EFFECT_TYPES) == list(table)
+    for name, (joints, units) in table.items():
+        et = EFFECT_TYPES[name]
+        assert et.joints == joints and {p.name: p.unit for p in et.params} == units, name
+
+
+@pytest.mark.parametrize("effect, ok", [
+    ({"type": "encoder_offset", "joints": ["FR_hip_joint"], "params": {"FR_hip_joint": -0.05}}, True),
+    ({"type": "viscous_damping", "joints": ["FR_hip_joint"], "params": {"FR_hip_joint": -0.5}}, False),
+    ({"type": "torque_speed_limit", "joints": ["FR_hip_joint"],
+      "params": {"FR_hip_joint": {"stall_torque": 20.0, "no_load_speed": 0.0}}}, False),
+    ({"type": "actuator_latency", "joints": [], "params": {"latency": -0.002}}, False),
+    ({"type": "foot_friction", "joints": [], "params": {"mu": 0.0}}, False),
+    ({"type": "foot_friction", "joints": ["FR_hip_joint"], "params": {"mu": 0.5}}, False),
+    ({"type": "payload", "joints": [], "params": {"mass": 1.0, "com": [0.0, 0.1]}}, False),
+    ({"type": "backlash", "joints": [], "params": {}}, False),
+])
+def test_catalogue_validation(effect, ok):
+    names = load_robot("go1").joint_names
+    if ok:
+        assert validate_effects([effect], names)[0]["params"] == effect["params"]
+    else:
+        with pytest.raises(CalibrationError, match=r"effects\[0\]"):
+            validate_effects([effect], names)
+
+
 def test_calibrated_yaml(tmp_path):
     robot = load_robot("go1")
     effects = [{"type": "coulomb_friction", "joints": ["FR_calf_joint"], "params": {"FR_calf_joint": 0.9}},
