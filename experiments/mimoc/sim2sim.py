@@ -266,11 +266,8 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
     rng = np.random.default_rng(seed + 1000)
     base_id = model.body(robot.base_body).id
     allowed = {model.body(b).id for b in robot.allowed_contact_bodies} | {0}
-    foot_geoms = []
-    for b in robot.foot_bodies:
-        bid = model.body(b).id
-        foot_geoms.append([g for g in range(model.ngeom) if model.geom_bodyid[g] == bid
-                           and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE][0])
+    foot_geoms = [[g for g in range(model.ngeom) if model.geom_bodyid[g] == model.body(b).id
+                   and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE][0] for b in robot.foot_bodies]
     ground = model.geom("ground").id
     h0 = robot.init_base_height
 
@@ -314,15 +311,28 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
         fz = foot_forces(model, data, foot_geoms, ground)
         grf.append(fz)
         phases.append((t_episode / gait_period) % 1.0)
-        roll, pitch, _ = quat_rpy(data.qpos[3:7])
-        bad_contact = any(
-            (data.contact[i].geom1 == ground and model.geom_bodyid[data.contact[i].geom2] not in allowed)
-            or (data.contact[i].geom2 == ground and model.geom_bodyid[data.contact[i].geom1] not in allowed)
-            for i in range(data.ncon))
-        if data.xpos[base_id][2] < 0.5 * h0 or abs(roll) > 1.0 or abs(pitch) > 1.0 or bad_contact:
+        if fallen(model, data, base_id, 0.5 * h0, ground, allowed):
             falls += 1
             reset()
             t_episode, last_tau = 0.0, None
+    res = {"robot": robot_name, "setting": setting.name, "duration_s": duration, "push_mps": push,
+           "push_every_s": push_every, "seed": seed}
+    return {**res, **metrics(err_v, err_w, taus, rates, grf, phases, falls, duration, gait_period),
+            "total_weight_N": float(sum(model.body_mass) * 9.81)}
+
+
+def fallen(model, data, base_id: int, min_height: float, ground: int, allowed: set[int]) -> bool:
+    """Base below ``min_height`` (m), |roll| or |pitch| over 1 rad, or a body not in ``allowed`` on the ground."""
+    roll, pitch, _ = quat_rpy(data.qpos[3:7])
+    bad_contact = any(
+        (data.contact[i].geom1 == ground and model.geom_bodyid[data.contact[i].geom2] not in allowed)
+        or (data.contact[i].geom2 == ground and model.geom_bodyid[data.contact[i].geom1] not in allowed)
+        for i in range(data.ncon))
+    return data.xpos[base_id][2] < min_height or abs(roll) > 1.0 or abs(pitch) > 1.0 or bad_contact
+
+
+def metrics(err_v, err_w, taus, rates, grf, phases, falls: int, duration: float, gait_period: float) -> dict:
+    """The module docstring's metrics from the per-step lists of ``evaluate``."""
     ev = np.array(err_v) if err_v else np.zeros((1, 2))
     tau = np.array(taus)
     rate = np.array(rates) if rates else np.zeros((1, 12))
@@ -332,8 +342,6 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
     profile = np.array([[grf[bins == b, i].mean() if np.any(bins == b) else 0.0 for b in range(PHASE_BINS)]
                         for i in range(grf.shape[1])])
     return {
-        "robot": robot_name, "setting": setting.name, "duration_s": duration, "push_mps": push,
-        "push_every_s": push_every, "seed": seed,
         "vel_rms_error_mps": float(np.sqrt(np.mean(np.sum(ev**2, axis=1)))),
         "vx_rms_error_mps": float(np.sqrt(np.mean(ev[:, 0] ** 2))), "vy_rms_error_mps": float(np.sqrt(np.mean(ev[:, 1] ** 2))),
         "yaw_rate_rms_error_radps": float(np.sqrt(np.mean(np.square(err_w)))) if err_w else float("nan"),
@@ -342,7 +350,6 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
         "torque_rate_rms_Nm_per_s": float(np.sqrt(np.mean(rate**2))),
         "grf_z_mean_N": grf.mean(axis=0).round(2).tolist(), "grf_z_peak_N": grf.max(axis=0).round(1).tolist(),
         "grf_z_profile_N": profile.round(2).tolist(), "grf_phase_bins": PHASE_BINS, "gait_period_s": gait_period,
-        "total_weight_N": float(sum(model.body_mass) * 9.81),
     }
 
 
