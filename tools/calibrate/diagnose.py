@@ -488,44 +488,8 @@ class Calibrator:
                 self.fit(base, c)
                 self.prune(base, c)
                 log(f"  fitted {c.type} {self.effect_dict(c)['params']} fit gap^2 {c.fit_gap2:.3f}")
-            res = self.evaluate([self.model_of(base, c) for c in top], self.real_hold)
-            rng = np.random.default_rng(o.seed + rnd)
-            S = len(self.hold_segs)
-            sels = [rng.integers(0, S, S) for _ in range(400)]
-            g2_nom_h = max(gap2(e_nh), 1e-9)
-            scored = []
-            for c, rh in zip(top, res):
-                g2c = gap2(excess(rh, self.real_hold))
-                d = g2_base_hold - g2c
-                boots = np.array([gap2(excess(ssr_base_hold, self.real_hold, s)) - gap2(excess(rh, self.real_hold, s)) for s in sels])
-                sd = float(boots.std())
-                lo = float(np.quantile(boots, 0.005))
-                n_par = EFFECTS[c.type].n_params(c.joints) if c.type != "actuator_latency" else 1
-                score = d / g2_nom_h - PARAM_PENALTY * n_par
-                G_before, G_after = np.sqrt(max(g2_base_hold, 0)), np.sqrt(max(g2c, 0))
-                scored.append((score, c, rh, d, sd, lo, g2c, (G_before - G_after) / max(G_nom_hold, 1e-9)))
-            scored.sort(key=lambda t: -t[0])
-            winner = None
-            for score, c, rh, d, sd, lo, g2c, imp in scored:
-                reasons = []
-                if lo <= 0:
-                    reasons.append(f"holdout improvement {d:.4f} of the squared gap is not significant: its 99.5% "
-                                   f"bootstrap lower bound over segments is {lo:.4f}")
-                f2c = self._floor2(rh)
-                if d <= f2c:
-                    reasons.append(f"improvement {d:.4f} below the squared noise floor {f2c:.4f}")
-                if d < MIN_SHARE * g2_base_hold:
-                    reasons.append(f"removes only {d / max(g2_base_hold, 1e-9):.0%} of the current squared holdout gap")
-                if winner is None and not reasons and score > 0:
-                    winner = (c, rh, d, sd, g2c, imp)
-                    continue
-                if not reasons:
-                    reasons.append(f"a better-scoring effect ({winner[0].type if winner else '?'}) explains the same gap "
-                                   f"(penalized score {score:.3f})")
-                e = self.effect_dict(c)
-                rejected.append({"type": c.type, "joints": e["joints"], "params": e["params"],
-                                 "holdout_improvement": round(float(imp), 4), "score": round(float(score), 4),
-                                 "reason": f"round {rnd + 1}: " + "; ".join(reasons)})
+            scored = self._score_on_holdout(base, top, rnd, g2_base_hold, ssr_base_hold, e_nh, G_nom_hold)
+            winner = self._pick_winner(scored, rnd, g2_base_hold, rejected)
             if winner is None:
                 log(f"round {rnd + 1}: no candidate passes the holdout test; stop")
                 break
@@ -534,7 +498,6 @@ class Calibrator:
             accepted.append({"cand": c, "improvement": float(imp), "d2": d, "sd": sd, "round": rnd + 1})
             accepted_types.add(c.type)
             ssr_base_hold, g2_base_hold = rh, g2c
-            floor2 = self._floor2(rh)
             log(f"round {rnd + 1}: accepted {c.type} (holdout improvement {imp:.1%}, d={d:.3f}, sd={sd:.3f})")
 
         # final evaluation
@@ -549,7 +512,74 @@ class Calibrator:
             e["holdout_improvement"] = round(max(0.0, min(1.0, a["improvement"])), 4)
             e["evidence"] = self._evidence(a, mismatch)
             effects_out.append(e)
-        diagnosis = {
+        diagnosis = self._diagnosis(G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out,
+                                    rejected)
+        extra = {
+            "e": {"nominal": {"fit": e_nf, "holdout": e_nh}, "calibrated": {"fit": e_cf, "holdout": e_ch}},
+            "sigma": self.sigma, "accepted": accepted, "rounds": rounds,
+            "traces": {"nominal": nom_hold_tr, "calibrated": cal_hold_tr}, "real_hold": self.real_hold,
+            "hold_segs": self.hold_segs, "trials": self.trials, "joint_names": self.robot.joint_names,
+            "distributional": dist, "seconds": time.perf_counter() - self.t_start, "world_steps": self.replayer.world_steps,
+            "setup": self.setup, "nominal_params": self.nominal, "calibrated_params": base,
+        }
+        log(f"done in {extra['seconds']:.0f} s ({self.replayer.world_steps / 1e6:.2f} M world-steps): "
+            f"holdout gap {G_nom_hold:.3f} -> {gap(e_ch):.3f}; effects: {[e['type'] for e in effects_out] or 'none'}")
+        return Result(diagnosis, extra)
+
+    def _score_on_holdout(self, base, top, rnd: int, g2_base_hold: float, ssr_base_hold, e_nh, G_nom_hold: float):
+        """Each fitted candidate of ``top`` on the holdout, best penalized score first: (score, cand,
+        holdout ssr, squared-gap improvement d, its bootstrap sd and 0.5 % quantile, squared gap,
+        share of the nominal gap removed)."""
+        o = self.opts
+        res = self.evaluate([self.model_of(base, c) for c in top], self.real_hold)
+        rng = np.random.default_rng(o.seed + rnd)
+        S = len(self.hold_segs)
+        sels = [rng.integers(0, S, S) for _ in range(400)]
+        g2_nom_h = max(gap2(e_nh), 1e-9)
+        scored = []
+        for c, rh in zip(top, res):
+            g2c = gap2(excess(rh, self.real_hold))
+            d = g2_base_hold - g2c
+            boots = np.array([gap2(excess(ssr_base_hold, self.real_hold, s)) - gap2(excess(rh, self.real_hold, s)) for s in sels])
+            sd = float(boots.std())
+            lo = float(np.quantile(boots, 0.005))
+            n_par = EFFECTS[c.type].n_params(c.joints) if c.type != "actuator_latency" else 1
+            score = d / g2_nom_h - PARAM_PENALTY * n_par
+            G_before, G_after = np.sqrt(max(g2_base_hold, 0)), np.sqrt(max(g2c, 0))
+            scored.append((score, c, rh, d, sd, lo, g2c, (G_before - G_after) / max(G_nom_hold, 1e-9)))
+        scored.sort(key=lambda t: -t[0])
+        return scored
+
+    def _pick_winner(self, scored, rnd: int, g2_base_hold: float, rejected: list[dict]):
+        """The best candidate that passes the holdout test, as (cand, ssr, d, sd, g2, improvement),
+        or None; every other candidate goes to ``rejected`` with its reasons."""
+        winner = None
+        for score, c, rh, d, sd, lo, g2c, imp in scored:
+            reasons = []
+            if lo <= 0:
+                reasons.append(f"holdout improvement {d:.4f} of the squared gap is not significant: its 99.5% "
+                               f"bootstrap lower bound over segments is {lo:.4f}")
+            f2c = self._floor2(rh)
+            if d <= f2c:
+                reasons.append(f"improvement {d:.4f} below the squared noise floor {f2c:.4f}")
+            if d < MIN_SHARE * g2_base_hold:
+                reasons.append(f"removes only {d / max(g2_base_hold, 1e-9):.0%} of the current squared holdout gap")
+            if winner is None and not reasons and score > 0:
+                winner = (c, rh, d, sd, g2c, imp)
+                continue
+            if not reasons:
+                reasons.append(f"a better-scoring effect ({winner[0].type if winner else '?'}) explains the same gap "
+                               f"(penalized score {score:.3f})")
+            e = self.effect_dict(c)
+            rejected.append({"type": c.type, "joints": e["joints"], "params": e["params"],
+                             "holdout_improvement": round(float(imp), 4), "score": round(float(score), 4),
+                             "reason": f"round {rnd + 1}: " + "; ".join(reasons)})
+        return winner
+
+    def _diagnosis(self, G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out, rejected) -> dict:
+        """diagnosis.json (the contract's fields, then the distributional summary)."""
+        o = self.opts
+        return {
             "format_version": "1",
             "robot": self.robot.name,
             "recordings": self.split,
@@ -573,17 +603,6 @@ class Calibrator:
             "effects": effects_out,
             "rejected": rejected,
         }
-        extra = {
-            "e": {"nominal": {"fit": e_nf, "holdout": e_nh}, "calibrated": {"fit": e_cf, "holdout": e_ch}},
-            "sigma": self.sigma, "accepted": accepted, "rounds": rounds,
-            "traces": {"nominal": nom_hold_tr, "calibrated": cal_hold_tr}, "real_hold": self.real_hold,
-            "hold_segs": self.hold_segs, "trials": self.trials, "joint_names": self.robot.joint_names,
-            "distributional": dist, "seconds": time.perf_counter() - self.t_start, "world_steps": self.replayer.world_steps,
-            "setup": self.setup, "nominal_params": self.nominal, "calibrated_params": base,
-        }
-        log(f"done in {extra['seconds']:.0f} s ({self.replayer.world_steps / 1e6:.2f} M world-steps): "
-            f"holdout gap {G_nom_hold:.3f} -> {gap(e_ch):.3f}; effects: {[e['type'] for e in effects_out] or 'none'}")
-        return Result(diagnosis, extra)
 
     def _distributional(self, traces: dict) -> dict:
         segs = self.hold_segs
