@@ -89,6 +89,29 @@ def _rngs(seed: int):
     return np.random.default_rng(exc), np.random.default_rng(noise)
 
 
+def _held_commands(cmds, dp, step_ns: np.ndarray, J: int):
+    """The command each joint's driver acts on at every physics step (the latest one with
+    ``t_sent + latency <= t``, in integer ns for exact comparisons): q, qd, tau_ff and the effective
+    gains kp, kd, each (N, J)."""
+    cmd_ns = np.round(cmds.time * 1e9).astype(np.int64)
+    lat_ns = np.round(dp.latency * 1e9).astype(np.int64)
+    active = np.empty((len(step_ns), J), dtype=np.int64)
+    for j in range(J):
+        active[:, j] = np.clip(np.searchsorted(cmd_ns + lat_ns[j], step_ns, side="right") - 1, 0, None)
+    cols = np.arange(J)
+    kp, kd = scale_gains(cmds.kp[active, cols], cmds.kd[active, cols], dp.kp_ratio, dp.kd_ratio)
+    return cmds.position[active, cols], cmds.velocity[active, cols], cmds.effort[active, cols], kp, kd
+
+
+def _fall_check(bpos: np.ndarray, bquat: np.ndarray) -> tuple[bool, float, float]:
+    """(fell, min base height m, max tilt rad) of a floating-base run."""
+    hmin = float(bpos[:, 2].min())
+    # tilt = angle between the trunk's z axis and the world's: cos = 1 - 2 (x² + y²)
+    up_z = 1.0 - 2.0 * (bquat[:, 1] ** 2 + bquat[:, 2] ** 2)
+    tilt = float(np.arccos(np.clip(up_z, -1, 1)).max())
+    return hmin < FALL_HEIGHT or tilt > FALL_TILT, hmin, tilt
+
+
 def simulate(case: SynthCase, duration_s: float, seed: int | None = None) -> SimResult:
     """Run the case's robot, effects and excitation for ``duration_s`` s (noise-free).
 
@@ -104,18 +127,8 @@ def simulate(case: SynthCase, duration_s: float, seed: int | None = None) -> Sim
     N = int(round(duration_s / TIMESTEP))
     J = len(robot.joint_names)
 
-    # Which command each joint's driver acts on at every step, in integer ns (exact comparisons).
-    cmd_ns = np.round(cmds.time * 1e9).astype(np.int64)
-    lat_ns = np.round(dp.latency * 1e9).astype(np.int64)
     step_ns = np.arange(N, dtype=np.int64) * STEP_NS
-    active = np.empty((N, J), dtype=np.int64)
-    for j in range(J):
-        active[:, j] = np.clip(np.searchsorted(cmd_ns + lat_ns[j], step_ns, side="right") - 1, 0, None)
-    cols = np.arange(J)
-    q_cmd = cmds.position[active, cols]
-    qd_cmd = cmds.velocity[active, cols]
-    tau_ff = cmds.effort[active, cols]
-    kp, kd = scale_gains(cmds.kp[active, cols], cmds.kd[active, cols], dp.kp_ratio, dp.kd_ratio)
+    q_cmd, qd_cmd, tau_ff, kp, kd = _held_commands(cmds, dp, step_ns, J)
 
     d = initial_state(robot, cmds.position[0])
     qa, da = robot.qpos_adr, robot.dof_adr
@@ -171,13 +184,7 @@ def simulate(case: SynthCase, duration_s: float, seed: int | None = None) -> Sim
         if not np.all(np.isfinite(d.qpos)):
             raise RuntimeError(f"case {case.name}: simulation diverged at t = {i * TIMESTEP:.3f} s")
 
-    fell, hmin, tilt = False, None, None
-    if floating:
-        hmin = float(bpos[:, 2].min())
-        # tilt = angle between the trunk's z axis and the world's: cos = 1 - 2 (x² + y²)
-        up_z = 1.0 - 2.0 * (bquat[:, 1] ** 2 + bquat[:, 2] ** 2)
-        tilt = float(np.arccos(np.clip(up_z, -1, 1)).max())
-        fell = hmin < FALL_HEIGHT or tilt > FALL_TILT
+    fell, hmin, tilt = _fall_check(bpos, bquat) if floating else (False, None, None)
     return SimResult(
         robot=robot,
         commands=cmds,
@@ -227,56 +234,22 @@ def _decimation(rate_hz: float) -> int:
     return n
 
 
-def generate(
-    case: SynthCase,
-    path: str | Path,
-    duration_s: float = 60.0,
-    seed: int | None = None,
-    encoding: str = "json",
-) -> dict:
-    """Simulate ``case`` for ``duration_s`` s with ``seed`` (default ``case.seed``) and write ``path``.
-
-    Returns metadata: the truth (``effects``), the settings, counts, timings and fall check.
-    Raises RuntimeError if a floating-base robot fell (the benchmark must not contain falls).
-    """
+def _write_recording(path: Path, case: SynthCase, sim, encoding: str, t_rec, pos, vel, eff, t_cmd, base) -> None:
+    """Write the noisy log to ``path``, topics interleaved in time order; ``base`` holds the floating
+    base's streams (IMU orientation, gyro, accelerometer, then /base_pose times, positions and
+    orientations) or is None for a fixed base."""
     from legged_lab.io.recording import RecordingWriter  # the project's one MCAP writer
 
-    seed = case.seed if seed is None else int(seed)
-    t_start = _time.perf_counter()
-    sim = simulate(case, duration_s, seed)
-    t_sim = _time.perf_counter() - t_start
-    if sim.fell:
-        raise RuntimeError(
-            f"case {case.name}: the robot fell (min base height {sim.min_base_height:.3f} m, "
-            f"max tilt {sim.max_tilt:.2f} rad)"
-        )
-    _, noise_rng = _rngs(seed)
-    nz: Noise = case.noise
-    every = _decimation(case.state_rate_hz)
-    idx = np.arange(0, len(sim.time), every)
-    n, J = len(idx), sim.position.shape[1]
-    t_rec = sim.time[idx] + case.time_offset_s
-    pos = sim.position[idx] + noise_rng.normal(0, nz.position, (n, J))
-    vel = sim.velocity[idx] + noise_rng.normal(0, nz.velocity, (n, J))
-    eff = sim.effort[idx] + noise_rng.normal(0, nz.effort, (n, J))
-    floating = case.setup == "floating_base"
-    if floating:
-        gyro = sim.gyro[idx] + noise_rng.normal(0, nz.gyro, (n, 3))
-        acc = sim.accel[idx] + noise_rng.normal(0, nz.accel, (n, 3))
-        iq = _perturb_quat(sim.imu_quat[idx], nz.orientation, noise_rng)
-        bidx = np.arange(0, len(sim.time), _decimation(case.base_pose_rate_hz))
-        nb = len(bidx)
-        t_base = sim.time[bidx] + case.time_offset_s
-        bpos = sim.base_position[bidx] + noise_rng.normal(0, nz.base_position, (nb, 3))
-        bq = _perturb_quat(sim.base_quat[bidx], nz.base_orientation, noise_rng)
-    cmds = sim.commands
-    t_cmd = cmds.time + case.time_offset_s
-
-    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     kwargs = {}
     if case.setup == "fixed_base":
         kwargs = {"base_pos": tuple(sim.robot.base_pos), "base_quat": tuple(sim.robot.base_quat)}
+    if base is not None:
+        iq, gyro, acc, t_base, bpos, bq = base
+        nb = len(t_base)
+    floating = base is not None
+    n = len(t_rec)
+    cmds = sim.commands
     # The description must not give the hidden effects away.
     with RecordingWriter(
         path,
@@ -313,6 +286,54 @@ def generate(
                 float(t_cmd[k]), cmds.position[k], cmds.velocity[k], cmds.effort[k], cmds.kp[k], cmds.kd[k]
             )
             k += 1
+
+
+def generate(
+    case: SynthCase,
+    path: str | Path,
+    duration_s: float = 60.0,
+    seed: int | None = None,
+    encoding: str = "json",
+) -> dict:
+    """Simulate ``case`` for ``duration_s`` s with ``seed`` (default ``case.seed``) and write ``path``.
+
+    Returns metadata: the truth (``effects``), the settings, counts, timings and fall check.
+    Raises RuntimeError if a floating-base robot fell (the benchmark must not contain falls).
+    """
+    seed = case.seed if seed is None else int(seed)
+    t_start = _time.perf_counter()
+    sim = simulate(case, duration_s, seed)
+    t_sim = _time.perf_counter() - t_start
+    if sim.fell:
+        raise RuntimeError(
+            f"case {case.name}: the robot fell (min base height {sim.min_base_height:.3f} m, "
+            f"max tilt {sim.max_tilt:.2f} rad)"
+        )
+    _, noise_rng = _rngs(seed)
+    nz: Noise = case.noise
+    every = _decimation(case.state_rate_hz)
+    idx = np.arange(0, len(sim.time), every)
+    n, J = len(idx), sim.position.shape[1]
+    t_rec = sim.time[idx] + case.time_offset_s
+    pos = sim.position[idx] + noise_rng.normal(0, nz.position, (n, J))
+    vel = sim.velocity[idx] + noise_rng.normal(0, nz.velocity, (n, J))
+    eff = sim.effort[idx] + noise_rng.normal(0, nz.effort, (n, J))
+    floating = case.setup == "floating_base"
+    if floating:
+        gyro = sim.gyro[idx] + noise_rng.normal(0, nz.gyro, (n, 3))
+        acc = sim.accel[idx] + noise_rng.normal(0, nz.accel, (n, 3))
+        iq = _perturb_quat(sim.imu_quat[idx], nz.orientation, noise_rng)
+        bidx = np.arange(0, len(sim.time), _decimation(case.base_pose_rate_hz))
+        nb = len(bidx)
+        t_base = sim.time[bidx] + case.time_offset_s
+        bpos = sim.base_position[bidx] + noise_rng.normal(0, nz.base_position, (nb, 3))
+        bq = _perturb_quat(sim.base_quat[bidx], nz.base_orientation, noise_rng)
+    cmds = sim.commands
+    t_cmd = cmds.time + case.time_offset_s
+
+    path = Path(path)
+    base = (iq, gyro, acc, t_base, bpos, bq) if floating else None
+    _write_recording(path, case, sim, encoding, t_rec, pos, vel, eff, t_cmd, base)
     t_total = _time.perf_counter() - t_start
     return {
         "path": str(path),
