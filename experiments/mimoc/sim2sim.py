@@ -41,10 +41,13 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import torch
 
 REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
+
+from legged_lab.actuators import DelayBuffer, clip_torque, pd_torque, torque_speed_limit  # noqa: E402
 
 NO_LOAD_SCALE = 1.25
 """No-load speed of the sim2sim motors relative to the robot's velocity limit."""
@@ -82,7 +85,21 @@ def quat_rpy(q):
 
 
 class Actuator:
-    """Per-physics-step torque of the setting's actuator model from a PD target or a torque command."""
+    """Per-physics-step torque of the setting's actuator model from a PD target or a torque command.
+
+    The laws are ``legged_lab.actuators``' own (``pd_torque``, ``torque_speed_limit``,
+    ``clip_torque``, ``DelayBuffer``), here on numpy arrays and a float64 CPU delay line of one
+    world, so the numbers are the ones the plain numpy expressions give. Order per step: the command
+    is delayed, the PD law (or the torque command) is scaled by the motor strength, then clipped to
+    the strength-scaled torque limit (``sim2sim``: its torque-speed line). The motors act on the
+    command pushed ``delay_steps + 1`` physics steps before, one step more than ``DELAY_S``: the
+    first physics step after a new command still runs the previous one.
+
+    Cost of the shared torch delay line against a Python list as the queue, measured on the shared
+    2-core CPU (load about 10): importing torch adds a fixed 13 s per run (a 1 s episode 25.9 s
+    against 12.5 s, a 10 s episode 33.9 s against 20.3 s; ``import torch`` alone 8.7 s), and
+    ``torque`` takes 170 us per physics step against 57 us, within the noise of a whole run.
+    """
 
     def __init__(self, setting: Setting, kp, kd, torque_limit, velocity_limit):
         self.s = setting
@@ -90,21 +107,33 @@ class Actuator:
         self.limit = np.asarray(torque_limit) * setting.strength
         self.no_load = np.asarray(velocity_limit) * NO_LOAD_SCALE
         self.delay_steps = int(round(setting.delay_s / setting.timestep))
-        self.queue: list = []
+        self.delay = DelayBuffer(1, len(self.limit), self.delay_steps + 1, "cpu", torch.float64)
+        self.delay.set_delay(self.delay_steps + 1)
+        self.kind = "pd"
+
+    @staticmethod
+    def _row(value) -> torch.Tensor:
+        return torch.from_numpy(np.array(value, dtype=float).reshape(1, -1))
 
     def reset(self, cmd):
-        self.queue = [cmd] * (self.delay_steps + 1)
+        """Fill the delay line with ``cmd`` = ("pd", q_target) or ("tau", tau)."""
+        self.kind = cmd[0]
+        self.delay.reset(torch.ones(1, dtype=torch.bool), self._row(cmd[1]))
 
     def torque(self, cmd, q, qd):
-        """``cmd`` = ("pd", q_target) or ("tau", tau); the delayed command drives the motor."""
-        self.queue.append(cmd)
-        kind, value = self.queue.pop(0)
-        tau = self.kp * (value - q) - self.kd * qd if kind == "pd" else np.asarray(value, dtype=float)
+        """``cmd`` = ("pd", q_target) or ("tau", tau), of the kind ``reset`` had; the delayed
+        command drives the motor."""
+        kind, value = cmd
+        if kind != self.kind:
+            raise ValueError(f"command of kind {kind!r}; the delay line holds {self.kind!r} commands")
+        self.delay.push(self._row(value))
+        value = self.delay.read()[0].numpy()
+        tau = pd_torque(value, q, qd, self.kp, self.kd) if kind == "pd" else value
         tau = tau * self.s.strength
         limit = self.limit
         if self.s.dc_motor:
-            limit = np.clip(limit * (1.0 - np.abs(qd) / self.no_load), 0.0, None)
-        return np.clip(tau, -limit, limit)
+            limit = torque_speed_limit(qd, limit, self.no_load)
+        return clip_torque(tau, limit)
 
 
 class PolicyController:
@@ -237,11 +266,8 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
     rng = np.random.default_rng(seed + 1000)
     base_id = model.body(robot.base_body).id
     allowed = {model.body(b).id for b in robot.allowed_contact_bodies} | {0}
-    foot_geoms = []
-    for b in robot.foot_bodies:
-        bid = model.body(b).id
-        foot_geoms.append([g for g in range(model.ngeom) if model.geom_bodyid[g] == bid
-                           and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE][0])
+    foot_geoms = [[g for g in range(model.ngeom) if model.geom_bodyid[g] == model.body(b).id
+                   and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE][0] for b in robot.foot_bodies]
     ground = model.geom("ground").id
     h0 = robot.init_base_height
 
@@ -285,15 +311,28 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
         fz = foot_forces(model, data, foot_geoms, ground)
         grf.append(fz)
         phases.append((t_episode / gait_period) % 1.0)
-        roll, pitch, _ = quat_rpy(data.qpos[3:7])
-        bad_contact = any(
-            (data.contact[i].geom1 == ground and model.geom_bodyid[data.contact[i].geom2] not in allowed)
-            or (data.contact[i].geom2 == ground and model.geom_bodyid[data.contact[i].geom1] not in allowed)
-            for i in range(data.ncon))
-        if data.xpos[base_id][2] < 0.5 * h0 or abs(roll) > 1.0 or abs(pitch) > 1.0 or bad_contact:
+        if fallen(model, data, base_id, 0.5 * h0, ground, allowed):
             falls += 1
             reset()
             t_episode, last_tau = 0.0, None
+    res = {"robot": robot_name, "setting": setting.name, "duration_s": duration, "push_mps": push,
+           "push_every_s": push_every, "seed": seed}
+    return {**res, **metrics(err_v, err_w, taus, rates, grf, phases, falls, duration, gait_period),
+            "total_weight_N": float(sum(model.body_mass) * 9.81)}
+
+
+def fallen(model, data, base_id: int, min_height: float, ground: int, allowed: set[int]) -> bool:
+    """Base below ``min_height`` (m), |roll| or |pitch| over 1 rad, or a body not in ``allowed`` on the ground."""
+    roll, pitch, _ = quat_rpy(data.qpos[3:7])
+    bad_contact = any(
+        (data.contact[i].geom1 == ground and model.geom_bodyid[data.contact[i].geom2] not in allowed)
+        or (data.contact[i].geom2 == ground and model.geom_bodyid[data.contact[i].geom1] not in allowed)
+        for i in range(data.ncon))
+    return data.xpos[base_id][2] < min_height or abs(roll) > 1.0 or abs(pitch) > 1.0 or bad_contact
+
+
+def metrics(err_v, err_w, taus, rates, grf, phases, falls: int, duration: float, gait_period: float) -> dict:
+    """The module docstring's metrics from the per-step lists of ``evaluate``."""
     ev = np.array(err_v) if err_v else np.zeros((1, 2))
     tau = np.array(taus)
     rate = np.array(rates) if rates else np.zeros((1, 12))
@@ -303,8 +342,6 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
     profile = np.array([[grf[bins == b, i].mean() if np.any(bins == b) else 0.0 for b in range(PHASE_BINS)]
                         for i in range(grf.shape[1])])
     return {
-        "robot": robot_name, "setting": setting.name, "duration_s": duration, "push_mps": push,
-        "push_every_s": push_every, "seed": seed,
         "vel_rms_error_mps": float(np.sqrt(np.mean(np.sum(ev**2, axis=1)))),
         "vx_rms_error_mps": float(np.sqrt(np.mean(ev[:, 0] ** 2))), "vy_rms_error_mps": float(np.sqrt(np.mean(ev[:, 1] ** 2))),
         "yaw_rate_rms_error_radps": float(np.sqrt(np.mean(np.square(err_w)))) if err_w else float("nan"),
@@ -313,7 +350,6 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
         "torque_rate_rms_Nm_per_s": float(np.sqrt(np.mean(rate**2))),
         "grf_z_mean_N": grf.mean(axis=0).round(2).tolist(), "grf_z_peak_N": grf.max(axis=0).round(1).tolist(),
         "grf_z_profile_N": profile.round(2).tolist(), "grf_phase_bins": PHASE_BINS, "gait_period_s": gait_period,
-        "total_weight_N": float(sum(model.body_mass) * 9.81),
     }
 
 

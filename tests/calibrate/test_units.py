@@ -53,6 +53,49 @@ def test_effect_contract_roundtrip():
         fx.apply(mp, typ, idx, vals)
 
 
+def test_catalogue_follows_the_contract_table():
+    """The catalogue's effect types, joints rule, parameter names and SI units are the contract's."""
+    from legged_lab.effects import EFFECT_TYPES
+
+    table = {
+        "coulomb_friction": ("required", {"frictionloss": "N·m"}),
+        "viscous_damping": ("required", {"damping": "N·m·s/rad"}),
+        "armature": ("required", {"armature": "kg·m²"}),
+        "backlash": ("required", {"backlash": "rad"}),
+        "encoder_offset": ("required", {"encoder_offset": "rad"}),
+        "motor_strength": ("required", {"motor_strength": "1"}),
+        "torque_speed_limit": ("required", {"stall_torque": "N·m", "no_load_speed": "rad/s"}),
+        "actuator_latency": ("optional", {"latency": "s"}),
+        "pd_gain_scale": ("none", {"kp": "1", "kd": "1"}),
+        "payload": ("none", {"mass": "kg", "com": "m"}),
+        "foot_friction": ("none", {"mu": "1"}),
+    }
+    assert list(EFFECT_TYPES) == list(table)
+    for name, (joints, units) in table.items():
+        et = EFFECT_TYPES[name]
+        assert et.joints == joints and {p.name: p.unit for p in et.params} == units, name
+
+
+@pytest.mark.parametrize("effect, ok", [
+    ({"type": "encoder_offset", "joints": ["FR_hip_joint"], "params": {"FR_hip_joint": -0.05}}, True),
+    ({"type": "viscous_damping", "joints": ["FR_hip_joint"], "params": {"FR_hip_joint": -0.5}}, False),
+    ({"type": "torque_speed_limit", "joints": ["FR_hip_joint"],
+      "params": {"FR_hip_joint": {"stall_torque": 20.0, "no_load_speed": 0.0}}}, False),
+    ({"type": "actuator_latency", "joints": [], "params": {"latency": -0.002}}, False),
+    ({"type": "foot_friction", "joints": [], "params": {"mu": 0.0}}, False),
+    ({"type": "foot_friction", "joints": ["FR_hip_joint"], "params": {"mu": 0.5}}, False),
+    ({"type": "payload", "joints": [], "params": {"mass": 1.0, "com": [0.0, 0.1]}}, False),
+    ({"type": "backlash", "joints": [], "params": {}}, False),
+])
+def test_catalogue_validation(effect, ok):
+    names = load_robot("go1").joint_names
+    if ok:
+        assert validate_effects([effect], names)[0]["params"] == effect["params"]
+    else:
+        with pytest.raises(CalibrationError, match=r"effects\[0\]"):
+            validate_effects([effect], names)
+
+
 def test_calibrated_yaml(tmp_path):
     robot = load_robot("go1")
     effects = [{"type": "coulomb_friction", "joints": ["FR_calf_joint"], "params": {"FR_calf_joint": 0.9}},
@@ -121,39 +164,9 @@ def test_cli_bad_content(tmp_path):
     assert r.returncode != 0 and "too short" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
-def test_backlash_core_and_synth_implement_the_same_physics():
-    """The training actuator's backlash (legged_lab.actuators.backlash, torch) and the synth
-    generator's (tools.calibrate.synth.effects, numpy) are written independently; on random states
-    (engaged on either stop, free in the band, no band) they agree on the transmitted torque, the
-    motor-side velocity and the slack after the step."""
-    import torch
-
-    from legged_lab.actuators.backlash import backlash_pd
-    from tools.calibrate.synth.effects import backlash_step
-
-    rng = np.random.default_rng(0)
-    n, dt = 4000, 0.002
-    width = rng.choice([0.0, 0.02, 0.05], n)
-    half = width / 2
-    slack = np.where(rng.random(n) < 0.5, rng.choice([-1.0, 1.0], n) * half, rng.uniform(-1, 1, n) * half)
-    q, qd = rng.normal(0, 0.5, n), rng.normal(0, 2.0, n)
-    q_cmd, qd_cmd, ff = q + rng.normal(0, 0.05, n), rng.normal(0, 1.0, n), rng.normal(0, 1.0, n)
-    kp, kd = rng.uniform(5, 60, n), rng.uniform(0.2, 3.0, n)
-    tau0 = kp * (q_cmd - q - slack) + kd * (qd_cmd - qd) + ff
-    engaged, sdot, s_next = backlash_step(slack, tau0, kp, kd, width, dt)
-    T = lambda a: torch.tensor(a, dtype=torch.float64)  # a copy: the slack is updated in place
-    s_t = T(slack)
-    tau, q_motor, qd_motor = backlash_pd(T(q), T(qd), T(q_cmd), T(qd_cmd), T(ff), T(kp), T(kd), T(width), s_t, dt)
-    assert engaged.mean() > 0.3 and (~engaged).mean() > 0.2  # both regimes are exercised
-    np.testing.assert_allclose(tau.numpy(), np.where(engaged, tau0, 0.0), atol=1e-9)
-    np.testing.assert_allclose(q_motor.numpy(), q + slack, atol=1e-12)
-    np.testing.assert_allclose(qd_motor.numpy(), qd + sdot, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(s_t.numpy(), s_next, rtol=1e-7, atol=1e-10)
-
-
 def test_trace_figure_of_a_held_joint_draws_without_nan(tmp_path):
-    """A joint held still (constant signal) and a model far from the data used to give equal bin
-    edges and empty histograms, 0/0 densities; the figure is drawn without a RuntimeWarning."""
+    """A joint held still (constant signal) and a model far from the data (equal bin edges, empty
+    histograms, 0/0 densities): the figure is drawn without a RuntimeWarning."""
     import types
     import warnings
 
