@@ -5,5 +5,6 @@ vector and back), ``dataset`` (sample, optimize, verify in MuJoCo, keep the succ
 processes, a progress bar, resumable shards), ``network`` (MLP 5 -> trajectory with the input and
 output normalization stored in the checkpoint), ``evaluate`` (the four setups: heuristic-initialized
 optimization, network-initialized optimization, network-initialized tracking optimization, network
-output used directly). CLI: ``python -m tools.warmstart generate|train|evaluate ...``.
+output used directly), ``compare`` (two evaluations row by row). CLI: ``python -m tools.warmstart
+generate|train|duals|evaluate|verify|refine|export|compare ...``.
 """

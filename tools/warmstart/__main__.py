@@ -8,6 +8,7 @@
     python -m tools.warmstart verify data=DIR [robot=mini_cheetah] [workers=2]
     python -m tools.warmstart refine data=DIR net=NET.pt out=DIR2 [duals=DUALS.pt] [workers=2] [first=F count=C obstacle_fraction=S min_height=H resolve=1]
     python -m tools.warmstart export data=DIR out=LIBRARY.npz [robot=mini_cheetah] [max_jumps=200] [obstacle_share=S]
+    python -m tools.warmstart compare old=DIR new=DIR [out=FILE.json]
 
 ``generate`` appends shards to DIR and skips seeds already there (resumable). ``train``, ``duals`` and
 ``export`` stop rather than replace an existing out= file, unless overwrite=1. ``evaluate`` samples
@@ -18,6 +19,9 @@ trains the multiplier network (the ``network`` setup starts from its multipliers
 given). ``verify`` re-runs the simulated check on a dataset's converged plans (after a change of the
 tracking controller) and rewrites the verdicts. ``refine`` solves every command of DIR again from the
 network's start (and the new seeds F .. F + C - 1, when given) into DIR2 (``refine.py``). ``export`` writes the jump library of the RL task (``tasks/jumping``) from a dataset's kept jumps.
+``compare`` checks a rerun of ``evaluate`` (new=) against an earlier one (old=) row by row (``compare.py``):
+the commands whose plan (status, iterations, verdicts) differs, and the CPU time ratios; it prints the
+JSON and writes it to out= when given.
 """
 
 from __future__ import annotations
@@ -50,7 +54,8 @@ def _check(args: dict, known: set[str], required: set[str], cmd: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] not in ("generate", "train", "duals", "evaluate", "export", "verify", "refine"):
+    if not argv or argv[0] not in ("generate", "train", "duals", "evaluate", "export", "verify", "refine",
+                                       "compare"):
         print(__doc__)
         return 2
     try:
@@ -117,6 +122,15 @@ def _run(cmd: str, args: dict[str, str]) -> int:
                                 obstacle_fraction=number(args, "obstacle_fraction", 0.5, lowest=0, above=False, highest=1),
                                 min_height=number(args, "min_height", 0.0, "m"),
                                 resolve=flag(args, "resolve", "1"))))
+    elif cmd == "compare":
+        _check(args, {"old", "new", "out"}, {"old", "new"}, cmd)
+        from .compare import compare, load_rows
+
+        text = json.dumps(compare(load_rows(args["old"]), load_rows(args["new"])), indent=2)
+        if "out" in args:
+            with open(args["out"], "w") as f:
+                f.write(text + "\n")
+        print(text)
     elif cmd == "export":
         _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share", "overwrite"}, {"data", "out"}, cmd)
         refuse_to_replace([args["out"]], args)
