@@ -1,108 +1,15 @@
-"""Why a trained jump policy's episodes end: one deterministic episode per world, on CPU.
+"""Why a trained jump policy's episodes end (``tasks.jumping.diagnosis``), on CPU.
 
     python experiments/jump_warmstart/diagnose_policy.py --checkpoint RUN/jump-mini_cheetah_model.pt \
-        --out experiments/jump_warmstart/gpu_2026-12-21/diagnosis.json [--num-envs 48] [key=value ...]
-
-For each world's first episode it records the first step at which each end condition holds
-(obstacle contact, illegal ground contact, tilt, off the plan, the jump's last frame), whether the
-robot then stands in the landing zone, and how far it got along the plan (base x travelled over
-the plan's). The summary splits obstacle and flat jumps. Pass
-``env.terminations.off_reference.params.max_base_pos_error=100
-env.terminations.jump_end.params.max_base_pos_error=100`` to see a policy trained before the
-off-reference termination existed under the rules it trained with.
+        --out diagnosis.json [--num-envs 48] [--seed 3] [key=value ...]
 """
 
-from __future__ import annotations
-
-import argparse
-import json
-import math
 import sys
 from pathlib import Path
 
-import torch
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-REASONS = ("obstacle", "illegal", "tilt", "off_reference", "end")
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--checkpoint", required=True)
-    ap.add_argument("--task", default="jump-mini_cheetah")
-    ap.add_argument("--num-envs", type=int, default=48)
-    ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("overrides", nargs="*", help="extra key=value config overrides")
-    a = ap.parse_args(argv)
-    if not Path(a.checkpoint).is_file():
-        print(f"error: --checkpoint: {a.checkpoint} is not a file", file=sys.stderr)
-        return 2
-
-    from legged_lab.runner import Runner, load_run_cfg, make_env
-    from tasks.jumping import mdp
-    from tasks.jumping.env_cfg import MAX_BASE_POS_ERROR
-
-    torch.manual_seed(a.seed)
-    cfg = load_run_cfg([f"task={a.task}", f"env.num_envs={a.num_envs}", "device=cpu", f"seed={a.seed}", "eval_steps=0",
-                        *a.overrides])
-    env = make_env(cfg)
-    runner = Runner(env, cfg.agent, None, "cpu", cfg.task)
-    runner.load(a.checkpoint)
-    policy = runner.get_inference_policy("cpu")
-    ref = env.command
-    obs = env.reset()
-    jump = ref.jump.clone()
-    has_obstacle = ref.library_commands[jump, 2] > 0
-    start_x = env.base_pos_w[:, 0].clone()
-    plan_dx = ref.final_base_xy[jump, 0] - start_x
-    n = env.num_envs
-    first = {r: torch.full((n,), -1, dtype=torch.long) for r in REASONS}
-    done_once = torch.zeros(n, dtype=torch.bool)
-    end_step = torch.full((n,), -1, dtype=torch.long)
-    landed_at_end = torch.zeros(n, dtype=torch.bool)
-    progress = torch.zeros(n)
-    with torch.inference_mode():
-        for t in range(ref.T + 2):
-            flags = {
-                "obstacle": mdp.obstacle_contact(env),
-                "illegal": (env.body_contact & env.illegal_contact_body_mask).any(-1),
-                "tilt": env.projected_gravity_b[:, 2] > -math.cos(0.5),
-                "off_reference": mdp.off_reference(env, MAX_BASE_POS_ERROR),
-                "end": ref.at_end(),
-            }
-            live = ~done_once
-            for r, f in flags.items():
-                first[r] = torch.where(live & f & (first[r] < 0), torch.full_like(first[r], t), first[r])
-            landed = mdp.landed(env, 0.12, 0.35, 0.15)
-            progress = torch.where(live, (env.base_pos_w[:, 0] - start_x) / plan_dx, progress)
-            obs, _, done, _ = env.step(policy(obs))
-            new = done.bool() & live
-            end_step = torch.where(new, torch.full_like(end_step, t), end_step)
-            landed_at_end |= new & landed & flags["end"]
-            done_once |= new
-            if done_once.all():
-                break
-
-    def summarize(sel: torch.Tensor) -> dict:
-        k = int(sel.sum())
-        if k == 0:
-            return {"episodes": 0}
-        return {"episodes": k, "landed": int((landed_at_end & sel).sum()),
-                "mean_progress_along_plan": round(float(progress[sel].mean()), 3),
-                "episodes_where_it_held": {r: int(((first[r] >= 0) & sel).sum()) for r in REASONS}}
-
-    out = {"checkpoint": str(a.checkpoint), "task": a.task, "num_envs": n, "seed": a.seed, "overrides": a.overrides,
-           "obstacle_jumps": summarize(has_obstacle), "flat_jumps": summarize(~has_obstacle),
-           "episodes": [{"world": i, "obstacle": bool(has_obstacle[i]), "end_step": int(end_step[i]),
-                         "landed": bool(landed_at_end[i]), "progress_along_plan": round(float(progress[i]), 3),
-                         "first_step": {r: int(first[r][i]) for r in REASONS if first[r][i] >= 0}} for i in range(n)]}
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(out, indent=1))
-    print(json.dumps({k: out[k] for k in ("obstacle_jumps", "flat_jumps")}, indent=1))
-    return 0
-
+from tasks.jumping.diagnosis import main  # noqa: E402
 
 if __name__ == "__main__":
     sys.exit(main())

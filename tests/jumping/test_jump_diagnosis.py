@@ -1,13 +1,13 @@
-"""experiments/jump_warmstart/diagnose_policy.py: one verdict per world, and a clear refusal."""
+"""tasks.jumping.diagnosis: one verdict per world, and a clear refusal."""
 
 import json
 
 import torch
 
-SCRIPT = "experiments/jump_warmstart/diagnose_policy.py"
+from tasks.jumping.diagnosis import main
 
 
-def test_diagnosis_accounts_for_every_world(tmp_path, experiment_script):
+def test_diagnosis_accounts_for_every_world(tmp_path):
     from legged_lab.runner import Runner, load_run_cfg, make_env
 
     torch.manual_seed(0)
@@ -17,7 +17,7 @@ def test_diagnosis_accounts_for_every_world(tmp_path, experiment_script):
     checkpoint.parent.mkdir()
     runner.save(str(checkpoint))  # an untrained policy: it lands nothing
     out = tmp_path / "diagnosis.json"
-    assert experiment_script(SCRIPT).main(["--checkpoint", str(checkpoint), "--num-envs", "6", "--out", str(out)]) == 0
+    assert main(["--checkpoint", str(checkpoint), "--num-envs", "6", "--out", str(out)]) == 0
     d = json.loads(out.read_text())
     assert len(d["episodes"]) == 6
     assert d["obstacle_jumps"]["episodes"] + d["flat_jumps"]["episodes"] == 6
@@ -26,6 +26,6 @@ def test_diagnosis_accounts_for_every_world(tmp_path, experiment_script):
         assert e["first_step"] and min(e["first_step"].values()) <= e["end_step"]  # and a reason was seen
 
 
-def test_diagnosis_refuses_a_missing_checkpoint(tmp_path, capsys, experiment_script):
-    assert experiment_script(SCRIPT).main(["--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "d.json")]) == 2
+def test_diagnosis_refuses_a_missing_checkpoint(tmp_path, capsys):
+    assert main(["--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "d.json")]) == 2
     assert "--checkpoint: " in capsys.readouterr().err and not (tmp_path / "d.json").exists()
