@@ -1,21 +1,27 @@
-"""The warm-start benchmark of issue 6, end to end (resumable at every stage).
+"""The warm-start benchmark, end to end (resumable at every stage).
 
-    nice -n 10 .venv/bin/python experiments/jump_warmstart/run_benchmark.py [--count 500] [--workers 2]
+    nice -n 10 .venv/bin/python experiments/jump_warmstart/run_benchmark.py [--count 500] [--workers 2] [--redo]
+    .venv/bin/python experiments/jump_warmstart/run_benchmark.py --table-only [--count 500] [--workers 2] [--redo]
 
 1. dataset: ``python -m tools.warmstart generate`` over seeds 0..699 into ``data/``, then over
    seeds 2000..2599 with obstacle commands only (where the data is thin; skipped when done);
 2. round-0 networks: ``train`` on the kept jumps -> ``net_round0.pt`` (+ ``.json``, the training curve), the
    multiplier network ``duals`` (the kept jumps' constraint multipliers) -> ``duals_round0.pt``;
-   refinement (``tools/warmstart/refine.py``, ``ROUNDS``): every command of ``data/`` solved again from the
+   refinement (``tools.warmstart.refine``, ``ROUNDS``): every command of ``data/`` solved again from the
    round-0 networks' start -> ``data_refined1/`` -> round-1 networks; those commands and 1500 new
    obstacle-only seeds (3000..4499) from the round-1 start -> ``data_refined2/`` -> round-2 networks; those
    and 1500 more (4500..5999) from the round-2 start -> ``data_refined3/`` -> round-3 networks; those and
    4000 mixed seeds (6000..9999) from the round-3 start -> ``data_refined/``, on which the benchmark's
    networks ``net.pt`` / ``duals.pt`` are trained, one per command kind (every stage is skipped when
    its output exists);
-3. the four setups on ``--count`` freshly sampled commands (seeds 1,000,000 + i, never the
-   dataset) -> ``bench/`` (per-command rows), ``results.json`` and ``table.md`` here. The CPU model
-   comes from /proc/cpuinfo; each worker is one process with one thread.
+3. the setups on ``--count`` freshly sampled commands (seeds 1,000,000 + i, never the dataset) ->
+   ``bench/`` (per-command rows and ``bench/table.md``), and the ``warm_start_table`` entry of
+   ``results.json`` here, with its provenance (commit, device, command, date). The CPU model comes
+   from /proc/cpuinfo; each worker is one process with one thread.
+
+``--table-only`` runs step 3 alone, on the ``net.pt`` and ``duals.pt`` here (``duals.pt`` is not in
+git's tree: ``git show 7f9c0e5:experiments/jump_warmstart/duals.pt > experiments/jump_warmstart/duals.pt``).
+Argparse rather than key=value: the options are this script's switches, no config is overridden.
 """
 
 from __future__ import annotations
@@ -23,26 +29,24 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
+import subprocess
 import sys
+from datetime import datetime, timezone
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 # Repository-relative (main() runs from the root): the networks and their training reports record
 # the paths they were given, and a committed file names no machine's folders.
 HERE = Path("experiments") / "jump_warmstart"
-# The refinement rounds (tools/warmstart/refine.py): output directory, new obstacle-only seeds (first,
-# count) and the IPOPT options that differ from today's DUAL_WARM_START_OPTIONS. Rounds 1 and 2 ran
-# before the slacks' warm-start push went from 1e-9 to 1e-3 (tools/warmstart/evaluate.py), with
-# these. In the tree: net.pt / duals.pt (trained on the last round's data_refined/, which is in commit
-# 3142eb4; the round-0 networks are session 5's net.pt / duals.pt, commit aded966); every round's
-# dataset and network is rebuilt when net.pt is missing.
-_SESSION5_PUSH = {"ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6,
-                  "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
-# Each round: (output directory, first new seed, new seeds, IPOPT options, obstacle share of the new
-# seeds before the validity check). Round 4 adds mixed commands (about 1 in 6 valid ones has an
-# obstacle, as in the benchmark): the round-3 network fit its training rows 10x better than its
-# validation rows (MSE 0.0008 vs 0.0091), and only 503 of its 1306 rows were flat jumps.
-ROUNDS = (("data_refined1", 0, 0, _SESSION5_PUSH, 1.0), ("data_refined2", 3000, 1500, _SESSION5_PUSH, 1.0),
+# The refinement rounds (tools.warmstart.refine): output directory, first new seed, new seeds, IPOPT
+# options on top of DUAL_WARM_START_OPTIONS, obstacle share of the new seeds before the validity
+# check. Rounds 1 and 2 push the slacks 1e-6 (1e-9 with the multipliers) from their bounds, not 1e-3:
+# net.pt is trained on data made that way. Round 4 adds mixed commands (about 1 in 6 valid ones has
+# an obstacle, as in the benchmark), so that the last round's data is not mostly obstacle jumps.
+_SMALL_SLACK_PUSH = {"ipopt.slack_bound_push": 1e-6, "ipopt.slack_bound_frac": 1e-6,
+                     "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
+ROUNDS = (("data_refined1", 0, 0, _SMALL_SLACK_PUSH, 1.0), ("data_refined2", 3000, 1500, _SMALL_SLACK_PUSH, 1.0),
           ("data_refined3", 4500, 1500, None, 1.0), ("data_refined", 6000, 4000, None, 0.5))
 
 
@@ -53,6 +57,8 @@ def main(argv=None) -> int:
     ap.add_argument("--obstacle-seeds", type=int, default=600, help="extra obstacle-only commands, seeds 2000+")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--epochs", type=int, default=2000)
+    ap.add_argument("--table-only", action="store_true",
+                    help="only the setups on the commands (step 3), with net.pt and duals.pt as they are")
     ap.add_argument("--redo", action="store_true",
                     help="delete bench/'s per-command rows first, so that no row of an earlier run is reused")
     ap.add_argument("--setups", default="heuristic,network,tracking,direct,network_primal",
@@ -61,11 +67,38 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     os.chdir(ROOT)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    data = HERE / "data"
+    net, duals = HERE / "net.pt", HERE / "duals.pt"
+    if not a.table_only:
+        build_networks(a, data, net, duals)
+    missing = [str(p) for p in (net, duals) if not p.exists()]
+    if missing:
+        ap.error(f"{', '.join(missing)} missing (duals.pt: git show 7f9c0e5:{duals} > {duals})")
+    from tools.warmstart.evaluate import cpu_model, evaluate
+
+    if a.redo:
+        for f in (HERE / "bench").glob("*.json"):
+            f.unlink()
+    results = evaluate(str(net), str(HERE / "bench"), count=a.count, workers=a.workers, setups=a.setups.split(","),
+                       data_dir=str(data), duals_path=str(duals))
+    path = HERE / "results.json"
+    report = json.loads(path.read_text()) if path.exists() else {}
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    report["warm_start_table"] = {
+        "provenance": {"commit": commit or "unknown", "date": datetime.now(timezone.utc).strftime("%Y-%m-%d"),
+                       "device": f"CPU {cpu_model()}, {a.workers} single-threaded worker processes",
+                       "command": shlex.join(["python", "experiments/jump_warmstart/run_benchmark.py", *sys.argv[1:]]),
+                       "commands": f"seeds 1000000..{1_000_000 + a.count - 1} of tools.warmstart.sampling.command_for_seed"},
+        "setups": results}
+    path.write_text(json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+def build_networks(a, data: Path, net: Path, duals: Path) -> None:
+    """Steps 1 and 2: the dataset, the refinement rounds and the benchmark's networks (each skipped when done)."""
     from tools.warmstart.dataset import generate
-    from tools.warmstart.evaluate import evaluate
     from tools.warmstart.train import train_from_dir
 
-    data = HERE / "data"
     print(json.dumps(generate(str(data), range(a.dataset_seeds), workers=a.workers)))
     if a.obstacle_seeds:
         print(json.dumps(generate(str(data), range(2000, 2000 + a.obstacle_seeds), workers=a.workers,
@@ -79,7 +112,6 @@ def main(argv=None) -> int:
         if not duals.exists():
             print(json.dumps(train_duals(str(data_dir), str(duals), by_kind=by_kind)))
 
-    net, duals = HERE / "net.pt", HERE / "duals.pt"
     source = data
     for r, (out, first, count, options, obstacle_fraction) in enumerate(ROUNDS, start=1):
         trained = HERE / (f"net_round{r}.pt" if r < len(ROUNDS) else "net.pt")
@@ -93,17 +125,9 @@ def main(argv=None) -> int:
                                 str(HERE / f"duals_round{r - 1}.pt"), workers=a.workers, new_seeds=new,
                                 obstacle_fraction=obstacle_fraction, ipopt_options=options)))
         source = HERE / out
-    # one network per command kind (tools.warmstart.network.KindSplitNet; README.md, session 12); rounds
-    # 1-4 started from one network for both kinds
+    # one network per command kind (tools.warmstart.network.KindSplitNet); rounds 1-4 start from one
+    # network for both kinds
     nets(source, net, duals, by_kind=True)
-    if a.redo:
-        for f in (HERE / "bench").glob("*.json"):
-            f.unlink()
-    results = evaluate(str(net), str(HERE / "bench"), count=a.count, workers=a.workers, setups=a.setups.split(","),
-                       data_dir=str(data), duals_path=str(duals))
-    (HERE / "results.json").write_text(json.dumps(results, indent=2))
-    (HERE / "table.md").write_text((HERE / "bench" / "table.md").read_text())
-    return 0
 
 
 if __name__ == "__main__":
