@@ -101,7 +101,8 @@ def off_reference(env: LeggedEnv, max_base_pos_error: float) -> torch.Tensor:
 
     Without it, standing still is a local optimum: every frame pays some tracking reward, while a
     jump that clips the obstacle ends the episode at once, so a young policy learns to stay put on
-    obstacle jumps (the H100 run of 2026-12-21: 0 of 1602 obstacle episodes, all 2494 flat ones).
+    obstacle jumps (trained without this rule, 4096 worlds: 0 of 1602 obstacle jumps landed, all 2494
+    flat ones).
     Ending an episode once the robot falls this far behind its plan removes that option.
     """
     ref, x = _reference(env, "base_pos")

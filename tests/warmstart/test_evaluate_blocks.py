@@ -47,7 +47,7 @@ def test_each_setup_plans_its_block_before_any_rollout(monkeypatch):
 def test_evaluate_writes_every_setup_and_resumes(tmp_path):
     net = _heuristic_net(tmp_path)
     bench = tmp_path / "bench"
-    # two flat commands whose heuristic plans land (benchmark rows of experiments/jump_warmstart/bench)
+    # two flat commands whose heuristic plans land (in the benchmark's rows too)
     results = ev.evaluate(str(net), str(bench), count=2, first=1_000_004, workers=1, setups=("heuristic", "direct"))
     assert [r["setup"] for r in results] == [ev.LABELS["heuristic"], ev.LABELS["direct"]]
     rows = {}

@@ -215,8 +215,8 @@ def _feet_chain_function(model: TrajoptModel, schedule: Schedule) -> ca.Function
 
 def _feet_chain(model: TrajoptModel, schedule: Schedule) -> Buffered:
     """``_feet_chain_function`` compiled (cached library; interpreted without a C compiler) and
-    buffered, cached per model, schedule and joint box (with it ``initialize`` went from 6.9-7.9 to
-    0.9-1.5 ms on the 2-core CPU of experiments/jump_warmstart/fixed_cost_session14.json)."""
+    buffered, cached per model, schedule and joint box (``initialize`` takes 0.9-1.5 ms with it
+    against 6.9-7.9 ms for the same chain as a Python loop over the nodes, on a 2-core Xeon @ 2.00GHz)."""
     key = (schedule, model.q_default.tobytes(), model.q_lower.tobytes(), model.q_upper.tobytes())
     cache = model.__dict__.setdefault("_feet_chains", {})
     if key not in cache:

@@ -47,7 +47,7 @@ IPOPT_OPTIONS = {
     # whole NLP after every solve (~0.3 ms; the other outputs are bitwise the same without it)
     "calc_lam_p": False,
     # MUMPS pivots for sparsity only; IPOPT raises the tolerance (up to mumps_pivtolmax) when a solve
-    # comes out inaccurate. ~15% off every setup's mean solve (experiments/jump_warmstart/README.md, session 9).
+    # comes out inaccurate. ~15% off every setup's mean solve against the default pivot tolerance.
     "ipopt.mumps_pivtol": 0.0,
 }
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")

@@ -42,7 +42,7 @@ LABELS = {"heuristic": "heuristic-initialized optimization", "network": "network
           "tracking": "network-initialized tracking optimization", "direct": "network output used directly",
           "nearest": "nearest-dataset-solution-initialized optimization",
           "network_primal": "network-initialized optimization, primal guess only"}
-# ``nearest`` (optional, not one of the issue's four): the initial guess is the dataset's kept
+# ``nearest`` (optional, not one of the table's four): the initial guess is the dataset's kept
 # solution whose command is nearest (standardized Euclidean) to the sampled one; a baseline that
 # shows what the network adds over looking solutions up.
 CHUNK = 25
@@ -64,10 +64,10 @@ CHUNK = 25
 # (feet through the box by up to 0.15 m, on the worst validation guesses), and with their slacks
 # put 1e-6 (1e-9 with the multipliers) from the bound the first steps were cut to 1e-8 of the Newton
 # step by the fraction-to-the-boundary rule for up to 14 iterations, sometimes ending in restoration.
-# On the 40 obstacle validation commands (seeds 5,000,000+, the round-2 networks) the value was
-# chosen on, 18.1 -> 12.6 mean iterations with the multipliers, 19.7 -> 15.9 with the primal guess
-# only; on two fresh sets of 40 (final networks) 14.6 -> 12.7 and 18.3 -> 19.1: a small gain. Flat
-# commands unchanged (2.1 -> 2.0 iterations, 40 commands). The variables keep the push of 1e-6.
+# On the 40 obstacle validation commands (seeds 5,000,000+) it was chosen on, 18.1 -> 12.6 mean
+# iterations with the multipliers, 19.7 -> 15.9 with the primal guess only; on two other sets of 40,
+# 14.6 -> 12.7 and 18.3 -> 19.1: a small gain. Flat commands: 2.1 -> 2.0 iterations (40 commands).
+# The variables keep the push of 1e-6.
 WARM_START_OPTIONS = {"ipopt.mu_init": 1e-6, "ipopt.mu_strategy": "monotone", "ipopt.bound_mult_init_method": "mu-based",
                       "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
                       "ipopt.slack_bound_push": 1e-3, "ipopt.slack_bound_frac": 1e-3,
@@ -208,7 +208,7 @@ def _block(args) -> list[list[dict]]:
     plans come after the timing. Interleaving the setups per command, with a rollout after every
     solve, left each solve's code and data cold in the caches: on 40 flat + 20 obstacle validation
     commands that added 25% to a flat network start (13.3 -> 16.6 ms) and 12% to a flat heuristic
-    one (60.7 -> 68.1 ms; experiments/jump_warmstart/README.md, session 11). The setups alternate
+    one (60.7 -> 68.1 ms). The setups alternate
     block by block, so they still see the same load. Returns one row list per setup."""
     setups, seeds = args
     timed = [[_plan(setup, seed) for seed in seeds] for setup in setups]

@@ -9,10 +9,9 @@ with numpy (no torch dispatch), which is what the direct-output setup times.
 ``KindSplitNet`` is one such MLP per command kind (flat: obstacle height 0; obstacle), picked by
 the command. One MLP for both kinds must bend around the jump in the solutions at height 0, and
 the hard obstacle rows cost the flat rows their accuracy: on the last refinement round's held-out
-flat rows its error fell 6.7x when three quarters of the obstacle rows were left out of training
-(``experiments/jump_warmstart/data_scaling.json``), and with one network per kind the benchmark's
-flat network starts took 1.14 IPOPT iterations instead of 1.99 (experiments/jump_warmstart/README.md,
-session 12).
+flat rows its error is 6.7x smaller when three quarters of the obstacle rows are left out of
+training, and with one network per kind the benchmark's flat network starts take 1.14 IPOPT
+iterations on average against 1.99 with one network for both kinds.
 """
 
 from __future__ import annotations
