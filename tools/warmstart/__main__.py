@@ -65,6 +65,16 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def _compare(args: dict[str, str]) -> None:
+    from .compare import compare, load_rows
+
+    text = json.dumps(compare(load_rows(args["old"]), load_rows(args["new"])), indent=2)
+    if "out" in args:
+        with open(args["out"], "w") as f:
+            f.write(text + "\n")
+    print(text)
+
+
 def _run(cmd: str, args: dict[str, str]) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     for key, kind in (("data", "a dataset folder of python -m tools.warmstart generate"),
@@ -124,13 +134,7 @@ def _run(cmd: str, args: dict[str, str]) -> int:
                                 resolve=flag(args, "resolve", "1"))))
     elif cmd == "compare":
         _check(args, {"old", "new", "out"}, {"old", "new"}, cmd)
-        from .compare import compare, load_rows
-
-        text = json.dumps(compare(load_rows(args["old"]), load_rows(args["new"])), indent=2)
-        if "out" in args:
-            with open(args["out"], "w") as f:
-                f.write(text + "\n")
-        print(text)
+        _compare(args)
     elif cmd == "export":
         _check(args, {"data", "out", "robot", "max_jumps", "obstacle_share", "overwrite"}, {"data", "out"}, cmd)
         refuse_to_replace([args["out"]], args)
