@@ -1,10 +1,8 @@
 """Suite-wide settings: headless rendering, torch threads shared out among xdist workers, every test
 seeded, CUDA-only tests skipped on CPU machines."""
 
-import importlib.util
 import os
 import random
-from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -28,26 +26,3 @@ def _seeded():
     random.seed(0)
     np.random.seed(0)
     torch.manual_seed(0)
-
-
-@pytest.fixture
-def experiment_script():
-    """``load("experiments/x/y.py")`` imports a script of the repo (not a package) as a module."""
-    root = Path(__file__).resolve().parents[1]
-
-    def load(relative: str):
-        spec = importlib.util.spec_from_file_location(Path(relative).stem + "_under_test", root / relative)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return module
-
-    return load
-
-
-def pytest_collection_modifyitems(config, items):
-    if torch.cuda.is_available():
-        return
-    skip = pytest.mark.skip(reason="needs a CUDA GPU")
-    for item in items:
-        if "cuda" in item.keywords:
-            item.add_marker(skip)

@@ -148,3 +148,30 @@ def test_the_checker_sees_every_kind_of_import(tmp_path, monkeypatch):
         "tools.latent.style", "tasks.demo", "tasks.demo.mod"])
     found = offenders("tasks")
     assert [f.split(":")[1] for f in found] == ["4", "6", "7", "8"], found
+
+
+# What importing every module of a layer may pull in, checked in a fresh interpreter: the static check
+# above misses an import made by a dependency's entry point or by a module-level call.
+_IMPORT_PROBE = """
+import importlib, pkgutil, sys
+layer, forbidden = sys.argv[1], sys.argv[2].split(",")
+root = importlib.import_module(layer)
+names = [m.name for m in pkgutil.walk_packages(root.__path__, layer + ".") if not m.name.endswith("__main__")]
+for name in names:
+    importlib.import_module(name)
+loaded = sorted(m for m in sys.modules if m.split(".")[0] in forbidden)
+print(len(names), *loaded)
+"""
+
+
+@pytest.mark.parametrize("layer", ["legged_lab", "tools"])
+def test_importing_a_layer_loads_nothing_above_it(layer):
+    import subprocess
+
+    forbidden = [top for top in FORBIDDEN[layer] if top != "experiments"] + ["experiments"]
+    proc = subprocess.run([sys.executable, "-c", _IMPORT_PROBE, layer, ",".join(forbidden)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    count, *loaded = proc.stdout.splitlines()[-1].split()
+    assert int(count) > 10, f"only {count} modules of {layer} imported"
+    assert not loaded, f"importing every module of {layer} loaded {loaded}"

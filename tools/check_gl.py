@@ -12,10 +12,16 @@ PROBE = (
     "r.render()\n"
 )
 
-for backend in ("egl", "osmesa"):
-    env = dict(os.environ, MUJOCO_GL=backend)
-    if subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True).returncode == 0:
-        print(f"headless rendering: {backend}")
-        sys.exit(0)
-print("no headless OpenGL backend (EGL or OSMesa) works", file=sys.stderr)
-sys.exit(1)
+
+def main() -> int:
+    for backend in ("egl", "osmesa"):
+        env = dict(os.environ, MUJOCO_GL=backend)
+        if subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True).returncode == 0:
+            print(f"headless rendering: {backend}")
+            return 0
+    print("no headless OpenGL backend (EGL or OSMesa) works", file=sys.stderr)
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
