@@ -26,8 +26,8 @@ from pathlib import Path
 import torch
 
 from legged_lab.config import ConfigError, parse_overrides
-from legged_lab.envs.env import COMPILED_PARTS
 from legged_lab.runner import Runner, help_text, load_run_cfg, make_env
+from legged_lab.sim.capture import COMPILED_PARTS
 from legged_lab.utils.cli_args import check_creatable, number
 
 

@@ -44,12 +44,12 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     from tools.latent import convert_reference_log, git_state, write_provenance
-    from tools.reference import dataset as ref_dataset
+    from tools.reference import dataset_paths
 
     raw, out = Path(a.raw), Path(a.out)
     for gait in GAITS:
         base = raw / f"go1_{gait}_seed{a.seed}_{a.duration:g}s{'' if a.sweep else '_nosweep'}"
-        npz, meta_json = ref_dataset.paths(base)
+        npz, meta_json = dataset_paths(base)
         if not npz.exists():
             cmd = [sys.executable, "-m", "tools.reference", "robot=go1", f"gait={gait}", f"duration={a.duration}",
                    f"out={base}", f"seed={a.seed}", f"sweep={a.sweep}", "quiet=1"]

@@ -28,7 +28,7 @@ def file_date(path: str | Path) -> str:
 def torch_compile_label(result: dict) -> str:
     """Which step parts torch.compile fused: ``all``, ``none`` or the parts' names. Outputs without
     ``step_compiled`` tell it by the command's ``env.compile_step=true``."""
-    from legged_lab.envs.env import COMPILED_PARTS
+    from legged_lab.sim.capture import COMPILED_PARTS
 
     compiled = result.get("step_compiled")
     if compiled is None:
