@@ -115,3 +115,52 @@ def test_training_result_finds_the_first_iteration_under_the_error():
     assert (result["wall_time_s"], result["env_steps_per_s"]) == (30.0, 1000)
     assert result["train_lin_vel_error_last_iteration_mps"] == 0.1
     assert training_result(summary | {"history": summary["history"][:1]})["time_to_train_error_below_0.2_s"] is None
+
+
+def _linear_policy(path, obs_dim: int, act_dim: int, seed: int = 0):
+    """A one-Gemm ONNX policy of the given sizes (weights small, so its actions stay in range)."""
+    import numpy as np
+    import onnx
+    from onnx import TensorProto, helper
+
+    rng = np.random.default_rng(seed)
+    weights = [onnx.numpy_helper.from_array((0.05 * rng.normal(size=s)).astype(np.float32), n)
+               for n, s in (("w", (act_dim, obs_dim)), ("b", (act_dim,)))]
+    graph = helper.make_graph([helper.make_node("Gemm", ["obs", "w", "b"], ["actions"], transB=1)], "policy",
+                              [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", obs_dim])],
+                              [helper.make_tensor_value_info("actions", TensorProto.FLOAT, ["batch", act_dim])], weights)
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), path)
+    return path
+
+
+def test_bench_times_each_action_source_and_splits_the_ppo_iteration(tmp_path):
+    policy = _linear_policy(tmp_path / "policy.onnx", 48, 12)
+    out = tmp_path / "out"
+    assert bench.main(["task=velocity-go1", "env.num_envs=4", "device=cpu", "repeats=2", "bench_steps=3",
+                       "agent.num_steps_per_env=4", f"policy={policy}", f"out={out}"]) == 0
+    result = json.loads((out / "bench_velocity-go1_4_cpu_eager.json").read_text())
+    by_action = result["env_steps_per_s_by_action"]
+    assert list(by_action) == ["zero", "gaussian", "policy"]
+    for name, rates in by_action.items():
+        assert rates["env_steps_per_s"] > 0 and rates["raw_physics_steps_per_s"] > 0, name
+        assert len(result["repeats"]["by_action"][name]["overhead_ratio"]) == 2
+    # the top-level figures are the zero source's
+    assert result["env_steps_per_s"] == by_action["zero"]["env_steps_per_s"]
+    agent = load_run_cfg(["task=velocity-go1"]).agent
+    assert result["ppo_update_minibatches"] == agent.algorithm.num_learning_epochs * agent.algorithm.num_mini_batches
+    for row in result["repeats"]["ppo"]:
+        parts = row["collect_env_step_s"] + row["collect_inference_s"] + row["collect_storage_s"]
+        assert 0 < parts <= row["collect_s"] * 1.05  # rsl-rl's own timer brackets the parts
+        assert 0 < row["minibatch_s"] * row["minibatches"] <= row["update_s"] * 1.5
+        assert row["update_s"] <= row["learn_s"] * 1.05
+
+
+def test_bench_refuses_a_policy_that_does_not_fit_the_task(capsys, tmp_path):
+    policy = _linear_policy(tmp_path / "small.onnx", 48, 3)
+    assert bench.main(["task=velocity-go1", "env.num_envs=2", "device=cpu", f"policy={policy}",
+                       f"out={tmp_path / 'out'}"]) == 2
+    err = capsys.readouterr().err
+    assert "small.onnx" in err and "expected (2, 12)" in err
+    assert bench.main(["task=velocity-go1", "device=cpu", "actions=zero,walk", f"out={tmp_path / 'out'}"]) == 2
+    assert "unknown source(s) ['walk']" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
