@@ -8,7 +8,11 @@ set -uo pipefail
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 export MUJOCO_GL=${MUJOCO_GL:-glfw}
-B="timeout 120 python3 -m legged_lab.bench device=cuda env.capture_step=true env.compile_step=true out=$OUT repeats=${REPEATS:-5} bench_steps=${BENCH_STEPS:-100}"
+# POLICY: the exported velocity-go1 policy for the bench's third action source (prepare.sh copies it to .gpu/,
+# the measure call carries it); without it the bench times the zero and Gaussian sources only.
+POLICY=${POLICY:-.gpu/velocity-go1.onnx}
+B="timeout ${ROW_S:-150} python3 -m legged_lab.bench device=cuda env.capture_step=true env.compile_step=true out=$OUT repeats=${REPEATS:-7} bench_steps=${BENCH_STEPS:-40}"
+with_policy() { case $1 in velocity-go1) [ -f "$POLICY" ] && echo "policy=$POLICY" ;; esac; }
 P="timeout 100 python3 experiments/bench/profile_step.py"
 case "${1:-ours}" in
   ours)
@@ -22,7 +26,7 @@ case "${1:-ours}" in
         ${CUDA_TESTS:+-k "$CUDA_TESTS"} tests/core/test_capture.py > "$OUT/cuda_tests.txt" 2>&1; tail -25 "$OUT/cuda_tests.txt"
     fi
     for row in ${ROWS:-velocity-go1:4096 velocity-go1:8192 mimoc-go1:4096 mimoc-go1:8192}; do
-      $B task=${row%%:*} env.num_envs=${row##*:} 2>&1 | tail -1
+      $B task=${row%%:*} env.num_envs=${row##*:} $(with_policy ${row%%:*}) 2>&1 | tail -4
     done
     if [ "${PROFILE:-1}" = 1 ]; then  # where the whole step's GPU time goes (kernels by origin): what to fix next
       $P velocity-go1 4096 "$OUT/profile_velocity-go1_4096_whole.json" device=cuda env.capture_step=true \

@@ -1,7 +1,7 @@
 """Why a trained jump policy's episodes end (``tasks.jumping.diagnosis``), on CPU.
 
-    python experiments/jump_warmstart/diagnose_policy.py --checkpoint RUN/jump-mini_cheetah_model.pt \
-        --out diagnosis.json [--num-envs 48] [--seed 3] [key=value ...]
+    python experiments/jump_warmstart/diagnose_policy.py checkpoint=RUN/jump-mini_cheetah_model.pt \
+        out=diagnosis.json [env.num_envs=48] [seed=3] [key=value ...]
 """
 
 import sys

@@ -5,11 +5,11 @@ which each end condition holds (obstacle contact, illegal ground contact, tilt, 
 jump's last frame), whether the robot then stands in the landing zone, and how far it got along
 the plan (base x travelled over the plan's). The summary splits obstacle and flat jumps.
 
-``main`` is the CLI (argparse: its positional ``key=value`` arguments go to the task's config as
-overrides, so its own options are flags, to keep the two apart)::
+``main`` is the CLI, in the grammar of ``legged_lab.play`` (``out=`` is its own key; every other
+key is the run's config, on CPU)::
 
-    python -m tasks.jumping.diagnosis --checkpoint RUN/jump-mini_cheetah_model.pt --out diagnosis.json \\
-        [--task jump-mini_cheetah] [--num-envs 48] [--seed 3] [key=value ...]
+    python -m tasks.jumping.diagnosis checkpoint=RUN/jump-mini_cheetah_model.pt out=diagnosis.json \\
+        [task=jump-mini_cheetah] [env.num_envs=48] [seed=3] [key=value ...]
 
 Pass ``env.terminations.off_reference.params.max_base_pos_error=100
 env.terminations.jump_end.params.max_base_pos_error=100`` to see a policy trained without the
@@ -18,7 +18,6 @@ off-reference termination under the rules it trained with.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -87,33 +86,38 @@ def diagnose(env, policy) -> dict:
                           "first_step": {r: int(first[r][i]) for r in REASONS if first[r][i] >= 0}} for i in range(n)]}
 
 
+DEFAULTS = {"task": "jump-mini_cheetah", "env.num_envs": "48", "seed": "3"}
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--checkpoint", required=True)
-    ap.add_argument("--task", default="jump-mini_cheetah")
-    ap.add_argument("--num-envs", type=int, default=48)
-    ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("overrides", nargs="*", help="extra key=value config overrides")
-    a = ap.parse_args(argv)
-    if not Path(a.checkpoint).is_file():
-        print(f"error: --checkpoint: {a.checkpoint} is not a file", file=sys.stderr)
+    from legged_lab.config import ConfigError
+    from legged_lab.runner import load_policy, load_run_cfg, make_env
+    from legged_lab.utils.cli_args import check_creatable
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    given = {a.split("=", 1)[0] for a in argv}
+    out = next((a.split("=", 1)[1] for a in argv if a.startswith("out=")), "")
+    config_args = [a for a in argv if not a.startswith("out=")]
+    config_args += [f"{k}={v}" for k, v in DEFAULTS.items() if k not in given] + ["device=cpu", "eval_steps=0"]
+    try:
+        if not out:
+            raise ConfigError("out: missing; give out=FILE.json for the report")
+        cfg = load_run_cfg(config_args)
+        if not cfg.checkpoint:
+            raise ConfigError("checkpoint: missing; give checkpoint=PATH.pt (or a run folder) of a jump task's policy")
+        check_creatable(out, "out", error=ConfigError)
+        torch.manual_seed(cfg.seed)
+        env = make_env(cfg)
+        policy = load_policy(env, cfg, cfg.checkpoint)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
         return 2
-
-    from legged_lab.runner import Runner, load_run_cfg, make_env
-
-    torch.manual_seed(a.seed)
-    cfg = load_run_cfg([f"task={a.task}", f"env.num_envs={a.num_envs}", "device=cpu", f"seed={a.seed}", "eval_steps=0",
-                        *a.overrides])
-    env = make_env(cfg)
-    runner = Runner(env, cfg.agent, None, "cpu", cfg.task)
-    runner.load(a.checkpoint)
-    report = diagnose(env, runner.get_inference_policy("cpu"))
-    out = {"checkpoint": str(a.checkpoint), "task": a.task, "num_envs": env.num_envs, "seed": a.seed,
-           "overrides": a.overrides, **report}
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(out, indent=1))
-    print(json.dumps({k: out[k] for k in ("obstacle_jumps", "flat_jumps")}, indent=1))
+    report = diagnose(env, policy)
+    result = {"checkpoint": cfg.checkpoint, "task": cfg.task, "num_envs": env.num_envs, "seed": cfg.seed,
+              "overrides": config_args, **report}
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    Path(out).write_text(json.dumps(result, indent=1))
+    print(json.dumps({k: result[k] for k in ("obstacle_jumps", "flat_jumps")}, indent=1))
     return 0
 
 

@@ -17,7 +17,7 @@ def test_diagnosis_accounts_for_every_world(tmp_path):
     checkpoint.parent.mkdir()
     runner.save(str(checkpoint))  # an untrained policy: it lands nothing
     out = tmp_path / "diagnosis.json"
-    assert main(["--checkpoint", str(checkpoint), "--num-envs", "6", "--out", str(out)]) == 0
+    assert main([f"checkpoint={checkpoint}", "env.num_envs=6", f"out={out}"]) == 0
     d = json.loads(out.read_text())
     assert len(d["episodes"]) == 6
     assert d["obstacle_jumps"]["episodes"] + d["flat_jumps"]["episodes"] == 6
@@ -27,5 +27,9 @@ def test_diagnosis_accounts_for_every_world(tmp_path):
 
 
 def test_diagnosis_refuses_a_missing_checkpoint(tmp_path, capsys):
-    assert main(["--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "d.json")]) == 2
-    assert "--checkpoint: " in capsys.readouterr().err and not (tmp_path / "d.json").exists()
+    assert main([f"checkpoint={tmp_path / 'none.pt'}", f"out={tmp_path / 'd.json'}"]) == 2
+    assert "checkpoint: " in capsys.readouterr().err and not (tmp_path / "d.json").exists()
+    assert main([f"out={tmp_path / 'd.json'}"]) == 2
+    assert "checkpoint: missing" in capsys.readouterr().err
+    assert main(["checkpoint=x.pt"]) == 2
+    assert "out: missing" in capsys.readouterr().err
