@@ -299,6 +299,30 @@ def action_sources(actions: str, policy_path: str) -> list[str]:
     return ["zero", *[n for n in dict.fromkeys(names) if n != "zero"]]
 
 
+def write_result(result: dict, out: Path, task: str, env) -> None:
+    """``bench_TASK_N_DEVICE.json`` and its markdown table under ``out``, and the summary lines."""
+    out.mkdir(parents=True, exist_ok=True)
+    dev = env.device
+    # named after what ran (capture is CUDA-only, and a failed one falls back), not what was asked
+    captured = env._step_graph is not None
+    stem = (f"bench_{task}_{env.num_envs}_{dev.type}" + ("" if captured else "_eager")
+            + ("_split" if captured and env._step_graph.mode == "split" else ""))
+    (out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
+    table = "\n".join(f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
+                      for k, v in result.items() if k not in ("repeats", "versions"))
+    (out / f"{stem}.md").write_text(f"# {task}, {env.num_envs} envs on {dev}\n\n| metric | value |\n|---|---|\n"
+                                    f"{table}\n")
+    for name, r in result["env_steps_per_s_by_action"].items():
+        print(f"actions={name}: env {r['env_steps_per_s']:.3g} env-steps/s, {r['overhead_ratio']:.2f} of in-env physics "
+              f"({r['physics_ms_per_env_step']:.2f} ms physics per env step)")
+    pairs = result["repeats"]["overhead_ratio"]
+    print(f"raw physics {result['raw_physics_steps_per_s']:.3g} steps/s | env {result['env_steps_per_s']:.3g} env-steps/s "
+          f"= {result['env_physics_steps_per_s']:.3g} physics steps/s ({result['overhead_ratio']:.2f} of raw, pairs "
+          f"{min(pairs):.2f}-{max(pairs):.2f}) | PPO {result['ppo_env_steps_per_s']:.3g} env-steps/s (collect "
+          f"{result['ppo_collect_s']:.2f} s, of it env steps {result['ppo_collect_env_step_s']:.2f} s; learn "
+          f"{result['ppo_learn_s']:.2f} s) -> {out / stem}.json")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     bench_keys = {"repeats": 7, "out": "out/bench", "bench_steps": 40, "actions": "", "policy": ""}
@@ -383,23 +407,7 @@ def main(argv: list[str] | None = None) -> int:
         "versions": {p: version(p) for p in ("torch", "mujoco", "mujoco-warp", "warp-lang", "rsl-rl-lib")},
         "command": "python -m legged_lab.bench " + " ".join(argv),
     }
-    out = Path(str(bench_keys["out"]))
-    out.mkdir(parents=True, exist_ok=True)
-    # named after what ran (capture is CUDA-only, and a failed one falls back), not what was asked
-    captured = env._step_graph is not None
-    stem = (f"bench_{cfg.task}_{env.num_envs}_{dev.type}" + ("" if captured else "_eager")
-            + ("_split" if captured and env._step_graph.mode == "split" else ""))
-    (out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
-    table = "\n".join(f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
-                      for k, v in result.items() if k not in ("repeats", "versions"))
-    (out / f"{stem}.md").write_text(f"# {cfg.task}, {env.num_envs} envs on {dev}\n\n| metric | value |\n|---|---|\n"
-                                    f"{table}\n")
-    for name, r in rates_by_action.items():
-        print(f"actions={name}: env {r['env_steps_per_s']:.3g} env-steps/s, {r['overhead_ratio']:.2f} of in-env physics "
-              f"({r['physics_ms_per_env_step']:.2f} ms physics per env step)")
-    print(f"raw physics {raw:.3g} steps/s | env {env_rate:.3g} env-steps/s = {implied:.3g} physics steps/s "
-          f"({result['overhead_ratio']:.2f} of raw, pairs {min(pair_ratios):.2f}-{max(pair_ratios):.2f}) | PPO {result['ppo_env_steps_per_s']:.3g} env-steps/s "
-          f"(collect {result['ppo_collect_s']:.2f} s, of it env steps {result['ppo_collect_env_step_s']:.2f} s; learn {result['ppo_learn_s']:.2f} s) -> {out / stem}.json")
+    write_result(result, Path(str(bench_keys["out"])), cfg.task, env)
     return 0
 
 
