@@ -9,8 +9,8 @@ needed for a full read and are skipped. Writing uses the mcap library.
 
 from __future__ import annotations
 
-import os
 import struct
+import zlib
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -26,6 +26,11 @@ _U16 = struct.Struct("<H")
 _U16U16 = struct.Struct("<HH")
 _U64 = struct.Struct("<Q")
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start time, end time, uncompressed size, crc
+_U64U64 = struct.Struct("<QQ")
+_FOOTER = struct.Struct("<QQI")  # summary start, summary offset start, summary crc
+_FOOTER_RECORD = 9 + _FOOTER.size
+#: Bound on a chunk's uncompressed size, so that a corrupt size field cannot ask for terabytes.
+_MAX_CHUNK_BYTES = 1 << 30
 
 
 class _Corrupt(Exception):
@@ -64,6 +69,30 @@ def _mcap_str(buf: bytes, off: int, end: int) -> tuple[str, int]:
     return buf[off : off + n].decode("utf-8"), off + n
 
 
+def _inflate(compression: str, raw: memoryview, size: int) -> bytes:
+    """A chunk's records, decompressed (at most ``size`` bytes)."""
+    if compression == "zstd":
+        import zstandard
+
+        try:
+            declared = zstandard.frame_content_size(raw)
+            if declared not in (-1, size):
+                raise _Corrupt(f"zstd frame says {declared} bytes, the chunk header {size}")
+            return zstandard.ZstdDecompressor().decompress(raw, max_output_size=size)
+        except zstandard.ZstdError as e:
+            raise _Corrupt(f"zstd chunk cannot be decompressed ({e})") from None
+    if compression == "lz4":
+        import lz4.frame
+
+        try:
+            return lz4.frame.decompress(raw)
+        except (RuntimeError, MemoryError) as e:
+            raise _Corrupt(f"lz4 chunk cannot be decompressed ({e})") from None
+    if compression == "":
+        return bytes(raw)
+    raise _Corrupt(f"unsupported chunk compression {compression!r}")
+
+
 def _mcap_map(buf: bytes, off: int, end: int) -> tuple[dict[str, str], int]:
     if off + 4 > end:
         raise _Corrupt("map length past the end of its record")
@@ -80,12 +109,28 @@ def _mcap_map(buf: bytes, off: int, end: int) -> tuple[dict[str, str], int]:
     return out, stop
 
 
+@dataclass
+class _CutOff:
+    """Where a file that lacks its MCAP footer ends, and what of it was read.
+
+    ``at``: byte offset of the first incomplete record (None: the data section is complete, only
+    the summary after it is cut). ``partial``: (start, end) log times in ns of a chunk cut in the
+    middle, when its header survived, else None.
+    """
+
+    size: int
+    at: int | None
+    partial: tuple[int, int] | None
+
+
 class _McapScan:
     """One linear pass over an MCAP file, keeping the messages of the topics we want.
 
     After :meth:`run`: ``metadata`` (all metadata records), ``channels`` and ``schemas`` by
     id, ``topics`` (every topic seen) and ``messages[topic]`` = [(log_time ns, data, channel
-    id)] in file order.
+    id)] in file order; ``cut_off`` is a :class:`_CutOff` for a file without its footer, else
+    None. Every length is checked against the bytes that are there, and every CRC the file
+    carries (chunk, data section, summary) is verified.
     """
 
     def __init__(self, path: str, wanted: Iterable[str]):
@@ -96,81 +141,101 @@ class _McapScan:
         self.channels: dict[int, _Channel] = {}
         self.topics: set[str] = set()
         self.messages: dict[str, list[tuple[int, bytes, int]]] = {t: [] for t in self.wanted}
+        self.cut_off: _CutOff | None = None
         self._keep: dict[int, list] = {}  # channel id -> message list of a wanted topic
+
+    def _error(self, pos: int, problem: str, expected: str | None = None) -> RecordingError:
+        return RecordingError(f"corrupt MCAP record at byte {pos}: {problem}", path=self.path, expected=expected)
 
     def run(self) -> None:
         with open(self.path, "rb") as f:
-            if f.read(8) != _MAGIC:
-                raise RecordingError("not an MCAP file (bad magic bytes)", path=self.path)
-            pos = 8
-            while True:
-                head = f.read(9)
-                if len(head) < 9:
-                    raise RecordingError(
-                        f"MCAP file is truncated: it ends at byte {pos + len(head)} without "
-                        "a DataEnd or Footer record (was the writer closed?)",
-                        path=self.path,
-                    )
-                op, n = _OPLEN.unpack(head)
-                if op in (_OP_DATA_END, _OP_FOOTER):
-                    return  # the summary section holds nothing a full read needs
-                if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA):
-                    body = f.read(n)
-                    if len(body) < n:
-                        raise RecordingError(
-                            f"MCAP file is truncated inside the record at byte {pos}",
-                            path=self.path,
-                        )
-                    try:
-                        if op == _OP_CHUNK:
-                            self._chunk(body)
-                        elif op == _OP_METADATA:
-                            name, off = _mcap_str(body, 0, n)
-                            md, _ = _mcap_map(body, off, n)
-                            self.metadata.append(_Metadata(name, md))
-                        else:
-                            self._records(body, 0, n, op_first=(op, 0, n))
-                    except (_Corrupt, struct.error, UnicodeDecodeError) as e:
-                        raise RecordingError(
-                            f"corrupt MCAP record at byte {pos}: {e}", path=self.path
-                        ) from None
-                else:
-                    f.seek(n, os.SEEK_CUR)  # header, indexes, attachments, unknown records
-                pos += 9 + n
+            buf = f.read()
+        if not buf.startswith(_MAGIC):
+            raise RecordingError("not an MCAP file (bad magic bytes)", path=self.path)
+        size = len(buf)
+        footer = size - 8 - _FOOTER_RECORD
+        complete = size >= 16 + _FOOTER_RECORD and buf.endswith(_MAGIC) and buf[footer] == _OP_FOOTER
+        pos = 8
+        while True:
+            if pos + 9 > size:
+                return self._cut(buf, pos, complete, None)
+            op, n = _OPLEN.unpack_from(buf, pos)
+            start, end = pos + 9, pos + 9 + n
+            if end > size:
+                if complete:
+                    raise self._error(pos, f"opcode {op} claims {n} bytes, but the file has {size - start} "
+                                      "after its header", f"at most {size - start} bytes")
+                return self._cut(buf, pos, complete, op)
+            if op == _OP_DATA_END:
+                self._check_data_crc(buf, pos, start, end)
+                if not complete:
+                    return self._cut(buf, None, complete, None)
+                return self._check_summary(buf, end, footer)
+            if op == _OP_FOOTER:
+                raise self._error(pos, "footer before any DataEnd record", "a DataEnd record ending the data section")
+            if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA):
+                try:
+                    if op == _OP_CHUNK:
+                        self._chunk(buf, start, end)
+                    elif op == _OP_METADATA:
+                        name, off = _mcap_str(buf, start, end)
+                        md, _ = _mcap_map(buf, off, end)
+                        self.metadata.append(_Metadata(name, md))
+                    else:
+                        self._records(buf, start, end, op_first=(op, start, end))
+                except (_Corrupt, struct.error, UnicodeDecodeError) as e:
+                    raise self._error(pos, str(e)) from None
+            pos = end  # header, indexes, attachments and unknown records are not needed
 
-    def _chunk(self, body: bytes) -> None:
-        n = len(body)
-        if n < _CHUNK_HEAD.size:
+    def _cut(self, buf: bytes, at: int | None, complete: bool, op: int | None) -> None:
+        """The file ends without its footer: note what is missing (the reader decides)."""
+        if complete:
+            raise self._error(len(buf) - 8 - _FOOTER_RECORD, "the data section runs into the footer",
+                              "a DataEnd record ending the data section")
+        partial = None
+        if op == _OP_CHUNK and at is not None and at + 9 + 16 <= len(buf):
+            partial = _U64U64.unpack_from(buf, at + 9)
+        self.cut_off = _CutOff(len(buf), at, partial)
+
+    def _check_data_crc(self, buf: bytes, pos: int, start: int, end: int) -> None:
+        if end - start < 4:
+            raise self._error(pos, "DataEnd record too short")
+        (crc,) = _U32.unpack_from(buf, start)
+        if crc and zlib.crc32(memoryview(buf)[:pos]) != crc:
+            raise self._error(pos, "the data section's CRC does not match its bytes (the file is corrupt)",
+                              f"CRC-32 {crc:#010x} as the DataEnd record says")
+
+    def _check_summary(self, buf: bytes, data_end: int, footer: int) -> None:
+        """The footer's summary offset and CRC (the summary itself is not needed to read)."""
+        op, n = _OPLEN.unpack_from(buf, footer)
+        summary_start, _offsets, crc = _FOOTER.unpack_from(buf, footer + 9)
+        if n != _FOOTER.size or (summary_start and summary_start != data_end) or data_end > footer:
+            raise self._error(footer, f"footer (length {n}, summary start {summary_start}) does not fit "
+                              f"the data section, which ends at byte {data_end}",
+                              f"length {_FOOTER.size} and summary start 0 or {data_end}")
+        if crc and zlib.crc32(memoryview(buf)[summary_start or footer : footer + 9 + 16]) != crc:
+            raise self._error(footer, "the summary's CRC does not match its bytes (the file is corrupt)",
+                              f"CRC-32 {crc:#010x} as the footer says")
+
+    def _chunk(self, buf: bytes, start: int, end: int) -> None:
+        if end - start < _CHUNK_HEAD.size:
             raise _Corrupt("chunk too short")
-        _t0, _t1, size, _crc = _CHUNK_HEAD.unpack_from(body, 0)
-        compression, off = _mcap_str(body, _CHUNK_HEAD.size, n)
-        if off + 8 > n:
+        _t0, _t1, size, crc = _CHUNK_HEAD.unpack_from(buf, start)
+        compression, off = _mcap_str(buf, start + _CHUNK_HEAD.size, end)
+        if off + 8 > end:
             raise _Corrupt("chunk records length past the end of the chunk")
-        (m,) = _U64.unpack_from(body, off)
+        (m,) = _U64.unpack_from(buf, off)
         off += 8
-        if off + m > n:
-            raise _Corrupt("chunk records past the end of the chunk")
-        raw = body[off : off + m]
-        if compression == "zstd":
-            import zstandard
-
-            try:
-                data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=size)
-            except zstandard.ZstdError as e:
-                raise _Corrupt(f"zstd chunk cannot be decompressed ({e})") from None
-        elif compression == "lz4":
-            import lz4.frame
-
-            try:
-                data = lz4.frame.decompress(raw)
-            except RuntimeError as e:
-                raise _Corrupt(f"lz4 chunk cannot be decompressed ({e})") from None
-        elif compression == "":
-            data = raw
-        else:
-            raise _Corrupt(f"unsupported chunk compression {compression!r}")
+        if m > end - off:
+            raise _Corrupt(f"chunk records ({m} bytes) past the end of the chunk ({end - off} bytes left)")
+        if size > _MAX_CHUNK_BYTES:
+            raise _Corrupt(f"chunk claims {size} bytes uncompressed; expected at most {_MAX_CHUNK_BYTES}")
+        raw = memoryview(buf)[off : off + m]
+        data = _inflate(compression, raw, size)
         if len(data) != size:
             raise _Corrupt(f"chunk inflates to {len(data)} bytes, its header says {size}")
+        if crc and zlib.crc32(data) != crc:
+            raise _Corrupt(f"chunk CRC does not match its data (the file is corrupt); expected CRC-32 {crc:#010x}")
         self._records(data, 0, len(data))
 
     def _records(self, buf: bytes, off: int, end: int, op_first: tuple | None = None) -> None:

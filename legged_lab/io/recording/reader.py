@@ -47,6 +47,8 @@ class _Reader:
         self.perm_ids: dict[tuple, int] = {}
         self.perms: list[list[int]] = []
         self.perm_names: list[tuple] = []
+        self.order_from: tuple[str, int] | None = None  # the message that set joint_names, if one did
+        self.kept: dict[str, np.ndarray] = {}  # topic -> (T,) file indices of the messages returned
 
     # -- bad messages --------------------------------------------------------------------
 
@@ -86,8 +88,12 @@ class _Reader:
 
     # -- joint names ---------------------------------------------------------------------
 
-    def perm_id(self, names: Any) -> int:
-        """Map a message's name list to the model's joint order (cached per distinct list)."""
+    def perm_id(self, names: Any, topic: str, index: int, first: bool) -> int:
+        """Map a message's name list to the model's joint order (cached per distinct list).
+
+        ``first``: no earlier message of ``topic`` was good, so a mismatch with the order another
+        topic set may be that topic's fault.
+        """
         try:
             key = tuple(names)
             pid = self.perm_ids.get(key)
@@ -109,7 +115,11 @@ class _Reader:
             # No model order given: the first good /joint_states message defines it.
             self.joint_names = list(names)
             self.joint_index = {n: i for i, n in enumerate(names)}
+            self.order_from = (topic, index)
         unknown = [n for n in names if n not in self.joint_index]
+        mismatch = unknown or len(seen) != len(self.joint_names)
+        if mismatch and first and self.order_from is not None and self.order_from[0] != topic:
+            self.mismatch(names, topic, index)
         if unknown:
             raise _MsgError(
                 "name",
@@ -125,6 +135,21 @@ class _Reader:
         pid = len(self.perms) - 1
         self.perm_ids[key] = pid
         return pid
+
+    def mismatch(self, names: Any, topic: str, index: int):
+        """The joint order came from another topic's message, and this one names other joints.
+
+        Without the model's joint names either topic may be the wrong one, so the error is
+        placed at the message that set the order and names both.
+        """
+        src_topic, src_index = self.order_from
+        raise RecordingError(
+            f"names joints {self.joint_names}, which set the joint order, but {topic} message {index} "
+            f"names {list(names)}",
+            path=self.path, topic=src_topic, index=src_index, field="name",
+            expected="every topic naming the same joints (pass joint_names=, the model's joints, to "
+            "have each message checked against them)",
+        )
 
     # -- topics --------------------------------------------------------------------------
 
@@ -163,7 +188,7 @@ class _Reader:
                     ok = False
                 if not ok:
                     _explain_joint_msg(msg, fields)
-                pid = self.perm_id(names)
+                pid = self.perm_id(names, topic, i, not times)
             except _MsgError as e:
                 if self.bad(topic, i, e):
                     break
@@ -196,9 +221,11 @@ class _Reader:
             for f in fields:
                 arrays[f] = np.take_along_axis(arrays[f], idx, axis=1)
         time = _ns_to_seconds(times)
+        self.kept[topic] = np.asarray(indices, dtype=np.int64)
         if keep is not None:
             time = time[keep]
             arrays = {f: a[keep] for f, a in arrays.items()}
+            self.kept[topic] = self.kept[topic][keep]
         return time, arrays
 
     def read_vector_topic(
@@ -249,8 +276,10 @@ class _Reader:
         }
         keep = self.finish_values(topic, indices, bad_rows)
         time = _ns_to_seconds(times)
+        self.kept[topic] = np.asarray(indices, dtype=np.int64)
         if keep is not None:
             time, arr = time[keep], arr[keep]
+            self.kept[topic] = self.kept[topic][keep]
         return time, arr
 
 
@@ -258,6 +287,7 @@ def read_recording(
     path: str | os.PathLike,
     joint_names: Sequence[str] | None = None,
     skip_bad: bool = False,
+    recover: bool = False,
 ) -> Recording:
     """Read a recording and check it against the format.
 
@@ -270,6 +300,12 @@ def read_recording(
             time, ...) instead of raising; their count is in ``Recording.skipped_messages`` and
             is reported with ``warnings.warn``. Problems of the file as a whole (metadata,
             missing topics, encodings) always raise.
+        recover: read a file that was cut off (its writer was killed, or the disk filled up):
+            keep every complete chunk before the cut and report with ``warnings.warn`` what
+            was lost (the log-time range of a chunk cut in the middle, and that anything
+            after the last complete chunk is gone). Without it such a file raises a
+            RecordingError that says how much ``recover=True`` would keep. A file whose
+            CRCs or record lengths are wrong is corrupt, not cut off, and always raises.
 
     Returns:
         The Recording. Times are float64 seconds on the recording's clock: ``header.stamp``
@@ -284,6 +320,9 @@ def read_recording(
         if not joint_names or len(set(joint_names)) != len(joint_names):
             raise ValueError(f"joint_names must be non-empty and unique, got {joint_names}")
     scan = _scan_file(p)
+    if scan.cut_off is not None and not recover:
+        raise RecordingError(_cut_off_text(scan), path=p,
+                             expected="a complete MCAP file; read_recording(..., recover=True) keeps what was read")
     meta = _parse_metadata(p, scan.metadata)
     reader = _Reader(p, joint_names, skip_bad)
     for cid, channel in scan.channels.items():
@@ -306,6 +345,8 @@ def read_recording(
             f"{p}: skipped {skipped} bad message(s) ({counts}); e.g. {reader.first_skipped}",
             stacklevel=2,
         )
+    if scan.cut_off is not None:
+        warnings.warn(f"{p}: {_cut_off_text(scan)}; recovered what was before the cut", stacklevel=2)
     for topic, t in (("/joint_states", js_time), ("/joint_commands", jc_time)):
         if len(t) == 0:
             raise RecordingError(
@@ -314,6 +355,11 @@ def read_recording(
                 topic=topic,
                 expected="at least one good message",
             )
+    times = {"/joint_states": js_time, "/joint_commands": jc_time}
+    for topic, samples in (("/imu", imu), ("/base_pose", base_pose)):
+        if samples is not None:
+            times[topic] = samples.time
+    _check_clock(p, times, reader.kept)
     return Recording(
         robot=meta["robot"],
         setup=meta["setup"],
@@ -372,3 +418,56 @@ def _read_optional_topics(
         if len(t):
             base_pose = BasePoses(t, v[:, 0:3].copy(), v[:, 3:7].copy())
     return imu, base_pose
+
+
+#: Longest plausible pause between two messages of a topic, or between the time ranges of two
+#: topics (which share one clock), s. A longer one is a broken stamp: a tool that samples the
+#: recording on a time grid would otherwise allocate for the whole gap.
+MAX_GAP_S = 3600.0
+
+
+def _check_clock(p: str, times: dict[str, np.ndarray], kept: dict[str, np.ndarray]) -> None:
+    """Raise for a gap longer than MAX_GAP_S within a topic or between the topics' time ranges.
+
+    ``times[topic]``: (T,) s, increasing; ``kept[topic]``: (T,) their message indices in the file.
+    """
+    spans = []
+    for topic, t in times.items():
+        gaps = np.diff(t)
+        if len(gaps) and gaps.max() > MAX_GAP_S:
+            i = int(np.argmax(gaps)) + 1
+            raise RecordingError(
+                f"time {t[i]:.9f} s is {gaps[i - 1]:.6g} s after the previous message's {t[i - 1]:.9f} s",
+                path=p, topic=topic, index=int(kept[topic][i]), field="header.stamp",
+                expected=f"a plausible stamp: at most {MAX_GAP_S:g} s after the previous message",
+            )
+        spans.append((float(t[0]), float(t[-1]), topic))
+    spans.sort()
+    end, end_topic = spans[0][1], spans[0][2]
+    for t0, t1, topic in spans[1:]:
+        if t0 - end > MAX_GAP_S:
+            raise RecordingError(
+                f"its first time {t0:.9f} s is {t0 - end:.6g} s after the last of {end_topic} ({end:.9f} s)",
+                path=p, topic=topic, index=int(kept[topic][0]), field="header.stamp",
+                expected=f"all topics on one clock: time ranges at most {MAX_GAP_S:g} s apart",
+            )
+        if t1 > end:
+            end, end_topic = t1, topic
+
+
+def _cut_off_text(scan: _McapScan) -> str:
+    """What a cut-off file lost and what it still holds, for the error or the warning."""
+    cut = scan.cut_off
+    kept = {t: m for t, m in scan.messages.items() if m}
+    counts = ", ".join(f"{t}: {len(m)}" for t, m in sorted(kept.items())) or "none"
+    if cut.at is None:
+        return (f"the file is cut off at byte {cut.size}, after its data section (the summary and footer "
+                f"are missing); no messages were lost ({counts})")
+    last = max((m[-1][0] for m in kept.values()), default=None)
+    text = (f"the file is cut off at byte {cut.size}, inside the record at byte {cut.at} (no footer: "
+            f"the writer did not finish); the complete chunks before it hold messages {counts}")
+    if last is not None:
+        text += f" up to log time {_fmt_ns(last)}; everything logged after that is lost"
+    if cut.partial is not None:
+        text += f", including a cut chunk of log times {_fmt_ns(cut.partial[0])} to {_fmt_ns(cut.partial[1])}"
+    return text

@@ -50,6 +50,10 @@ class RecordingWriter:
         base_quat: (4,) w x y z, required for fixed_base.
         description: free text.
         control: "joint_pd".
+        flush_every_s: write the chunk in progress to the file (and flush it to the OS) once it
+            spans this many seconds of recording time, so that a writer killed before
+            :meth:`close` leaves a file whose complete chunks ``read_recording(...,
+            recover=True)`` reads back. None: chunks of the mcap library's size only (1 MiB).
     """
 
     def __init__(
@@ -63,6 +67,7 @@ class RecordingWriter:
         base_quat: Sequence[float] | np.ndarray | None = None,
         description: str = "",
         control: str = "joint_pd",
+        flush_every_s: float | None = 1.0,
     ):
         from mcap.writer import CompressionType
         from mcap.writer import Writer as McapWriter
@@ -86,9 +91,11 @@ class RecordingWriter:
         self._last: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._closed = False
+        self._flush_ns = None if flush_every_s is None else int(round(float(flush_every_s) * _NS_PER_S))
+        self._chunk_start_ns: int | None = None
         self._file = open(self.path, "wb")
         try:
-            self._mcap = McapWriter(self._file, compression=CompressionType.ZSTD)
+            self._mcap = McapWriter(self._file, compression=CompressionType.ZSTD, enable_data_crcs=True)
             self._mcap.start(
                 profile="ros2" if encoding == "ros2" else "",
                 library=f"legged_lab recording v{FORMAT_VERSION}",
@@ -152,6 +159,12 @@ class RecordingWriter:
     def _write(self, topic: str, ns: int, data: bytes) -> None:
         self._mcap.add_message(self._channel(topic), log_time=ns, data=data, publish_time=ns)
         self._last[topic] = ns
+        if self._flush_ns is not None:
+            if self._chunk_start_ns is None:
+                self._chunk_start_ns = ns
+            elif ns - self._chunk_start_ns >= self._flush_ns:
+                self._mcap.flush()
+                self._chunk_start_ns = None
 
     def _write_joints(self, topic: str, t: float, arrays: dict[str, Any]) -> None:
         ns = self._time_ns(topic, t)
@@ -296,6 +309,7 @@ def write_recording(path: str | os.PathLike, rec: Recording, encoding: str = "js
             base_quat=rec.base_quat,
             description=rec.description,
             control=rec.control,
+            flush_every_s=None,  # the file appears whole or not at all: no need for small chunks
         ) as w:
             for k in order:
                 topic, tt, emit = topics[which[k]]
