@@ -57,3 +57,58 @@ def same_values(a: Recording, b: Recording) -> bool:
             return False
     return (prefix_of(a, b) and a.setup == b.setup and a.control == b.control
             and a.description == b.description)
+
+
+def write_json_topics(path, topics: dict[str, list[tuple[int, dict]]]) -> str:
+    """A JSON recording written with the raw mcap writer: {topic: [(time ns, message)]}."""
+    import json
+
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="fault test")
+        w.add_metadata("legged_lab.recording", {"format_version": "1", "robot": "go1", "setup": "floating_base",
+                                                 "control": "joint_pd"})
+        channels = {t: w.register_channel(t, "json", w.register_schema(t, "jsonschema", b"{}")) for t in topics}
+        items = sorted((ns, t, m) for t, msgs in topics.items() for ns, m in msgs)
+        for ns, t, m in items:
+            w.add_message(channels[t], log_time=ns, data=json.dumps(m).encode(), publish_time=ns)
+        w.finish()
+    return str(path)
+
+
+def joint_msg(ns: int, names: list[str], fields: tuple[str, ...]) -> dict:
+    """A joint message at ``ns`` with values 0, 1, 2, ... in each of ``fields``."""
+    msg = {"header": {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}}, "name": list(names)}
+    for k, f in enumerate(fields):
+        msg[f] = [float(k * 10 + i) for i in range(len(names))]
+    return msg
+
+
+def rechunk(src, dst, chunk_size: int = 4096) -> None:
+    """Copy an MCAP file record by record with the raw mcap writer, in chunks of ``chunk_size``
+    bytes: a file of many chunks, whatever writer made ``src``."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with open(src, "rb") as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        metadata = list(reader.iter_metadata())
+        messages = list(reader.iter_messages(log_time_order=False))
+    with open(dst, "wb") as f:
+        w = Writer(f, chunk_size=chunk_size)
+        w.start(profile=header.profile, library="fault test rechunk")
+        for m in metadata:
+            w.add_metadata(m.name, m.metadata)
+        schemas, channels = {}, {}
+        for schema, channel, message in messages:
+            if schema.id not in schemas:
+                schemas[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = w.register_channel(channel.topic, channel.message_encoding,
+                                                          schemas[schema.id])
+            w.add_message(channels[channel.id], log_time=message.log_time, data=message.data,
+                          publish_time=message.publish_time)
+        w.finish()

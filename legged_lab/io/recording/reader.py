@@ -322,7 +322,8 @@ def read_recording(
     scan = _scan_file(p)
     if scan.cut_off is not None and not recover:
         raise RecordingError(_cut_off_text(scan), path=p,
-                             expected="a complete MCAP file; read_recording(..., recover=True) keeps what was read")
+                             expected="a complete MCAP file (read_recording(..., recover=True) reads the messages "
+                             "before the cut)")
     meta = _parse_metadata(p, scan.metadata)
     reader = _Reader(p, joint_names, skip_bad)
     for cid, channel in scan.channels.items():
@@ -346,7 +347,7 @@ def read_recording(
             stacklevel=2,
         )
     if scan.cut_off is not None:
-        warnings.warn(f"{p}: {_cut_off_text(scan)}; recovered what was before the cut", stacklevel=2)
+        warnings.warn(f"{p}: {_cut_off_text(scan)}; recovered the messages before the cut", stacklevel=2)
     for topic, t in (("/joint_states", js_time), ("/joint_commands", jc_time)):
         if len(t) == 0:
             raise RecordingError(
@@ -464,10 +465,13 @@ def _cut_off_text(scan: _McapScan) -> str:
         return (f"the file is cut off at byte {cut.size}, after its data section (the summary and footer "
                 f"are missing); no messages were lost ({counts})")
     last = max((m[-1][0] for m in kept.values()), default=None)
-    text = (f"the file is cut off at byte {cut.size}, inside the record at byte {cut.at} (no footer: "
-            f"the writer did not finish); the complete chunks before it hold messages {counts}")
-    if last is not None:
-        text += f" up to log time {_fmt_ns(last)}; everything logged after that is lost"
+    text = (f"the file is cut off at byte {cut.size}, inside the record at byte {cut.at} "
+            "(no footer: the writer did not finish); ")
+    if last is None:
+        text += "no complete chunk of messages precedes the cut"
+    else:
+        text += (f"the complete chunks before the cut hold messages ({counts}) up to log time {_fmt_ns(last)}; "
+                 "what was logged after that is not in the file")
     if cut.partial is not None:
-        text += f", including a cut chunk of log times {_fmt_ns(cut.partial[0])} to {_fmt_ns(cut.partial[1])}"
+        text += f" (the cut chunk held log times {_fmt_ns(cut.partial[0])} to {_fmt_ns(cut.partial[1])})"
     return text
