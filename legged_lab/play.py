@@ -4,16 +4,26 @@ Rolls a policy out: a trained checkpoint (``checkpoint=.../model_N.pt``, or a ru
 last one), or ``policy=zero`` / ``policy=random``, which need none. ``video=`` renders world 0
 headless (EGL, else OSMesa); ``record=`` writes world 0 as an MCAP recording in the format of
 specs/recording.md, with joint states, IMU and base pose at the physics rate and the driver
-commands at the control rate.
+commands at the control rate, each command stamped at the start of the physics step that first
+applies it.
+
+The recording is written in chunks of at most 0.5 s of simulated time, each flushed to the file:
+a play killed with SIGKILL leaves the chunks before the kill, which ``read_recording(path,
+recover=True)`` reads; SIGTERM and Ctrl-C close the file properly. A rollout that fails (the
+policy returns NaN or inf actions, or anything raises) removes its partial recording and says so.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 
 # MuJoCo picks its OpenGL backend when it is first imported, so choose headless EGL before that.
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -43,6 +53,10 @@ def _policy(cfg: RunCfg, env):
     return lambda obs: policy(obs)
 
 
+#: Simulated seconds per recording chunk: a killed play loses at most the chunk in progress.
+RECORD_FLUSH_S = 0.5
+
+
 class _Recorder:
     """Writes world 0 of the env to an MCAP recording."""
 
@@ -54,7 +68,8 @@ class _Recorder:
         self.env = env
         self.adr = {name: int(m.sensor_adr[m.sensor(name).id]) for name in (IMU_GYRO, IMU_ACC, IMU_QUAT)}
         self.writer = RecordingWriter(path, env.robot.name, "floating_base", env.joint_names, encoding=encoding,
-                                      description=f"legged_lab.play task={env.cfg.robot.name}")
+                                      description=f"legged_lab.play task={env.cfg.robot.name}",
+                                      flush_every_s=RECORD_FLUSH_S)
         self.step = 0
 
     def physics_step(self) -> None:
@@ -74,8 +89,10 @@ class _Recorder:
         self.writer.base_pose(t, q[b : b + 3], q[b + 3 : b + 7])
 
     def command(self) -> None:
+        # The physics step that starts now is the first to apply the command; its states are
+        # stamped at the step's end, (step + 1) * physics_dt.
         env = self.env
-        t = (self.step + 1) * env.physics_dt
+        t = self.step * env.physics_dt
         n = env.num_joints
         target = env.joint_pos_target[0].cpu().numpy().astype(np.float64)
         self.writer.joint_commands(t, target, np.zeros(n), np.zeros(n), env.kp.cpu().numpy().astype(np.float64),
@@ -83,6 +100,54 @@ class _Recorder:
 
     def close(self) -> None:
         self.writer.close()
+
+    def discard(self) -> None:
+        """Close and delete the file: a failed rollout leaves nothing that would block a rerun."""
+        try:
+            self.writer.close()
+        finally:
+            Path(self.writer.path).unlink(missing_ok=True)
+
+
+class _FiniteActions:
+    """Counts the policy steps whose actions hold a NaN or inf, on the device.
+
+    ``update`` adds to device tensors, with no host sync; ``check`` reads them (one sync) and
+    raises a ConfigError naming the first such step.
+    """
+
+    def __init__(self, env, key: str):
+        self.key = key
+        self.bad_steps = torch.zeros((), dtype=torch.long, device=env.device)
+        self.first_bad = torch.full((), -1, dtype=torch.long, device=env.device)
+        self.step = torch.zeros((), dtype=torch.long, device=env.device)
+
+    def update(self, actions: torch.Tensor) -> None:
+        """actions: (num_envs, num_actions) of the current policy step."""
+        bad = ~torch.isfinite(actions).all()
+        self.first_bad = torch.where(bad & (self.first_bad < 0), self.step, self.first_bad)
+        self.bad_steps += bad
+        self.step += 1
+
+    def check(self) -> None:
+        if int(self.bad_steps):
+            raise ConfigError(
+                f"{self.key}: the policy returned non-finite actions (NaN or inf) in {int(self.bad_steps)} of "
+                f"{int(self.step)} steps, first at step {int(self.first_bad)}; expected finite actions "
+                "(do the checkpoint's weights or observation normalizer hold NaN?)")
+
+
+#: Without a recording (which reads world 0 every physics step anyway), actions are checked every
+#: this many policy steps and at the end, so the check costs no host sync per step.
+FINITE_CHECK_EVERY = 50
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised as an interrupt so that the rollout's ``finally`` closes the recording."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated(f"signal {signum}")
 
 
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".avi", ".mov")
@@ -145,21 +210,40 @@ def play(cfg: RunCfg) -> dict:
         env.sim.physics_step = physics_and_record
     obs = env.get_observations()
     total_reward = torch.zeros(env.num_envs, device=env.device)
+    finite = _FiniteActions(env, "checkpoint" if cfg.checkpoint else "policy")
     falls = 0
     try:
         with torch.inference_mode():
-            for _ in range(cfg.steps):
+            for step in range(cfg.steps):
                 actions = policy(obs)
+                finite.update(actions)
                 if recorder:
+                    finite.check()  # before the write: the recorder syncs every step anyway
                     # The command the drivers get this step is the one the env is about to apply.
                     env.joint_pos_target = env.default_joint_pos + env.action_scale * actions.clamp(
                         -env.cfg.actions.clip, env.cfg.actions.clip)
                     recorder.command()
+                elif (step + 1) % FINITE_CHECK_EVERY == 0:
+                    finite.check()
                 obs, reward, done, _ = env.step(actions)
                 total_reward += reward
                 falls += int((done & env.terminations.terminated).sum().item())
                 if video:
                     video.frame()
+            finite.check()
+    except KeyboardInterrupt:
+        if recorder:
+            recorder.close()
+            print(f"interrupted: the recording {cfg.record} holds what was played until then", file=sys.stderr)
+        raise
+    except Exception as e:
+        if recorder:
+            recorder.discard()
+            note = f"; removed the partial recording {cfg.record}"
+            if isinstance(e, ConfigError):
+                raise ConfigError(f"{e}{note}") from None
+            print(f"error during the rollout{note}", file=sys.stderr)
+        raise
     finally:
         if recorder:
             recorder.close()
@@ -179,7 +263,15 @@ def main(argv: list[str] | None = None) -> int:
             print(text)
             return 0
         cfg = load_run_cfg(argv)
-        play(cfg)
+        on_main_thread = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGTERM, _raise_terminated) if on_main_thread else None
+        try:
+            play(cfg)
+        finally:
+            if on_main_thread:
+                signal.signal(signal.SIGTERM, previous)
+    except _Terminated:
+        return 128 + signal.SIGTERM
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
