@@ -30,6 +30,8 @@ import numpy as np
 __all__ = [
     "FORMAT_VERSION",
     "REQUIRED_KEYS",
+    "ACTUATOR_KEY",
+    "actuator_metadata",
     "export_policy_onnx",
     "read_policy_metadata",
     "load_onnx_policy",
@@ -72,6 +74,55 @@ RESERVED_TERMS = {
     "last_action": "n",
     "gait_phase": 2,
 }
+
+
+#: Optional key: the torque limit law training applied (policy.md, "Actuator").
+ACTUATOR_KEY = "actuator"
+ACTUATOR_TYPES = ("dc_motor", "ideal_pd")
+#: actuator_metadata's per-joint lists and the JointActuator parameters they come from.
+_ACTUATOR_LISTS = {"torque_limit_Nm": "torque_limit", "stall_torque_Nm": "stall_torque",
+                   "no_load_speed_rad_per_s": "no_load_speed"}
+
+
+def actuator_metadata(params: Mapping[str, Any], actuator_type: str) -> dict[str, Any]:
+    """The ``actuator`` entry: the torque limit that training's actuator applied, per joint.
+
+    Training clips the PD torque to ``min(torque_limit, torque_speed_limit(qd, stall_torque,
+    no_load_speed))`` (``legged_lab.actuators``); this exports those three parameters, so that a
+    deployment or another simulator applies the same limit. An infinite no-load speed (no
+    torque-speed line, as ``ideal_pd`` has) is written as ``null``.
+
+    Args:
+        params: the JointActuator's parameters, e.g. ``env.actuator.params``: 'torque_limit' (N·m),
+            'stall_torque' (N·m) and 'no_load_speed' (rad/s), each (num_worlds, J) or (J,); world 0
+            is taken (domain randomization leaves these three alone).
+        actuator_type: the env's ``actuator.type``, "dc_motor" or "ideal_pd".
+
+    Returns:
+        ``{"actuator": {"type": ..., "torque_limit_Nm": [J], "stall_torque_Nm": [J],
+        "no_load_speed_rad_per_s": [J]}}``, to merge into the metadata.
+    """
+    if actuator_type not in ACTUATOR_TYPES:
+        raise ValueError(f"actuator_type must be one of {ACTUATOR_TYPES}, got {actuator_type!r}")
+    entry: dict[str, Any] = {"type": actuator_type}
+    for key, name in _ACTUATOR_LISTS.items():
+        row = np.asarray(_plain(params[name]), dtype=np.float64)
+        row = row.reshape(-1, row.shape[-1])[0] if row.ndim else row.reshape(1)
+        entry[key] = [None if math.isinf(v) and v > 0 else float(v) for v in row.tolist()]
+    return {ACTUATOR_KEY: entry}
+
+
+def _check_actuator(entry: Any, n: int) -> None:
+    where = f"policy metadata '{ACTUATOR_KEY}'"
+    if not isinstance(entry, dict) or entry.get("type") not in ACTUATOR_TYPES:
+        raise ValueError(f"{where} must be an object with 'type' one of {ACTUATOR_TYPES}")
+    for key in _ACTUATOR_LISTS:
+        value = entry.get(key)
+        if key == "no_load_speed_rad_per_s" and isinstance(value, list):
+            value = [1.0 if v is None else v for v in value]  # null: no torque-speed line
+        _check_number_list(f"{ACTUATOR_KEY}.{key}", value, n, "N·m" if key.endswith("Nm") else "rad/s or null")
+        if any(v <= 0 for v in value):
+            raise ValueError(f"{where} '{key}' has an entry <= 0; expected positive values")
 
 
 def _plain(value: Any) -> Any:
@@ -166,6 +217,8 @@ def validate_metadata(metadata: Mapping[str, Any], obs_dim: int, num_actions: in
     for key in FLOAT_KEYS:
         _seconds(key, md[key])
 
+    if ACTUATOR_KEY in md:
+        _check_actuator(md[ACTUATOR_KEY], n)
     _check_observation_terms(md["observation"], n, obs_dim)
     try:
         json.dumps(md["commands"], allow_nan=False)
