@@ -26,7 +26,7 @@ Modules, in the order a read passes through them:
 
 * :mod:`.spec`: the format's constants (metadata values, topics, message types, fields).
 * :mod:`.mcap_scan`: one linear pass over the MCAP records (faster per message than the
-  ``mcap`` library's reader).
+  ``mcap`` library's reader), with every length bounded by the file and every CRC verified.
 * :mod:`.metadata`: the ``legged_lab.recording`` metadata record, parsed and built.
 * :mod:`.codec`: the decoder of each channel, chosen by its encodings and embedded schema.
 * :mod:`.schema`: the embedded schemas, and the ros2msg layout parser that decides whether

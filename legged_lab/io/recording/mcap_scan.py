@@ -4,7 +4,13 @@ The mcap library's reader parses every record field by field in Python and costs
 message, more than all the reader's own checks together, so the reader scans the file itself:
 one linear pass over the data section (records are opcode u8, length u64, content), inflating
 each chunk once and slicing messages out of it with struct. Index and summary records are not
-needed for a full read and are skipped. Writing uses the mcap library.
+needed for a full read and are skipped.
+
+The file is read whole, so every length is checked against the bytes that are there before
+anything is allocated, and every CRC the file carries is verified (one ``zlib.crc32`` per chunk,
+one over the data section, one over the summary). A file that does not end with the footer and
+magic was cut off; the scan keeps what precedes the cut and notes it in ``cut_off`` for the
+reader to refuse or recover. Writing uses the mcap library.
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 The reader decodes each message into plain Python lists, checks its structure, and converts
 each field to NumPy in one ``np.array`` call, checking values (types, NaN, inf) vectorised.
+Then the times are checked for plausibility (:data:`MAX_GAP_S`). A file that was cut off is
+refused, or with ``recover=True`` read up to its last complete chunk with a warning.
 """
 
 from __future__ import annotations
@@ -438,7 +440,7 @@ def _check_clock(p: str, times: dict[str, np.ndarray], kept: dict[str, np.ndarra
         if len(gaps) and gaps.max() > MAX_GAP_S:
             i = int(np.argmax(gaps)) + 1
             raise RecordingError(
-                f"time {t[i]:.9f} s is {gaps[i - 1]:.6g} s after the previous message's {t[i - 1]:.9f} s",
+                f"time {t[i]:.6f} s is {gaps[i - 1]:.6g} s after the previous message's {t[i - 1]:.6f} s",
                 path=p, topic=topic, index=int(kept[topic][i]), field="header.stamp",
                 expected=f"a plausible stamp: at most {MAX_GAP_S:g} s after the previous message",
             )
@@ -448,7 +450,7 @@ def _check_clock(p: str, times: dict[str, np.ndarray], kept: dict[str, np.ndarra
     for t0, t1, topic in spans[1:]:
         if t0 - end > MAX_GAP_S:
             raise RecordingError(
-                f"its first time {t0:.9f} s is {t0 - end:.6g} s after the last of {end_topic} ({end:.9f} s)",
+                f"its first time {t0:.6f} s is {t0 - end:.6g} s after the last of {end_topic} ({end:.6f} s)",
                 path=p, topic=topic, index=int(kept[topic][0]), field="header.stamp",
                 expected=f"all topics on one clock: time ranges at most {MAX_GAP_S:g} s apart",
             )
