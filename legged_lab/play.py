@@ -132,8 +132,8 @@ class _FiniteActions:
     def check(self) -> None:
         if int(self.bad_steps):
             raise ConfigError(
-                f"{self.key}: the policy returned non-finite actions (NaN or inf) in {int(self.bad_steps)} of "
-                f"{int(self.step)} steps, first at step {int(self.first_bad)}; expected finite actions "
+                f"{self.key}: the policy returned non-finite actions (NaN or inf) in {int(self.bad_steps)} "
+                f"of {int(self.step)} steps, first at step {int(self.first_bad)}; expected finite actions "
                 "(do the checkpoint's weights or observation normalizer hold NaN?)")
 
 
@@ -234,7 +234,8 @@ def play(cfg: RunCfg) -> dict:
     except KeyboardInterrupt:
         if recorder:
             recorder.close()
-            print(f"interrupted: the recording {cfg.record} holds what was played until then", file=sys.stderr)
+            print(f"interrupted: the recording {cfg.record} holds what was played until then",
+                  file=sys.stderr)
         raise
     except Exception as e:
         if recorder:

@@ -68,9 +68,10 @@ def write_json_topics(path, topics: dict[str, list[tuple[int, dict]]]) -> str:
     with open(path, "wb") as f:
         w = Writer(f)
         w.start(profile="", library="fault test")
-        w.add_metadata("legged_lab.recording", {"format_version": "1", "robot": "go1", "setup": "floating_base",
-                                                 "control": "joint_pd"})
-        channels = {t: w.register_channel(t, "json", w.register_schema(t, "jsonschema", b"{}")) for t in topics}
+        w.add_metadata("legged_lab.recording", {"format_version": "1", "robot": "go1",
+                                                 "setup": "floating_base", "control": "joint_pd"})
+        channels = {t: w.register_channel(t, "json", w.register_schema(t, "jsonschema", b"{}"))
+                    for t in topics}
         items = sorted((ns, t, m) for t, msgs in topics.items() for ns, m in msgs)
         for ns, t, m in items:
             w.add_message(channels[t], log_time=ns, data=json.dumps(m).encode(), publish_time=ns)

@@ -98,7 +98,8 @@ def test_nan_policy_fails_play_and_leaves_no_recording(fault, tmp_path, monkeypa
         fault.record("traceback", f"{type(e).__name__}: {e}{left}")
     text = err.getvalue()
     if out.exists():
-        fault.record("data_lost", f"exit {code}: left a {out.stat().st_size}-byte file that blocks a rerun: {text}")
+        fault.record("data_lost",
+                     f"exit {code}: left a {out.stat().st_size}-byte file that blocks a rerun: {text}")
     ok = code == 2 and "error: policy:" in text and "non-finite actions" in text and "removed" in text
     fault.check(ok, "silent_wrong", f"exit {code}: {text[-300:]}", good_category="clear_error")
 

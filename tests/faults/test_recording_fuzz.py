@@ -60,8 +60,9 @@ def _record_field(data: bytearray, rng: np.random.Generator) -> str:
     fields = [("length", pos + 1, "<Q")]
     if op == 6:  # chunk: start time, end time, uncompressed size, crc, compression length, records length
         head = pos + 9
-        fields += [("start_time", head, "<Q"), ("end_time", head + 8, "<Q"), ("uncompressed_size", head + 16, "<Q"),
-                   ("crc", head + 24, "<I"), ("compression_len", head + 28, "<I")]
+        fields += [("start_time", head, "<Q"), ("end_time", head + 8, "<Q"),
+                   ("uncompressed_size", head + 16, "<Q"), ("crc", head + 24, "<I"),
+                   ("compression_len", head + 28, "<I")]
         (clen,) = struct.unpack_from("<I", data, head + 28)
         fields.append(("records_len", head + 32 + clen, "<Q"))
     elif op in (3, 4, 12) and n >= 8:

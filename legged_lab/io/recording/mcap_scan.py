@@ -151,7 +151,8 @@ class _McapScan:
         self._keep: dict[int, list] = {}  # channel id -> message list of a wanted topic
 
     def _error(self, pos: int, problem: str, expected: str | None = None) -> RecordingError:
-        return RecordingError(f"corrupt MCAP record at byte {pos}: {problem}", path=self.path, expected=expected)
+        return RecordingError(f"corrupt MCAP record at byte {pos}: {problem}", path=self.path,
+                              expected=expected)
 
     def run(self) -> None:
         with open(self.path, "rb") as f:
@@ -178,7 +179,8 @@ class _McapScan:
                     return self._cut(buf, None, complete, None)
                 return self._check_summary(buf, end, footer)
             if op == _OP_FOOTER:
-                raise self._error(pos, "footer before any DataEnd record", "a DataEnd record ending the data section")
+                raise self._error(pos, "footer before any DataEnd record",
+                                  "a DataEnd record ending the data section")
             if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA):
                 try:
                     if op == _OP_CHUNK:
@@ -241,7 +243,8 @@ class _McapScan:
         if len(data) != size:
             raise _Corrupt(f"chunk inflates to {len(data)} bytes, its header says {size}")
         if crc and zlib.crc32(data) != crc:
-            raise _Corrupt(f"chunk CRC does not match its data (the file is corrupt); expected CRC-32 {crc:#010x}")
+            raise _Corrupt("chunk CRC does not match its data (the file is corrupt); "
+                           f"expected CRC-32 {crc:#010x}")
         self._records(data, 0, len(data))
 
     def _records(self, buf: bytes, off: int, end: int, op_first: tuple | None = None) -> None:

@@ -324,8 +324,8 @@ def read_recording(
     scan = _scan_file(p)
     if scan.cut_off is not None and not recover:
         raise RecordingError(_cut_off_text(scan), path=p,
-                             expected="a complete MCAP file (read_recording(..., recover=True) reads the messages "
-                             "before the cut)")
+                             expected="a complete MCAP file (read_recording(..., recover=True) reads "
+                             "the messages before the cut)")
     meta = _parse_metadata(p, scan.metadata)
     reader = _Reader(p, joint_names, skip_bad)
     for cid, channel in scan.channels.items():
@@ -472,8 +472,8 @@ def _cut_off_text(scan: _McapScan) -> str:
     if last is None:
         text += "no complete chunk of messages precedes the cut"
     else:
-        text += (f"the complete chunks before the cut hold messages ({counts}) up to log time {_fmt_ns(last)}; "
-                 "what was logged after that is not in the file")
+        text += (f"the complete chunks before the cut hold messages ({counts}) up to log time "
+                 f"{_fmt_ns(last)}; what was logged after that is not in the file")
     if cut.partial is not None:
         text += f" (the cut chunk held log times {_fmt_ns(cut.partial[0])} to {_fmt_ns(cut.partial[1])})"
     return text
