@@ -11,6 +11,7 @@ import torch
 
 from legged_lab.io.policy_export import (
     REQUIRED_KEYS,
+    actuator_metadata,
     export_policy_onnx,
     load_onnx_policy,
     read_policy_metadata,
@@ -212,3 +213,37 @@ def test_does_not_overwrite_a_foreign_file(tmp_path):
     with pytest.raises(FileExistsError, match="not overwriting"):
         export_policy_onnx(Actor(OBS_DIM, N), OBS_DIM, path, metadata())
     assert path.read_text() == "my notes, not a policy"
+
+
+def _actuator_entry(**overrides) -> dict:
+    params = {"torque_limit": np.full((2, N), 23.7), "stall_torque": np.full((2, N), 23.7),
+              "no_load_speed": np.full((2, N), 45.0)}
+    entry = actuator_metadata(params, "dc_motor")["actuator"]
+    entry.update(overrides)
+    return entry
+
+
+def test_actuator_entry_round_trips_and_ideal_pd_has_no_speed_line(tmp_path):
+    path = tmp_path / "p.onnx"
+    export_policy_onnx(Actor(OBS_DIM, N), OBS_DIM, path, metadata(actuator=_actuator_entry()))
+    assert read_policy_metadata(path)["actuator"] == {
+        "type": "dc_motor", "torque_limit_Nm": [23.7] * N, "stall_torque_Nm": [23.7] * N,
+        "no_load_speed_rad_per_s": [45.0] * N}
+    ideal = actuator_metadata({"torque_limit": [5.0] * N, "stall_torque": [5.0] * N,
+                               "no_load_speed": [float("inf")] * N}, "ideal_pd")["actuator"]
+    assert ideal["type"] == "ideal_pd" and ideal["no_load_speed_rad_per_s"] == [None] * N
+
+
+@pytest.mark.parametrize(
+    "entry, words",
+    [
+        (_actuator_entry(type="servo"), "'type' one of"),
+        (_actuator_entry(stall_torque_Nm=[23.7] * (N - 1)), "'actuator.stall_torque_Nm' has 5 entries"),
+        (_actuator_entry(no_load_speed_rad_per_s=[0.0] * N), "'no_load_speed_rad_per_s' has an entry <= 0"),
+        (_actuator_entry(torque_limit_Nm="23.7"), "'actuator.torque_limit_Nm' must be a list"),
+    ],
+)
+def test_inconsistent_actuator_entry(tmp_path, entry, words):
+    with pytest.raises(ValueError) as info:
+        export_policy_onnx(Actor(OBS_DIM, N), OBS_DIM, tmp_path / "p.onnx", metadata(actuator=entry))
+    assert words in str(info.value)
