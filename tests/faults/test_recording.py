@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from recordings import NAMES, joint_msg, make_recording, prefix_of, rechunk, write_json_topics
 
-from legged_lab.io.recording import RecordingError, read_recording, write_recording
+from legged_lab.io.recording import RecordingError, RecordingWriter, read_recording, write_recording
 
 JS_FIELDS = ("position", "velocity", "effort")
 JC_FIELDS = ("position", "velocity", "effort", "kp", "kd")
@@ -111,3 +111,28 @@ def test_wrong_joint_names_only_in_joint_states_are_placed_there(fault, tmp_path
                              "/joint_commands": [(t, joint_msg(t, NAMES, JC_FIELDS)) for t in ns]})
     fault.expect_error(lambda: read_recording(path), str(path), "topic /joint_states, message 0",
                        "FL_knee", "/joint_commands message 0")
+
+
+def test_writer_that_never_closes_leaves_its_flushed_chunks(fault, tmp_path):
+    """The file as a killed writer leaves it: copied while the writer is still open."""
+    rec = make_recording(60)
+    path, left = tmp_path / "open.mcap", tmp_path / "left.mcap"
+    js = rec.joint_states
+    jc = rec.joint_commands
+    try:
+        w = RecordingWriter(path, rec.robot, rec.setup, rec.joint_names, flush_every_s=0.02)
+    except TypeError as e:
+        fault.record("data_lost", f"no periodic flush: {e}")
+    for i in range(60):
+        w.joint_commands(jc.time[i], jc.position[i], jc.velocity[i], jc.effort[i], jc.kp[i], jc.kd[i])
+        w.joint_states(js.time[i], js.position[i], js.velocity[i], js.effort[i])
+    left.write_bytes(path.read_bytes())
+    w.close()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        got = read_recording(left, recover=True)
+    n = len(got.joint_states.time)
+    ok = (n >= 40 and np.array_equal(got.joint_states.position, js.position[:n])
+          and np.array_equal(got.joint_commands.kp, jc.kp[: len(got.joint_commands.time)])
+          and any("cut off" in str(c.message) for c in caught))
+    fault.check(ok, "data_lost", f"{n} of 60 states left by an unclosed writer")
