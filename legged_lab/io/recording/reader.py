@@ -322,6 +322,9 @@ def read_recording(
         if not joint_names or len(set(joint_names)) != len(joint_names):
             raise ValueError(f"joint_names must be non-empty and unique, got {joint_names}")
     scan = _scan_file(p)
+    if scan.cut_off is not None and recover:
+        # Said first, so that it also explains an error a recovered remnant may then raise.
+        warnings.warn(f"{p}: {_cut_off_text(scan)}; reading what precedes the cut", stacklevel=2)
     if scan.cut_off is not None and not recover:
         raise RecordingError(_cut_off_text(scan), path=p,
                              expected="a complete MCAP file (read_recording(..., recover=True) reads "
@@ -333,7 +336,7 @@ def read_recording(
             schema = scan.schemas.get(channel.schema_id) if channel.schema_id else None
             reader.codecs[cid] = _make_codec(p, channel.topic, schema, channel)
     entries = scan.messages
-    _check_required_topics(p, entries, scan.topics)
+    _check_required_topics(p, entries, scan.topics, "" if scan.cut_off is None else " before the cut")
 
     # /joint_states first: without joint_names, its first good message defines the order.
     js_time, js = reader.read_joint_topic("/joint_states", entries["/joint_states"])
@@ -348,8 +351,6 @@ def read_recording(
             f"{p}: skipped {skipped} bad message(s) ({counts}); e.g. {reader.first_skipped}",
             stacklevel=2,
         )
-    if scan.cut_off is not None:
-        warnings.warn(f"{p}: {_cut_off_text(scan)}; recovered the messages before the cut", stacklevel=2)
     for topic, t in (("/joint_states", js_time), ("/joint_commands", jc_time)):
         if len(t) == 0:
             raise RecordingError(
@@ -396,12 +397,13 @@ def _scan_file(p: str) -> _McapScan:
     return scan
 
 
-def _check_required_topics(p: str, entries: dict[str, list], all_topics: set[str]) -> None:
+def _check_required_topics(p: str, entries: dict[str, list], all_topics: set[str], where: str = "") -> None:
+    """Raise unless both required topics have messages; ``where`` qualifies "in file"."""
     for topic in _REQUIRED_TOPICS:
         if not entries[topic]:
             present = "present but has no messages" if topic in all_topics else "missing"
             raise RecordingError(
-                f"required topic is {present} (topics in file: {sorted(all_topics)})",
+                f"required topic is {present}{where} (topics in file{where}: {sorted(all_topics)})",
                 path=p,
                 topic=topic,
             )
