@@ -44,6 +44,9 @@ def load_calibration(path: str | Path, robot) -> list[dict]:
         raise CalibrationError(f"{path}: no such calibration file")
     try:
         doc = yaml.safe_load(path.read_text())
+    except UnicodeDecodeError:
+        raise CalibrationError(f"{path}: not a text file; expected a YAML calibrated.yaml as tools.calibrate "
+                               f"writes") from None
     except yaml.YAMLError as e:
         mark, problem = getattr(e, "problem_mark", None), getattr(e, "problem", None) or type(e).__name__
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""

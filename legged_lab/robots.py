@@ -99,10 +99,16 @@ def resolve_joint_values(values: dict[str, float], joint_names: list[str], where
 
     Returns a list of length ``len(joint_names)``.
     """
+    compiled = []
+    for pattern, value in values.items():
+        try:
+            compiled.append((re.compile(pattern), value))
+        except (re.error, TypeError) as e:
+            raise ValueError(f"{where}: pattern {pattern!r} is not a regular expression ({e})") from None
     out: list[float] = []
     for name in joint_names:
-        for pattern, value in values.items():
-            if re.fullmatch(pattern, name):
+        for pattern, value in compiled:
+            if pattern.fullmatch(name):
                 out.append(float(value))
                 break
         else:

@@ -221,6 +221,10 @@ def _terms_signature_error(cfg: EnvCfg) -> str | None:
     return None
 
 
+_NONNEGATIVE_EVENT_PARAMS = ("friction", "strength")
+"""Words of the event parameters whose ``[low, high]`` must stay >= 0."""
+
+
 def _event_error(events: dict[str, EventTermCfg]) -> str | None:
     """Modes, intervals, and the ``*_range``/``*_scale`` parameters of the randomization terms: a pair
     is ``[low, high]`` with low <= high, a single ``*_range`` number a half-width >= 0."""
@@ -233,11 +237,13 @@ def _event_error(events: dict[str, EventTermCfg]) -> str | None:
             if not term.interval_s[0] > 0:
                 return f"env.events.{name}.interval_s: expected a positive low end (s), got {list(term.interval_s)}"
         for key, value in (term.params or {}).items():
-            if not key.endswith(("_range", "_scale")):
+            if not key.endswith(("_range", "_scale", "_strength")):
                 continue
             where = f"env.events.{name}.params.{key}"
             if isinstance(value, (tuple, list)):
-                if error := _range_error(where, value):
+                # A negative friction coefficient or motor strength is no physical value.
+                lowest = 0 if any(word in key for word in _NONNEGATIVE_EVENT_PARAMS) else None
+                if error := _range_error(where, value, lowest):
                     return error
             elif key.endswith("_range") and isinstance(value, (int, float)) and not value >= 0:
                 return f"{where}: expected a half-width >= 0 or [low, high], got {value!r}"
@@ -276,6 +282,9 @@ def config_error(cfg: EnvCfg) -> str | None:
                 f"{act.max_delay_steps}, the delay buffer's capacity; raise max_delay_steps too")
     if error := _range_error("env.actuator.motor_strength", act.motor_strength, 0):
         return error
+    if not robot.joint_names:
+        return (f"env.robot.joint_names: expected at least one actuated joint of robot {robot.name!r}, got "
+                f"{list(robot.joint_names)!r}")
     if error := _per_joint_error(robot):
         return error
     if not (cfg.terrain.friction >= 0 and cfg.terrain.size >= 0):
@@ -293,6 +302,10 @@ def config_error(cfg: EnvCfg) -> str | None:
         return error
     for group_name, group in cfg.observations.items():
         for term_name, term in group.terms.items():
+            if term.clip is not None and not (math.isfinite(term.clip) and term.clip > 0):
+                # clip(x, -c, c) with c < 0 is the constant -c whatever x is.
+                return (f"env.observations.{group_name}.terms.{term_name}.clip: expected a positive number "
+                        f"or null (no clip), got {term.clip!r}")
             if not (math.isfinite(term.noise) and term.noise >= 0):
                 return f"env.observations.{group_name}.terms.{term_name}.noise: expected a number >= 0, got {term.noise!r}"
             if error := _positive_params_error(f"env.observations.{group_name}.terms.{term_name}.params", term.params):

@@ -19,6 +19,7 @@ import torch
 import warp as wp
 
 from legged_lab.actuators import JointActuator
+from legged_lab.config import ConfigError
 from legged_lab.envs.cfg import EnvCfg, config_error
 from legged_lab.envs.managers import EventManager, ObservationManager, RewardManager, TerminationManager
 from legged_lab.mdp.commands import VelocityCommand
@@ -56,6 +57,7 @@ class LeggedEnv:
             raise ValueError(error)
         self._build_actuator()
         self._read_bodies()
+        self._check_added_mass()
         self._allocate_buffers()
         self._build_managers()
         self._start_worlds()
@@ -126,6 +128,17 @@ class LeggedEnv:
         self.ground_geom_id = m.geom("ground").id
         self.default_qpos = as_t(default_qpos(m, robot))
         self.gravity_w = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
+
+    def _check_added_mass(self) -> None:
+        """A ``ConfigError`` for an ``added_mass_range`` that leaves the base a mass <= 0: MuJoCo
+        would divide by it, every world would go non-finite and reset every step."""
+        base_mass = float(self.mj_model.body_mass[self.base_body_id])
+        for name, term in self.cfg.events.items():
+            added = (term.params or {}).get("added_mass_range")
+            if isinstance(added, (tuple, list)) and len(added) == 2 and not base_mass + added[0] > 0:
+                raise ConfigError(f"env.events.{name}.params.added_mass_range: the base body {self.robot.base_body!r} "
+                                  f"weighs {base_mass:.4g} kg, so adding {list(added)} kg leaves it no mass; expected "
+                                  f"a low end above {-base_mass:.4g} kg")
 
     def _allocate_buffers(self) -> None:
         """The env's per-world state, (num_envs, ...) each, and its health counters."""

@@ -23,6 +23,10 @@ from legged_lab.runner.distributed import distributed_rank
 from legged_lab.sim.simulation import resolve_device
 
 ALIASES = {"robot": "env.robot"}
+MAX_NUM_ENVS = 2**20
+"""More worlds than one device holds: each takes tens of kB of physics buffers."""
+MAX_SEED = 2**32 - 1
+"""The largest seed every random generator of a run (torch, numpy, Warp) takes."""
 
 
 @dataclass
@@ -70,6 +74,11 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
     for key, value in positive.items():
         if value < 1:
             raise ConfigError(f"{key}: expected a positive integer, got {value}")
+    if cfg.env.num_envs > MAX_NUM_ENVS:
+        raise ConfigError(f"env.num_envs: expected 1 <= num_envs <= {MAX_NUM_ENVS} (worlds on one device), "
+                          f"got {cfg.env.num_envs}")
+    if not 0 <= cfg.seed <= MAX_SEED:
+        raise ConfigError(f"seed: expected an integer with 0 <= seed <= {MAX_SEED}, got {cfg.seed}")
     if cfg.eval_steps < 0:
         raise ConfigError(f"eval_steps: expected 0 (no evaluation) or a positive integer, got {cfg.eval_steps}")
     if cfg.time_limit_s is not None and not cfg.time_limit_s > 0:
@@ -89,6 +98,17 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
     if cfg.policy == "checkpoint" and cfg.checkpoint:
         cfg.checkpoint = latest_checkpoint(cfg.checkpoint, "checkpoint")
         check_checkpoint_file(cfg.checkpoint, "checkpoint")
+    _check_robot_files(cfg)
+    return cfg
+
+
+def _check_robot_files(cfg: RunCfg) -> None:
+    """The robot's model file and its calibration, read before anything is built."""
+    try:
+        cfg.env.robot.model_path()
+    except FileNotFoundError as e:
+        key = "model_package" if isinstance(e.__cause__, ModuleNotFoundError) else "model_file"
+        raise ConfigError(f"env.robot.{key}: {e}") from None
     if cfg.env.robot.calibration:
         if not Path(cfg.env.robot.calibration).is_file():
             raise ConfigError(f"robot.calibration: file {cfg.env.robot.calibration!r} not found")
@@ -98,7 +118,6 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
             load_calibration(cfg.env.robot.calibration, cfg.env.robot)
         except CalibrationError as e:
             raise ConfigError(f"robot.calibration: {e}") from None
-    return cfg
 
 
 HELP_FLAGS = ("-h", "--help", "help")
