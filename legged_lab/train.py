@@ -3,7 +3,7 @@
 Trains a registered task with rsl-rl PPO. Any config field can be overridden, e.g.
 ``env.num_envs=64 agent.max_iterations=2 device=cpu seed=1 robot.calibration=out/calibrated.yaml``.
 Writes TensorBoard logs, checkpoints, ``policy.onnx`` and ``summary.json`` under
-``logs/TASK/DATE_RUN/``; ``resume=PATH`` continues from a checkpoint (or a run folder's last).
+``logs/TASK/DATE_RUN/``; ``resume=PATH`` continues from a checkpoint (or a run folder's last readable one).
 A script that needs more than this (its own metrics, a stop condition, another evaluation) calls
 ``train(cfg, TrainHooks(...))`` rather than rebuilding the loop.
 """
@@ -68,7 +68,6 @@ def train(cfg: RunCfg, hooks: TrainHooks | None = None, *, log_dir: Path | None 
     # The log folder is made after the env is built; a log_root under a file would fail only then.
     check_creatable(cfg.log_root, "log_root", folder=True, error=ConfigError)
     rank, world = distributed_rank() if cfg.distributed else (0, 1)
-    log_dir = run_dir(cfg) if log_dir is None else Path(log_dir)
     env = make_env(cfg)
     if hooks.evaluate is None and 0 < cfg.eval_steps * env.dt <= EVAL_SETTLE_S:
         raise ConfigError(f"eval_steps={cfg.eval_steps}: the evaluation counts a step only {EVAL_SETTLE_S:g} s after a "
@@ -76,6 +75,8 @@ def train(cfg: RunCfg, hooks: TrainHooks | None = None, *, log_dir: Path | None 
                           f"{int(EVAL_SETTLE_S / env.dt)} steps (eval_steps=0 skips it)")
     if cfg.resume:  # before the log folder and the runner's model summary
         check_checkpoint_fits(cfg.resume, env, cfg.task, "resume")
+    # Made once every check has passed, so that a refused run leaves no folder; only rank 0 writes in it.
+    log_dir = run_dir(cfg, create=rank == 0) if log_dir is None else Path(log_dir)
     if rank == 0:
         save_config(cfg, log_dir)
     # Only rank 0 logs, saves checkpoints and exports.
@@ -118,10 +119,20 @@ def train(cfg: RunCfg, hooks: TrainHooks | None = None, *, log_dir: Path | None 
     write_json(log_dir / "summary.json", summary)
     print(f"trained {iterations} iterations in {wall:.1f} s ({summary['env_steps_per_s']:.0f} env-steps/s); "
           f"logs in {log_dir}")
-    if isinstance(summary.get("eval"), dict) and "lin_vel_error_mps" in summary["eval"]:
-        print(f"evaluation: lin-vel error {summary['eval']['lin_vel_error_mps']:.3f} m/s, "
-              f"yaw-rate error {summary['eval']['ang_vel_error_radps']:.3f} rad/s")
+    _print_evaluation(summary.get("eval"))
     return summary
+
+
+def _print_evaluation(evaluation: Any) -> None:
+    if not (isinstance(evaluation, dict) and "lin_vel_error_mps" in evaluation):
+        return
+    if evaluation["lin_vel_error_mps"] is None:
+        print(f"warning: evaluation: no step was counted in {evaluation['eval_steps']} policy steps (a step counts "
+              f"{EVAL_SETTLE_S:g} s after its world's last command change or reset); falls per env-minute: "
+              f"{evaluation['falls_per_env_minute']:.1f}", file=sys.stderr)
+        return
+    print(f"evaluation: lin-vel error {evaluation['lin_vel_error_mps']:.3f} m/s, "
+          f"yaw-rate error {evaluation['ang_vel_error_radps']:.3f} rad/s")
 
 
 def main(argv: list[str] | None = None) -> int:

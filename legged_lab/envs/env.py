@@ -157,6 +157,9 @@ class LeggedEnv:
         self.last_feet_air_time = torch.zeros(n, nf, device=dev)
         self.feet_first_contact = torch.zeros(n, nf, dtype=torch.bool, device=dev)
         self.nonfinite_count = torch.zeros((), device=dev)
+        """World-steps reset because their state went NaN/inf or blew up."""
+        self.nonfinite_action_count = torch.zeros((), device=dev)
+        """World-steps whose actions held a NaN or inf (zeroed before the actuators, so counted here)."""
         self._overflowed = torch.zeros(n, dtype=torch.bool, device=dev)
         self.overflow_count = torch.zeros((), device=dev)
         """World-steps whose contact or constraint buffers overflowed (the flags are cleared every step)."""
@@ -261,6 +264,7 @@ class LeggedEnv:
 
     def _pre_physics(self) -> None:
         self.last_actions.copy_(self.actions)
+        self.nonfinite_action_count += (~torch.isfinite(self._actions_in)).any(-1).sum()
         self.actions.copy_(self._actions_in.clamp(-self.cfg.actions.clip, self.cfg.actions.clip))
         torch.nan_to_num_(self.actions, nan=0.0, posinf=0.0, neginf=0.0)
         self.joint_pos_target.copy_(self.default_joint_pos + self.action_scale * self.actions)
@@ -447,6 +451,7 @@ class LeggedEnv:
         logs["Metrics/lin_vel_error_mps"] = lin_err
         logs["Metrics/ang_vel_error_radps"] = (cmd[:, 2] - self.base_ang_vel_b[:, 2]).abs().mean()
         logs["Health/nonfinite_resets"] = self.nonfinite_count.float()
+        logs["Health/nonfinite_actions"] = self.nonfinite_action_count.float()
         logs["Health/overflow_worlds"] = self._overflowed.float().sum()
         logs["Health/solver_limit_worlds"] = self._solver_limited.float().sum()
         return logs
@@ -464,9 +469,12 @@ class LeggedEnv:
     def check_health(self) -> dict[str, int]:
         """Host-side check, for reset boundaries and logging only (it synchronizes).
 
-        ``overflow_worlds`` counts world-steps with overflowed buffers since construction,
-        ``solver_limit_worlds`` world-steps whose solver stopped at its iteration limit."""
+        Counted since construction, in world-steps: ``overflow_worlds`` with overflowed buffers,
+        ``solver_limit_worlds`` whose solver stopped at its iteration limit, ``nonfinite_resets``
+        reset for a NaN/inf or blown-up state, ``nonfinite_actions`` given a NaN or inf action
+        (which the step zeroes, so a broken policy would look healthy without it)."""
         overflow = int(self.overflow_count.item())
         return {"overflow_worlds": overflow, "solver_limit_worlds": int(self.solver_limit_count.item()),
                 "nonfinite_resets": int(self.nonfinite_count.item()),
+                "nonfinite_actions": int(self.nonfinite_action_count.item()),
                 "max_contacts": int(self.sim.nacon.max().item()), "contact_capacity": self.sim.contact_dist.shape[0]}

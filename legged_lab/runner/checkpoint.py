@@ -22,7 +22,9 @@ if TYPE_CHECKING:
 
 def latest_checkpoint(path: str, key: str) -> str:
     """``path`` itself, or for a run folder (``logs/TASK/DATE_RUN``) its ``model_N.pt`` with the
-    largest N, as legged_gym's ``load_run`` picks the last checkpoint of a run."""
+    largest N, as legged_gym's ``load_run`` picks the last checkpoint of a run. One that is not a
+    usable checkpoint (cut short by a killed save, non-finite weights) is skipped with a warning
+    naming it, for the next largest N."""
     folder = Path(path)
     if not folder.is_dir():
         return path
@@ -34,7 +36,17 @@ def latest_checkpoint(path: str, key: str) -> str:
     if not numbered:
         raise ConfigError(f"{key}: the folder {path!r} holds no model_N.pt (expected a run folder of "
                           f"legged_lab.train, or a checkpoint file)")
-    return str(max(numbered)[1])
+    skipped = []
+    for _, candidate in sorted(numbered, reverse=True):
+        try:
+            check_checkpoint_file(str(candidate), key)
+        except ConfigError as e:
+            skipped.append(str(e))
+            print(f"warning: {key}: skipping {candidate.name} of the run folder {path}, it is not usable: {e}",
+                  file=sys.stderr)
+            continue
+        return str(candidate)
+    raise ConfigError(f"{key}: no checkpoint of the folder {path!r} can be used; the last one: {skipped[0]}")
 
 
 def check_checkpoint_file(path: str, key: str) -> None:
@@ -61,6 +73,9 @@ def _checkpoint_facts(path: str, key: str, mtime_ns: int, size: int) -> tuple[tu
         found = sorted(state)[:6] if isinstance(state, dict) else type(state).__name__
         raise ConfigError(f"{key}: {path!r} is not a training checkpoint (expected a dict with the models' "
                           f"state dicts and 'iter', as legged_lab.train writes; found {found})")
+    if (bad := _nonfinite_weight(state)) is not None:
+        raise ConfigError(f"{key}: {path!r} holds non-finite weights (NaN or inf) in {bad}; nothing can be trained "
+                          f"on or run from them (the run that saved it diverged: take an earlier model_N.pt)")
     infos = state.get("infos") if isinstance(state.get("infos"), dict) else {}
     if isinstance(infos.get("policy_obs_dim"), int) and isinstance(infos.get("num_actions"), int):
         return (infos["policy_obs_dim"], infos["num_actions"]), infos.get("task")
@@ -69,6 +84,17 @@ def _checkpoint_facts(path: str, key: str, mtime_ns: int, size: int) -> tuple[tu
     layers = [v for k, v in actor.items() if k.startswith("mlp.") and k.endswith(".weight") and v.dim() == 2]
     widths = (int(layers[0].shape[1]), int(layers[-1].shape[0])) if layers else None
     return widths, infos.get("task")
+
+
+def _nonfinite_weight(state: dict) -> str | None:
+    """``"MODEL['NAME']"`` of the first network tensor of a checkpoint with a NaN or inf, or None."""
+    for model, tensors in state.items():
+        if not (model.endswith("_state_dict") and model != "optimizer_state_dict" and isinstance(tensors, dict)):
+            continue
+        for name, value in tensors.items():
+            if isinstance(value, torch.Tensor) and value.is_floating_point() and not bool(value.isfinite().all()):
+                return f"{model}[{name!r}]"
+    return None
 
 
 def check_checkpoint_fits(path: str, env: LeggedEnv, task: str, key: str) -> None:

@@ -13,13 +13,14 @@ EVAL_SETTLE_S = 1.0
 
 
 @torch.inference_mode()
-def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = EVAL_SETTLE_S) -> dict[str, float]:
+def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = EVAL_SETTLE_S) -> dict[str, float | None]:
     """Deterministic rollout over resampled commands; tracking errors after each command settles.
 
     Observation noise, pushes and randomized resets stay as configured; the error counts only
     steps at least ``settle_s`` after a command jump (a change of more than 0.05 m/s or rad/s
-    in one policy step) and excludes worlds that fell. Raises ``ValueError`` when no step could be
-    counted (a rollout shorter than the settling time), rather than report an error of 0.
+    in one policy step) and excludes worlds that fell. When no step could be counted (every world
+    fell or reset within ``settle_s``), the errors are None rather than 0, and ``counted_samples``
+    (0) and ``falls_per_env_minute`` say why.
     """
     obs = env.reset()
     lin_sum = torch.zeros((), device=env.device)
@@ -42,10 +43,8 @@ def evaluate_tracking(env: LeggedEnv, policy, steps: int, settle_s: float = EVAL
         count += valid.sum()
         falls += (done & env.terminations.terminated).sum()
     n = float(count.item())
-    if n == 0:
-        raise ValueError(f"evaluate_tracking: no step was counted in {steps} policy steps of {env.dt:g} s: a step counts "
-                         f"{settle_s:g} s after its world's last command change or reset; evaluate for longer")
-    return {"lin_vel_error_mps": float(lin_sum.item()) / n, "ang_vel_error_radps": float(ang_sum.item()) / n,
+    return {"lin_vel_error_mps": float(lin_sum.item()) / n if n else None,
+            "ang_vel_error_radps": float(ang_sum.item()) / n if n else None,
             "counted_samples": int(n),
             "falls_per_env_minute": float(falls.item()) / env.num_envs / (steps * env.dt / 60.0),
             "eval_steps": steps, "eval_envs": env.num_envs}

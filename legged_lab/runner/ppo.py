@@ -5,6 +5,7 @@ checkpoint."""
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -14,10 +15,12 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 
 from legged_lab.agent import AgentCfg
+from legged_lab.config import ConfigError
 from legged_lab.envs.env import LeggedEnv
 from legged_lab.envs.vecenv import RslRlVecEnv
 from legged_lab.runner.distributed import distributed_rank
 from legged_lab.runner.export import policy_metadata
+from legged_lab.utils.torch_file import save_torch_file
 
 
 def _sync_free_episode_stats(logger) -> None:
@@ -84,6 +87,12 @@ def _project_noise_std(actor: torch.nn.Module) -> None:
                 module.log_std_param.clamp_(*module.log_std_range)
 
 
+NONFINITE_WARN_FRACTION = 0.01
+"""Share of an iteration's world-steps reset for a non-finite state above which training warns."""
+NONFINITE_PATIENCE = 3
+"""Consecutive iterations above that share after which training stops: its result would be wrong."""
+
+
 class StopTraining(Exception):
     """Raised from inside the training loop once the time limit has passed or the stop condition
     holds; ``args[0]`` is the last iteration that ran."""
@@ -127,6 +136,7 @@ class Runner(OnPolicyRunner):
         self.stopped_at: int | None = None
         """The iteration after which ``StopTraining`` ended ``learn``, None while it did not."""
         self.stop_reason = ""
+        self._nonfinite_seen, self._nonfinite_streak = float(env.nonfinite_count.item()), 0
         self._t0 = time.time()
         super().__init__(RslRlVecEnv(env), agent.to_runner_dict(), log_dir=log_dir, device=device)
         _sync_free_episode_stats(self.logger)
@@ -142,6 +152,7 @@ class Runner(OnPolicyRunner):
                 if losses is not None:
                     losses.update({f"{name}/{k}": v for k, v in stats.items()})
             it = kwargs.get("it", args[0] if args else 0)
+            self._check_nonfinite(it)
             iteration = Iteration(it, self, kwargs)
             if self.on_iteration is not None:
                 self.on_iteration(iteration)
@@ -153,6 +164,26 @@ class Runner(OnPolicyRunner):
                 raise StopTraining(it)
 
         self.logger.log = log_and_record
+
+    def _check_nonfinite(self, it: int) -> None:
+        """Warn when more than ``NONFINITE_WARN_FRACTION`` of the iteration's world-steps were reset
+        for a non-finite state, and stop with a ``ConfigError`` after ``NONFINITE_PATIENCE`` such
+        iterations in a row. The env counts on the device; this reads the count once per iteration."""
+        count = float(self.legged_env.nonfinite_count.item())
+        world_steps = self.legged_env.num_envs * self.cfg["num_steps_per_env"]
+        fraction = (count - self._nonfinite_seen) / world_steps
+        self._nonfinite_seen = count
+        self._nonfinite_streak = self._nonfinite_streak + 1 if fraction > NONFINITE_WARN_FRACTION else 0
+        if not self._any_rank(self._nonfinite_streak >= NONFINITE_PATIENCE):
+            if self._nonfinite_streak:
+                print(f"warning: iteration {it}: {fraction:.1%} of the world-steps were reset for a non-finite "
+                      f"state (NaN/inf or a speed > 1e3); training stops after {NONFINITE_PATIENCE} such "
+                      f"iterations in a row", file=sys.stderr)
+            return
+        raise ConfigError(f"training stopped at iteration {it}: for {NONFINITE_PATIENCE} iterations in a row more "
+                          f"than {NONFINITE_WARN_FRACTION:.0%} of the world-steps ({fraction:.1%} in the last) "
+                          f"were reset for a non-finite state (NaN/inf or a speed > 1e3); the simulation is unstable: "
+                          f"check the env.scene.timestep, the robot's gains and the env.events ranges")
 
     def _stops(self, iteration: Iteration) -> bool:
         if self.time_limit_s is None and self.should_stop is None:
@@ -199,7 +230,13 @@ class Runner(OnPolicyRunner):
                  "num_actions": int(self.legged_env.num_actions)}
         if self.legged_env.learners:
             infos["env_learners"] = {k: v.state_dict() for k, v in self.legged_env.learners.items()}
-        super().save(path, infos)
+        # rsl-rl's own save, with the file written whole or not at all: a run killed while saving
+        # would leave a truncated model_N.pt, the one that resume=RUN picks.
+        saved = self.alg.save()
+        saved["iter"] = self.current_learning_iteration
+        saved["infos"] = infos
+        save_torch_file(saved, path)
+        self.logger.save_model(path, self.current_learning_iteration)
         from legged_lab.io.policy_export import export_policy_onnx
 
         policy = self.alg.get_policy().as_onnx(verbose=False)

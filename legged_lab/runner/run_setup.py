@@ -4,6 +4,7 @@ its help text, the env it builds, and the folder and files it writes."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import os
 import time
@@ -154,10 +155,24 @@ def make_env(cfg: RunCfg) -> LeggedEnv:
     return LeggedEnv(cfg.env, device=device, seed=seed)
 
 
-def run_dir(cfg: RunCfg) -> Path:
+def run_dir(cfg: RunCfg, create: bool = True) -> Path:
+    """A new run folder ``log_root/TASK/DATE_TIME[_RUN_NAME]``, made here (``create``) so that it is
+    this run's alone: a run started in the same second as another gets ``_2``, ``_3``, ... after
+    the name. Making it is atomic, so this holds for concurrent runs too."""
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     name = stamp + (f"_{cfg.run_name}" if cfg.run_name else "")
-    return Path(cfg.log_root) / cfg.task / name
+    parent = Path(cfg.log_root) / cfg.task
+    if not create:
+        return parent / name
+    parent.mkdir(parents=True, exist_ok=True)
+    for n in itertools.count(1):
+        folder = parent / (name if n == 1 else f"{name}_{n}")
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        return folder
+    raise AssertionError("unreachable")
 
 
 def save_config(cfg: RunCfg, directory: Path) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 
 
 def key_values(argv: list[str], usage: str = "") -> dict[str, str]:
@@ -53,7 +54,9 @@ def check_creatable(path: str | os.PathLike, key: str, folder: bool = False,
                     error: type[ValueError] = ValueError) -> None:
     """An ``error`` naming ``key`` unless ``path`` can be written: a ``folder`` (or, without it, a
     file) that exists as one or can be made under the nearest existing folder above it, which must be
-    writable. Creates nothing; meant for before the minutes of work whose result goes there."""
+    writable. Meant for before the minutes of work whose result goes there. Permissions do not tell
+    it all (root passes every check, /proc and read-only mounts refuse anyway), so a probe file is
+    made in the folder that would hold the result and removed again; nothing else is created."""
     path = os.path.abspath(path)
     want, other = ("a folder", "is a file") if folder else ("a file", "is a folder")
     if os.path.exists(path):
@@ -61,6 +64,7 @@ def check_creatable(path: str | os.PathLike, key: str, folder: bool = False,
             raise error(f"{key}: {path!r} {other}; expected {want}")
         if not os.access(path, os.W_OK | (os.X_OK if folder else 0)):
             raise error(f"{key}: no permission to write {path!r}")
+        _probe_write(path if folder else os.path.dirname(path), path, key, error)
         return
     base = os.path.dirname(path)
     while not os.path.exists(base):
@@ -69,6 +73,18 @@ def check_creatable(path: str | os.PathLike, key: str, folder: bool = False,
         raise error(f"{key}: {base!r} is a file, so {path!r} cannot be created")
     if not os.access(base, os.W_OK | os.X_OK):
         raise error(f"{key}: no permission to write in {base!r}")
+    _probe_write(base, path, key, error)
+
+
+def _probe_write(folder: str, path: str, key: str, error: type[ValueError]) -> None:
+    """Make and remove an empty file in ``folder``; ``error`` naming ``key`` and ``path`` if that fails."""
+    try:
+        handle, probe = tempfile.mkstemp(prefix=".write-probe-", dir=folder)
+    except OSError as e:
+        raise error(f"{key}: {path!r} cannot be written: making a file in {folder!r} fails "
+                    f"({e.strerror or type(e).__name__})") from None
+    os.close(handle)
+    os.remove(probe)
 
 
 def refuse_to_replace(paths: list[str], args: dict) -> None:
