@@ -19,6 +19,7 @@ import torch
 import warp as wp
 
 from legged_lab.actuators import JointActuator
+from legged_lab.config import ConfigError
 from legged_lab.envs.cfg import EnvCfg, config_error
 from legged_lab.envs.managers import EventManager, ObservationManager, RewardManager, TerminationManager
 from legged_lab.mdp.commands import VelocityCommand
@@ -56,6 +57,7 @@ class LeggedEnv:
             raise ValueError(error)
         self._build_actuator()
         self._read_bodies()
+        self._check_added_mass()
         self._allocate_buffers()
         self._build_managers()
         self._start_worlds()
@@ -127,6 +129,17 @@ class LeggedEnv:
         self.default_qpos = as_t(default_qpos(m, robot))
         self.gravity_w = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
 
+    def _check_added_mass(self) -> None:
+        """A ``ConfigError`` for an ``added_mass_range`` that leaves the base a mass <= 0: MuJoCo
+        would divide by it, every world would go non-finite and reset every step."""
+        base_mass = float(self.mj_model.body_mass[self.base_body_id])
+        for name, term in self.cfg.events.items():
+            added = (term.params or {}).get("added_mass_range")
+            if isinstance(added, (tuple, list)) and len(added) == 2 and not base_mass + added[0] > 0:
+                raise ConfigError(f"env.events.{name}.params.added_mass_range: the base body {self.robot.base_body!r} "
+                                  f"weighs {base_mass:.4g} kg, so adding {list(added)} kg leaves it no mass; expected "
+                                  f"a low end above {-base_mass:.4g} kg")
+
     def _allocate_buffers(self) -> None:
         """The env's per-world state, (num_envs, ...) each, and its health counters."""
         n, j, dev, m = self.num_envs, self.num_joints, self.device, self.mj_model
@@ -144,6 +157,9 @@ class LeggedEnv:
         self.last_feet_air_time = torch.zeros(n, nf, device=dev)
         self.feet_first_contact = torch.zeros(n, nf, dtype=torch.bool, device=dev)
         self.nonfinite_count = torch.zeros((), device=dev)
+        """World-steps reset because their state went NaN/inf or blew up."""
+        self.nonfinite_action_count = torch.zeros((), device=dev)
+        """World-steps whose actions held a NaN or inf (zeroed before the actuators, so counted here)."""
         self._overflowed = torch.zeros(n, dtype=torch.bool, device=dev)
         self.overflow_count = torch.zeros((), device=dev)
         """World-steps whose contact or constraint buffers overflowed (the flags are cleared every step)."""
@@ -248,6 +264,7 @@ class LeggedEnv:
 
     def _pre_physics(self) -> None:
         self.last_actions.copy_(self.actions)
+        self.nonfinite_action_count += (~torch.isfinite(self._actions_in)).any(-1).sum()
         self.actions.copy_(self._actions_in.clamp(-self.cfg.actions.clip, self.cfg.actions.clip))
         torch.nan_to_num_(self.actions, nan=0.0, posinf=0.0, neginf=0.0)
         self.joint_pos_target.copy_(self.default_joint_pos + self.action_scale * self.actions)
@@ -434,6 +451,7 @@ class LeggedEnv:
         logs["Metrics/lin_vel_error_mps"] = lin_err
         logs["Metrics/ang_vel_error_radps"] = (cmd[:, 2] - self.base_ang_vel_b[:, 2]).abs().mean()
         logs["Health/nonfinite_resets"] = self.nonfinite_count.float()
+        logs["Health/nonfinite_actions"] = self.nonfinite_action_count.float()
         logs["Health/overflow_worlds"] = self._overflowed.float().sum()
         logs["Health/solver_limit_worlds"] = self._solver_limited.float().sum()
         return logs
@@ -451,9 +469,12 @@ class LeggedEnv:
     def check_health(self) -> dict[str, int]:
         """Host-side check, for reset boundaries and logging only (it synchronizes).
 
-        ``overflow_worlds`` counts world-steps with overflowed buffers since construction,
-        ``solver_limit_worlds`` world-steps whose solver stopped at its iteration limit."""
+        Counted since construction, in world-steps: ``overflow_worlds`` with overflowed buffers,
+        ``solver_limit_worlds`` whose solver stopped at its iteration limit, ``nonfinite_resets``
+        reset for a NaN/inf or blown-up state, ``nonfinite_actions`` given a NaN or inf action
+        (which the step zeroes, so a broken policy would look healthy without it)."""
         overflow = int(self.overflow_count.item())
         return {"overflow_worlds": overflow, "solver_limit_worlds": int(self.solver_limit_count.item()),
                 "nonfinite_resets": int(self.nonfinite_count.item()),
+                "nonfinite_actions": int(self.nonfinite_action_count.item()),
                 "max_contacts": int(self.sim.nacon.max().item()), "contact_capacity": self.sim.contact_dist.shape[0]}

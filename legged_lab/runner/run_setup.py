@@ -4,6 +4,7 @@ its help text, the env it builds, and the folder and files it writes."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import os
 import time
@@ -23,6 +24,10 @@ from legged_lab.runner.distributed import distributed_rank
 from legged_lab.sim.simulation import resolve_device
 
 ALIASES = {"robot": "env.robot"}
+MAX_NUM_ENVS = 2**20
+"""More worlds than one device holds: each takes tens of kB of physics buffers."""
+MAX_SEED = 2**32 - 1
+"""The largest seed every random generator of a run (torch, numpy, Warp) takes."""
 
 
 @dataclass
@@ -70,6 +75,11 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
     for key, value in positive.items():
         if value < 1:
             raise ConfigError(f"{key}: expected a positive integer, got {value}")
+    if cfg.env.num_envs > MAX_NUM_ENVS:
+        raise ConfigError(f"env.num_envs: expected 1 <= num_envs <= {MAX_NUM_ENVS} (worlds on one device), "
+                          f"got {cfg.env.num_envs}")
+    if not 0 <= cfg.seed <= MAX_SEED:
+        raise ConfigError(f"seed: expected an integer with 0 <= seed <= {MAX_SEED}, got {cfg.seed}")
     if cfg.eval_steps < 0:
         raise ConfigError(f"eval_steps: expected 0 (no evaluation) or a positive integer, got {cfg.eval_steps}")
     if cfg.time_limit_s is not None and not cfg.time_limit_s > 0:
@@ -89,6 +99,17 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
     if cfg.policy == "checkpoint" and cfg.checkpoint:
         cfg.checkpoint = latest_checkpoint(cfg.checkpoint, "checkpoint")
         check_checkpoint_file(cfg.checkpoint, "checkpoint")
+    _check_robot_files(cfg)
+    return cfg
+
+
+def _check_robot_files(cfg: RunCfg) -> None:
+    """The robot's model file and its calibration, read before anything is built."""
+    try:
+        cfg.env.robot.model_path()
+    except FileNotFoundError as e:
+        key = "model_package" if isinstance(e.__cause__, ModuleNotFoundError) else "model_file"
+        raise ConfigError(f"env.robot.{key}: {e}") from None
     if cfg.env.robot.calibration:
         if not Path(cfg.env.robot.calibration).is_file():
             raise ConfigError(f"robot.calibration: file {cfg.env.robot.calibration!r} not found")
@@ -98,7 +119,6 @@ def load_run_cfg(argv: list[str]) -> RunCfg:
             load_calibration(cfg.env.robot.calibration, cfg.env.robot)
         except CalibrationError as e:
             raise ConfigError(f"robot.calibration: {e}") from None
-    return cfg
 
 
 HELP_FLAGS = ("-h", "--help", "help")
@@ -135,10 +155,24 @@ def make_env(cfg: RunCfg) -> LeggedEnv:
     return LeggedEnv(cfg.env, device=device, seed=seed)
 
 
-def run_dir(cfg: RunCfg) -> Path:
+def run_dir(cfg: RunCfg, create: bool = True) -> Path:
+    """A new run folder ``log_root/TASK/DATE_TIME[_RUN_NAME]``, made here (``create``) so that it is
+    this run's alone: a run started in the same second as another gets ``_2``, ``_3``, ... after
+    the name. Making it is atomic, so this holds for concurrent runs too."""
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     name = stamp + (f"_{cfg.run_name}" if cfg.run_name else "")
-    return Path(cfg.log_root) / cfg.task / name
+    parent = Path(cfg.log_root) / cfg.task
+    if not create:
+        return parent / name
+    parent.mkdir(parents=True, exist_ok=True)
+    for n in itertools.count(1):
+        folder = parent / (name if n == 1 else f"{name}_{n}")
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        return folder
+    raise AssertionError("unreachable")
 
 
 def save_config(cfg: RunCfg, directory: Path) -> None:
