@@ -115,6 +115,9 @@ def test_training_result_finds_the_first_iteration_under_the_error():
     assert (result["wall_time_s"], result["env_steps_per_s"]) == (30.0, 1000)
     assert result["train_lin_vel_error_last_iteration_mps"] == 0.1
     assert training_result(summary | {"history": summary["history"][:1]})["time_to_train_error_below_0.2_s"] is None
+    # an evaluation that counted no step reports null errors, and so does the result
+    nothing = {"lin_vel_error_mps": None, "ang_vel_error_radps": None, "falls_per_env_minute": 60.0}
+    assert training_result(summary | {"eval": nothing})["lin_vel_error_mps"] is None
 
 
 def _linear_policy(path, obs_dim: int, act_dim: int, seed: int = 0):

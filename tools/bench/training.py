@@ -57,14 +57,17 @@ def training_result(summary: dict, error_below_mps: float = 0.2) -> dict:
     when the training batch's lin-vel error first fell below ``error_below_mps`` (iteration, wall s)."""
     history = summary["history"]
     reached = next((h for h in history if h["lin_vel_error_mps"] < error_below_mps), None)
+    ev = summary.get("eval") or {}
+    # An evaluation that counted no step (every world fell within its settle time) has null errors.
+    rounded = lambda key: None if ev.get(key) is None else round(ev[key], 4)  # noqa: E731
     return {
         "task": summary["task"],
         "iterations": summary["iterations"],
         "wall_time_s": round(summary["wall_time_s"], 1),
         "env_steps_per_s": round(summary["env_steps_per_s"]),
-        "lin_vel_error_mps": round(summary["eval"]["lin_vel_error_mps"], 4),
-        "ang_vel_error_radps": round(summary["eval"]["ang_vel_error_radps"], 4),
-        "falls_per_env_minute": round(summary["eval"]["falls_per_env_minute"], 4),
+        "lin_vel_error_mps": rounded("lin_vel_error_mps"),
+        "ang_vel_error_radps": rounded("ang_vel_error_radps"),
+        "falls_per_env_minute": rounded("falls_per_env_minute"),
         "train_lin_vel_error_last_iteration_mps": round(history[-1]["lin_vel_error_mps"], 4) if history else None,
         f"first_iteration_train_error_below_{error_below_mps:g}": reached["iteration"] if reached else None,
         f"time_to_train_error_below_{error_below_mps:g}_s": round(reached["wall_time_s"], 1) if reached else None,
