@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 
@@ -50,8 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if not a.case or not (a.out or a.out_dir) or (a.out and a.out_dir):
         p.error("give --list, or --case with exactly one of --out / --out-dir")
-    if a.duration <= 0:
-        p.error("--duration must be > 0")
+    if not math.isfinite(a.duration) or a.duration <= 0:
+        p.error(f"--duration: {a.duration} s; expected a finite number of seconds > 0")
     try:
         case = get_case(a.case)
     except KeyError as e:
