@@ -29,16 +29,15 @@ def main(argv=None) -> int:
         import torch
 
         from legged_lab.sim.simulation import resolve_device
-        from legged_lab.utils.cli_args import check_creatable
 
         from .diagnose import InputError, Options, calibrate
-        from .io import write_outputs
+        from .io import check_out_dir, write_outputs
 
         try:
             device = resolve_device(args.device)
         except ValueError as e:  # worded for key=value command lines: say it in this one's flags
             raise InputError(str(e).replace("device:", "--device:").replace("device=cpu", "--device cpu")) from None
-        check_creatable(args.out, "--out", folder=True, error=InputError)  # before the minutes of fitting
+        check_out_dir(args.out, InputError)  # before the minutes of fitting
         if device == "cpu":
             torch.set_num_threads(max(1, torch.get_num_threads()))
         result = calibrate(args.recordings, args.holdout, args.robot, Options(seed=args.seed, device=device), log)

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from legged_lab.calibration import write_calibration
+from legged_lab.utils.cli_args import check_creatable
 
 
 def _plain(x):
@@ -20,6 +23,31 @@ def _plain(x):
     if isinstance(x, float) and not np.isfinite(x):
         return None
     return x
+
+
+def check_out_dir(path: str | os.PathLike, error: type[ValueError]) -> None:
+    """An ``error`` naming ``--out`` unless a file can really be written in the folder ``path``:
+    ``check_creatable``, then a probe file made and removed there (``os.access`` says yes to
+    places such as /proc that take no new file). Folders made for the probe are removed again."""
+    check_creatable(path, "--out", folder=True, error=error)
+    path = os.path.abspath(path)
+    made, d = [], path
+    while not os.path.exists(d):
+        made.append(d)
+        d = os.path.dirname(d)
+    try:
+        os.makedirs(path, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".calibrate-probe-"):
+            pass
+    except OSError as e:
+        raise error(f"--out: cannot write in {path!r} ({e.strerror or e}); expected a folder that can be "
+                    "written") from None
+    finally:
+        for folder in made:  # deepest first
+            try:
+                os.rmdir(folder)
+            except OSError:
+                break
 
 
 def write_outputs(result, out_dir: str | Path) -> dict[str, Path]:
