@@ -153,11 +153,12 @@ def test_cli_bad_content(tmp_path):
 
     names = load_robot("go1").joint_names
     p = tmp_path / "short.mcap"
+    stand = np.tile([0.0, 0.9, -1.8], 4)  # the default pose: inside every joint's range
     with RecordingWriter(p, "go1", "fixed_base", names, base_pos=(0, 0, 0.6), base_quat=(1, 0, 0, 0)) as w:
         for i in range(300):
             t = i * 0.002
-            w.joint_commands(t, np.zeros(12), np.zeros(12), np.zeros(12), np.full(12, 30.0), np.full(12, 0.8))
-            w.joint_states(t, np.zeros(12), np.zeros(12), np.zeros(12))
+            w.joint_commands(t, stand, np.zeros(12), np.zeros(12), np.full(12, 30.0), np.full(12, 0.8))
+            w.joint_states(t, stand, np.zeros(12), np.zeros(12))
     r = _cli(p, "--out", tmp_path / "o", "--robot", "no_such_robot")
     assert r.returncode != 0 and "no_such_robot" in r.stderr and "Traceback" not in r.stderr, r.stderr
     r = _cli(p, "--out", tmp_path / "o")

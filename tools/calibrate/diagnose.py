@@ -113,6 +113,10 @@ def _reorder(rec, joint_names: list[str]):
 
 
 def load_recordings(fit_paths, holdout_paths, robot_name=None):
+    """(robot, fit recordings, holdout recordings, excluded samples: see ``inputs.check_recordings``)."""
+    from .inputs import check_recordings
+
+    robot_asked = robot_name is not None
     if not fit_paths:
         raise InputError("no recordings given")
     recs = []
@@ -133,6 +137,7 @@ def load_recordings(fit_paths, holdout_paths, robot_name=None):
     setups = {r.setup for r in recs}
     if len(setups) > 1:
         raise InputError(f"recordings of different setups {sorted(setups)}; calibrate each setup on its own")
+    excluded = check_recordings(recs, len(fit_paths), robot, robot_asked)
     for r in recs:
         if r.control != "joint_pd":
             raise InputError(f"{r.path}: control {r.control!r} is not supported (only joint_pd)")
@@ -144,7 +149,7 @@ def load_recordings(fit_paths, holdout_paths, robot_name=None):
         if len(poses) > 1:
             raise InputError("fixed_base recordings on different stands (base_pos/base_quat differ)")
     nf = len(fit_paths)
-    return robot, recs[:nf], recs[nf:]
+    return robot, recs[:nf], recs[nf:], excluded
 
 
 @dataclass
@@ -171,7 +176,7 @@ class Calibrator:
         self.opts = opts or Options()
         self.log = log
         self.t_start = time.perf_counter()
-        robot, fit_recs, hold_recs = load_recordings(fit_paths, holdout_paths, robot_name)
+        robot, fit_recs, hold_recs, self.excluded_samples = load_recordings(fit_paths, holdout_paths, robot_name)
         self.robot = robot
         self.J = len(robot.joint_names)
         self.setup = fit_recs[0].setup
@@ -602,6 +607,7 @@ class Calibrator:
             "mismatch": [{k: r[k] for k in ("signal", "joint", "regime", "score")} for r in mismatch],
             "effects": effects_out,
             "rejected": rejected,
+            "excluded_samples": self.excluded_samples,
         }
 
     def _distributional(self, traces: dict) -> dict:

@@ -135,6 +135,11 @@ def write_report(result, out: Path) -> Path:
             cells.append(f"{dist['nominal']['sliced_w1'][j]:.3f} / {dist['calibrated']['sliced_w1'][j]:.3f}")
             L.append(f"| {name} | " + " | ".join(cells) + " |")
         L.append("")
+    if d.get("excluded_samples"):
+        L += ["## Excluded samples (gross outliers; each one's whole message left out)", "",
+              "| file | topic | message | field | joint | value | reason |", "|---|---|---|---|---|---|---|"]
+        L += [f"| {e['file']} | {e['topic']} | {e['index']} | {e['field']} | {e['joint']} | {e['value']:.6g} | "
+              f"{e['reason']} |" for e in d["excluded_samples"]] + [""]
     L += ["## Accepted effects", ""]
     if d["effects"]:
         L += ["| type | joints | params | ± (spread of best CMA-ES candidates) | holdout improvement |", "|---|---|---|---|---|"]
