@@ -2,7 +2,7 @@
 
 Each test injects one fault into a copy of one short synthetic recording (a Go1 on the stand with
 dry friction on FR_calf_joint, 5 s, generated once per module) and records how the calibrator
-answered. Only the outlier case runs the whole pipeline.
+answered. Only the outlier case runs the whole pipeline; its result is reused for the rerun case.
 """
 
 from __future__ import annotations
@@ -105,6 +105,27 @@ def test_outlier_excluded_and_listed(fault, outlier_run, tmp_path):
     in_report = f"| /joint_states | {OUTLIER_INDEX} |" in report
     ok = found == [("coulomb_friction", [OUTLIER_JOINT])] and len(listed) == 1 and in_report
     fault.check(ok, "silent_wrong", f"effects {found}; excluded {d.get('excluded_samples')}; in report {in_report}")
+
+
+def test_rerun_removes_previous_figures(fault, outlier_run, tmp_path):
+    """A rerun into the folder of a previous run whose worst joints were others: no figure of the
+    old run stays beside the new report, and the user's own files stay."""
+    from tools.calibrate.io import write_outputs
+
+    write_outputs(outlier_run, tmp_path)
+    joints = outlier_run.extra["joint_names"]
+    for j in joints:  # the previous run's figures for every joint
+        (tmp_path / f"traces_{j}.png").write_bytes(b"previous run")
+    (tmp_path / "notes.txt").write_text("mine")
+    (tmp_path / "photo.png").write_bytes(b"mine")
+    write_outputs(outlier_run, tmp_path)
+    report = (tmp_path / "report.md").read_text()
+    stale = [p.name for p in tmp_path.glob("traces_*.png") if p.name not in report or
+             p.read_bytes() == b"previous run"]
+    kept = (tmp_path / "notes.txt").exists() and (tmp_path / "photo.png").exists()
+    if not kept:
+        fault.record("data_lost", f"user files removed: {sorted(p.name for p in tmp_path.iterdir())}")
+    fault.check(not stale, "silent_wrong", f"figures of the previous run left beside the report: {stale}")
 
 
 def test_unknown_joint(fault, clean):

@@ -1,4 +1,11 @@
-"""Writing the calibrator's outputs: diagnosis.json, calibrated.yaml (report.md: ``report.py``)."""
+"""Writing the calibrator's outputs: diagnosis.json, calibrated.yaml (report.md: ``report.py``).
+
+A rerun into the folder of an earlier run replaces that run's outputs: the fixed names are
+overwritten, and its figures (``FIGURE_PATTERNS``), whose names depend on the joints it showed,
+are removed first, so that every figure beside the new report is the new run's. Figures are
+removed only from a folder that holds a ``diagnosis.json``, that is, one that a run wrote to;
+other files there are left as they are.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +18,8 @@ import numpy as np
 
 from legged_lab.calibration import write_calibration
 from legged_lab.utils.cli_args import check_creatable
+
+FIGURE_PATTERNS = ("gap_per_joint.png", "traces_*.png")
 
 
 def _plain(x):
@@ -50,11 +59,22 @@ def check_out_dir(path: str | os.PathLike, error: type[ValueError]) -> None:
                 break
 
 
+def remove_previous_figures(out: Path) -> list[Path]:
+    """Remove the figures of an earlier run from ``out`` (see the module docstring); returns them."""
+    if not (out / "diagnosis.json").is_file():
+        return []
+    removed = [p for pattern in FIGURE_PATTERNS for p in sorted(out.glob(pattern)) if p.is_file()]
+    for p in removed:
+        p.unlink()
+    return removed
+
+
 def write_outputs(result, out_dir: str | Path) -> dict[str, Path]:
     from .report import write_report
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    remove_previous_figures(out)
     d = result.diagnosis
     paths = {"diagnosis": out / "diagnosis.json", "calibrated": out / "calibrated.yaml"}
     paths["diagnosis"].write_text(json.dumps(_plain(d), indent=2))
