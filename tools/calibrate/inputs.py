@@ -117,6 +117,8 @@ def check_joints(rec, robot, robot_asked: bool) -> None:
 def check_clock(rec) -> None:
     """``/joint_commands`` and ``/joint_states`` on one clock: overlap and a plausible lag."""
     ts, tc = rec.joint_states.time, rec.joint_commands.time
+    if len(ts) < 2:
+        return  # no time span: the count check of load_recordings refuses it
     span = f"/joint_states spans {ts[0]:.3f} .. {ts[-1]:.3f} s and /joint_commands {tc[0]:.3f} .. {tc[-1]:.3f} s"
     overlap = min(ts[-1], tc[-1]) - max(ts[0], tc[0])
     coverage = overlap / max(ts[-1] - ts[0], 1e-9)
@@ -157,7 +159,7 @@ def command_lag(rec, dt: float = 0.002) -> tuple[float | None, float]:
     shifts = np.arange(-max_shift, max_shift + 1)
     # Normalized by the overlap of each shift, so that a long shift is not favoured or penalized.
     counts = n - np.abs(shifts)
-    r = xc[shifts % size] / counts / np.sqrt((c**2).sum(axis=0).sum() / n * (m**2).sum(axis=0).sum() / n)
+    r = xc[shifts % size] / counts / np.sqrt((c**2).sum() / n * (m**2).sum() / n)
     best = int(np.argmax(r))
     if r[best] < MIN_CORRELATION:
         return None, float(r[best])
