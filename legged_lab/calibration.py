@@ -7,7 +7,7 @@ Format (version 1)::
     effects:                       # exactly the ``effects`` entries of diagnosis.json
       - {type: coulomb_friction, joints: [FR_calf_joint], params: {FR_calf_joint: 0.9}}
 
-Every value is absolute and SI, as in the calibrator contract (``shared/specs/calibration.md``).
+Every value is absolute and SI, as in the calibrator contract (``docs/formats/calibration.md``).
 The effect types, their validation and how they reach the model and the actuator are the effect
 catalogue's (``legged_lab.effects``): the scene applies the model-level effects
 (``apply_model_effects``) and the environment the actuator-level ones (``apply_actuator_effects``).

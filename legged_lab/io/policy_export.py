@@ -1,4 +1,4 @@
-"""Export a policy to ONNX with the metadata of ``shared/specs/policy.md`` (format version 1).
+"""Export a policy to ONNX with the metadata of ``docs/formats/policy.md`` (format version 1).
 
 The file is self-describing: deployment code and evaluation scripts that are not ours read
 it, so :func:`export_policy_onnx` refuses to write a file whose metadata is incomplete or

@@ -1,4 +1,4 @@
-"""Tests of legged_lab.io.policy_export against shared/specs/policy.md."""
+"""Tests of legged_lab.io.policy_export against docs/formats/policy.md."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """python -m tools.calibrate RECORDING.mcap [...] --out DIR [--holdout ...] [--robot NAME]
-[--device cuda|cpu] [--seed N]  (contract: shared/specs/calibration.md)."""
+[--device cuda|cpu] [--seed N]  (contract: docs/formats/calibration.md)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import time
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tools.calibrate", description="Sim-to-real calibrator.")
-    ap.add_argument("recordings", nargs="+", help="fit recordings (MCAP, shared/specs/recording.md)")
+    ap.add_argument("recordings", nargs="+", help="fit recordings (MCAP, docs/formats/recording.md)")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--holdout", nargs="+", default=None, help="holdout recordings (default: last 25%% of each)")
     ap.add_argument("--robot", default=None, help="robot asset name (overrides the recordings' metadata)")
