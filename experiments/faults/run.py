@@ -38,6 +38,9 @@ def main(argv: list[str]) -> int:
         "what": "outcomes of the fault-injection suite tests/faults/, by category",
         "counts": faults["counts"],
         "cases_total": len(faults["cases"]),
+        # the fuzzer's seeded corruptions of a valid recording, one outcome each ("same_values": accepted and
+        # decoding to the original's values)
+        "fuzzer_corruptions": faults["tallies"],
         "suite_passed": proc.returncode == 0,
         "provenance": {"commit": commit.strip() + ("+uncommitted" if dirty else ""),
                        "device": f"cpu: {platform.processor() or platform.machine()}, {os.cpu_count()} cores",

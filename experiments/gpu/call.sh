@@ -9,7 +9,7 @@
 #   bash experiments/gpu/call.sh mjlab        # install mjlab (after stagemj); its Go1 task, then ours
 #   bash experiments/gpu/call.sh trainings    # one training per call (trainings.sh: ONLY=...)
 #   bash experiments/gpu/call.sh multigpu     # velocity-go1 on one GPU, then torchrun on all (experiments/multigpu)
-#   bash experiments/gpu/call.sh solvercap    # velocity-go1 with the model's solver iterations and with a cap of 20
+#   bash experiments/gpu/call.sh solvercap    # velocity-go1 with the model's solver iterations and capped (CAPS), 3 action sources
 #   bash experiments/gpu/call.sh latentcap    # latent-style-go1's env-steps/s, captured and then eager
 #   CKPT=... bash experiments/gpu/call.sh latenteval   # a committed latent policy: style switch + eval, another seed
 # Results come back packed (experiments/gpu/pack.sh): at most 8 files return from a call.
@@ -55,11 +55,15 @@ case $1 in
     OUT=$R bash experiments/multigpu/run.sh 2>&1 | grep -v "^Module" | tail -6
     python3 experiments/multigpu/collect.py $R --out $R/results.json | tail -12
     bash experiments/gpu/pack.sh $R multigpu ;;
-  solvercap)  # velocity-go1 at N worlds with the model's 100/50 solver iterations and with a cap of 20
-    R=/tmp/r_solvercap; rm -rf $R; mkdir -p $R/default $R/cap20; N=${N:-4096}; DEV=${DEV:-cuda}
-    B="timeout ${ROW_S:-110} python3 -m legged_lab.bench task=velocity-go1 env.num_envs=$N device=$DEV env.capture_step=true env.compile_step=true repeats=5 bench_steps=40"
-    $B out=$R/default 2>&1 | tail -1
-    $B out=$R/cap20 env.scene.solver_iterations=20 2>&1 | tail -1
+  solvercap)  # velocity-go1 at N worlds, the model's 100/50 solver iterations against each cap in CAPS, under
+    # the zero, Gaussian and (carried .gpu/velocity-go1.onnx) policy actions: the solver's cost follows the motion
+    R=/tmp/r_solvercap; rm -rf $R; mkdir -p $R/default; N=${N:-4096}; DEV=${DEV:-cuda}
+    P=""; [ -f .gpu/velocity-go1.onnx ] && P="policy=.gpu/velocity-go1.onnx"
+    B="timeout ${ROW_S:-170} python3 -m legged_lab.bench task=velocity-go1 env.num_envs=$N device=$DEV env.capture_step=true env.compile_step=true repeats=5 bench_steps=40 $P"
+    $B out=$R/default 2>&1 | tail -4
+    for cap in ${CAPS:-20:10}; do  # ITERATIONS:LS_ITERATIONS
+      mkdir -p $R/cap${cap%%:*}; $B out=$R/cap${cap%%:*} env.scene.solver_iterations=${cap%%:*} env.scene.solver_ls_iterations=${cap##*:} 2>&1 | tail -4
+    done
     bash experiments/gpu/pack.sh $R solvercap ;;
   latentcap)  # latent-style-go1 at N worlds: the captured step first, eager if time is left
     R=/tmp/r_latentcap; rm -rf $R; mkdir -p $R; N=${N:-4096}

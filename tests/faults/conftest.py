@@ -62,6 +62,10 @@ class Fault:
         if category in BAD:
             pytest.fail(f"{category}: {detail}")
 
+    def tally(self, counts: dict[str, int]) -> None:
+        """Per-input outcomes of a test that tries many inputs (the fuzzer), summed in the report."""
+        self._node.user_properties.append(("fault_tally", dict(counts)))
+
     def check(self, ok: bool, bad_category: str, detail: str, good_category: str = "recovered") -> None:
         """Record ``good_category`` when ``ok``, else ``bad_category`` (and fail)."""
         self.record(good_category if ok else bad_category, detail)
@@ -121,9 +125,9 @@ def fault(request) -> Fault:
     return Fault(request.node)
 
 
-def _outcome(report) -> tuple[str | None, str]:
+def _outcome(report) -> tuple[str | None, str, dict]:
     props = dict(report.user_properties)
-    return props.get("fault_outcome"), props.get("fault_detail", "")
+    return props.get("fault_outcome"), props.get("fault_detail", ""), props.get("fault_tally", {})
 
 
 _CASES: dict[str, dict] = {}
@@ -131,12 +135,13 @@ _CASES: dict[str, dict] = {}
 
 def pytest_runtest_logreport(report):
     if report.when == "call" or (report.when == "setup" and report.failed):
-        category, detail = _outcome(report)
+        category, detail, tally = _outcome(report)
         if category is None:
             # A test that ends without recording: a crash before the fault fixture saw it.
             category = "traceback" if report.failed else None
         if category is not None:
-            _CASES[report.nodeid] = {"category": category, "passed": report.passed, "detail": detail}
+            _CASES[report.nodeid] = {"category": category, "passed": report.passed, "detail": detail,
+                                     **({"tally": tally} if tally else {})}
 
 
 def pytest_sessionfinish(session):
@@ -144,8 +149,12 @@ def pytest_sessionfinish(session):
     if not path or hasattr(session.config, "workerinput"):
         return
     counts = Counter(case["category"] for case in _CASES.values())
+    tallies = Counter()
+    for case in _CASES.values():
+        tallies.update(case.get("tally", {}))
     Path(path).write_text(json.dumps({
         "counts": {c: counts.get(c, 0) for c in CATEGORIES},
+        "tallies": dict(sorted(tallies.items())),
         "cases": dict(sorted(_CASES.items())),
     }, indent=1) + "\n")
 

@@ -162,4 +162,5 @@ def test_random_corruptions_are_refused_or_harmless(fault, originals, tmp_path, 
             bad.append(f"seed {seed} {encoding} {what}: {outcome}")
     detail = f"{dict(sorted(counts.items()))}; " + "; ".join(bad)
     worst = "traceback" if counts["traceback"] else "silent_wrong"
+    fault.tally(counts)
     fault.check(not bad, worst, detail, good_category="clear_error")
