@@ -247,7 +247,7 @@ def foot_forces(model, data, foot_geoms, ground):
 
 
 def evaluate(robot_name: str, controller_factory, setting: Setting, duration: float, push: float, push_every: float,
-             seed: int, ranges=None, gait_period: float = 0.36) -> dict:
+             seed: int, ranges=None, gait_period: float = 0.36, control_dt: float = 0.01) -> dict:
     from legged_lab.robots import get_robot
     from legged_lab.sim.scene import SceneCfg, build_model, default_qpos, joint_indices
     from tools.reference.commands import ROBOT_RANGES, CommandSchedule
@@ -256,7 +256,6 @@ def evaluate(robot_name: str, controller_factory, setting: Setting, duration: fl
     model = build_model(robot, SceneCfg(timestep=setting.timestep))
     model.opt.integrator = setting.integrator
     data = mujoco.MjData(model)
-    control_dt = 0.01
     decimation = int(round(control_dt / setting.timestep))
     jq, jv = joint_indices(model, robot.joint_names)
     ctrl = controller_factory(model, robot, control_dt)
@@ -415,11 +414,14 @@ def main(argv=None) -> int:
     from tools.reference.gait import get_gait
 
     period = get_gait(a.gait).period
+    control_dt = 0.01  # the MPC's, and the MIMOC policies'; another policy runs at its own
     if a.mpc:
         factory = lambda model, robot, dt: MPCController(model, robot, a.gait, dt)
     else:
-        factory, _ = policy_factory(a.policy)
-    res = evaluate(a.robot, factory, SETTINGS[a.setting], a.duration, a.push, a.push_every, a.seed, gait_period=period)
+        factory, metadata = policy_factory(a.policy)
+        control_dt = float(metadata["control_dt"])
+    res = evaluate(a.robot, factory, SETTINGS[a.setting], a.duration, a.push, a.push_every, a.seed, gait_period=period,
+                   control_dt=control_dt)
     res["controller"] = "mpc" if a.mpc else a.policy
     text = json.dumps(res, indent=2)
     if a.out:

@@ -29,7 +29,8 @@ import os
 import numpy as np
 
 MIN_COMMAND_COVERAGE = 0.9  # share of the joint states' time span that the commands must span
-MAX_LAG_S = 0.25            # s, the slowest plausible response of a measured joint to its command
+MAX_LAG_S = 0.6             # s, the slowest plausible response of a measured joint to its command (a loaded
+                            # floating-base joint of the synthetic cases peaks at +0.27 s)
 MAX_LEAD_S = 0.02           # s, measured motion may lead the commands by this much (resampling)
 LAG_SEARCH_S = 1.0          # s, lags searched either way
 MIN_CORRELATION = 0.5       # below this peak cross-correlation the lag is not judged
