@@ -17,8 +17,6 @@ reports' ``user_properties``.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import subprocess
@@ -27,6 +25,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from fault_cli import run_cli
 
 CATEGORIES = ("clear_error", "recovered", "traceback", "silent_wrong", "data_lost")
 BAD = CATEGORIES[2:]
@@ -86,15 +85,9 @@ class Fault:
     def expect_cli_error(self, main, argv: list[str], *needles: str) -> str:
         """Run a CLI's ``main(argv)`` in-process: it must return (or exit with) a nonzero code and
         print an ``error:`` line holding every needle to stderr. Returns that stderr."""
-        err = io.StringIO()
-        try:
-            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-                code = main(argv)
-        except SystemExit as e:
-            code = e.code
-        except Exception as e:  # noqa: BLE001
-            self.record("traceback", f"{type(e).__name__}: {e}")
-        text = err.getvalue()
+        code, text, escaped = run_cli(main, argv)
+        if escaped is not None:
+            self.record("traceback", f"{type(escaped).__name__}: {escaped}")
         if "Traceback" in text:
             self.record("traceback", text[-300:])
         if code in (0, None):

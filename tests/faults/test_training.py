@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import shutil
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from fault_cli import run_cli
 
 from legged_lab.envs.env import LeggedEnv
 from legged_lab.mdp import terminations
@@ -23,17 +23,10 @@ TINY = [f"task={TASK}", "device=cpu", "env.num_envs=2", "agent.max_iterations=1"
         "eval_steps=0", "seed=1"]
 
 
-def _cli(argv: list[str]) -> tuple[int, str]:
-    """``main(argv)`` in-process: its exit code and what it printed to stderr."""
-    err = io.StringIO()
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            code = main(argv)
-    except SystemExit as e:
-        code = e.code
-    except Exception as e:  # noqa: BLE001 - the callers classify what escaped
-        return None, f"{err.getvalue()}\nTraceback: {type(e).__name__}: {e}"
-    return code, err.getvalue()
+def _cli(argv: list[str]) -> tuple[int | None, str]:
+    """``main(argv)`` in-process: its exit code and what it printed to stderr (with any escaped exception)."""
+    code, err, escaped = run_cli(main, argv)
+    return code, err + (f"\nTraceback: {type(escaped).__name__}: {escaped}" if escaped is not None else "")
 
 
 def _runs(log_root: Path) -> list[Path]:
