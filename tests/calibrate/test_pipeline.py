@@ -68,3 +68,6 @@ def test_clean_recording_gives_no_effects_cli(synth_case, tmp_path):
     assert (tmp_path / "calibrated.yaml").exists() and (tmp_path / "report.md").exists()
     for key in ("nominal", "calibrated"):
         assert set(d["metric"][key]) == {"fit", "holdout"}
+        # the nominal model of a clean recording is distributionally indistinguishable from it
+        assert abs(d["distributional"][key]["mmd2_mean"]) < 0.02
+        assert abs(d["distributional"][key]["window_mmd2"]) < 0.02

@@ -184,3 +184,37 @@ def test_trace_figure_of_a_held_joint_draws_without_nan(tmp_path):
         warnings.simplefilter("error", RuntimeWarning)
         _fig_traces(extra, 1, tmp_path / "traces.png")
     assert (tmp_path / "traces.png").stat().st_size > 1000
+
+
+def test_mmd_of_two_draws_of_one_distribution_is_near_zero():
+    """The unbiased estimator has mean zero for equal distributions: two independent draws give a
+    value within a few of its standard deviations (~1/n) of 0, while a unit shift is far above."""
+    from tools.calibrate.metrics import mmd2_unbiased
+
+    rng = np.random.default_rng(1)
+    x, y = rng.normal(size=(600, 3)), rng.normal(size=(600, 3))
+    assert abs(mmd2_unbiased(x, y, 1.0)) < 0.005
+    assert mmd2_unbiased(x, y + 1.0, 1.0) > 0.1
+
+
+def test_mmd_of_a_gaussian_shift_matches_the_closed_form():
+    """P = N(0, I_d), Q = N(delta, I_d), Gaussian kernel of bandwidth h:
+    MMD^2 = 2 (h^2 / (h^2 + 2))^(d/2) (1 - exp(-|delta|^2 / (2 (h^2 + 2))))."""
+    from tools.calibrate.metrics import mmd2_unbiased
+
+    rng = np.random.default_rng(2)
+    d, h = 2, 1.5
+    delta = np.array([0.8, -0.4])
+    x, y = rng.normal(size=(1500, d)), rng.normal(size=(1500, d)) + delta
+    c = h**2 / (h**2 + 2)
+    exact = 2 * c ** (d / 2) * (1 - np.exp(-(delta @ delta) / (2 * (h**2 + 2))))
+    assert mmd2_unbiased(x, y, h) == pytest.approx(exact, rel=0.1)
+
+
+def test_median_bandwidth_of_a_standard_normal():
+    """For two independent N(0, I_d) points |x - y|^2 / 2 is chi^2_d: the median distance is
+    sqrt(2 * median(chi^2_d)), 1.664 for d = 2 (sqrt(2 * 1.3863))."""
+    from tools.calibrate.metrics import median_bandwidth
+
+    x = np.random.default_rng(3).normal(size=(1000, 2))
+    assert median_bandwidth(x) == pytest.approx(np.sqrt(2 * 2 * np.log(2)), rel=0.05)

@@ -37,6 +37,7 @@ from .metrics import (
     CONTRACT_NAME,
     FLOATING_SIGNALS,
     SIGNALS,
+    WINDOW_STEPS,
     Real,
     bootstrap_gaps,
     distributional,
@@ -596,8 +597,14 @@ class Calibrator:
             "distributional": {
                 "name": "holdout, time-alignment free: W1 per signal and joint over all samples (in sensor-noise "
                         "units), and sliced W1 per joint on standardized (q, qd, tau, q_cmd - q); means over joints",
+                "mmd": "squared MMD, unbiased estimator, Gaussian kernel exp(-|x - y|^2 / (2 h^2)) with h the median "
+                       "pairwise distance of the recorded sample (median heuristic), features standardized by the "
+                       "recorded std: mmd2_mean per joint on (q, qd, tau, q_cmd - q), window_mmd2 on multi-joint "
+                       f"windows of (q, qd, tau) of every joint at t and t + {WINDOW_STEPS * fx.DT * 1e3:.0f} ms",
                 **{m: {"w1_mean": {CONTRACT_NAME[k]: round(float(np.mean(v)), 4) for k, v in d["w1"].items()},
-                       "sliced_w1_mean": round(float(np.mean(d["sliced_w1"])), 4)} for m, d in dist.items()},
+                       "sliced_w1_mean": round(float(np.mean(d["sliced_w1"])), 4),
+                       "mmd2_mean": round(float(np.nanmean(d["mmd2"])), 5),
+                       "window_mmd2": round(float(d["window_mmd2"]), 5)} for m, d in dist.items()},
             },
             "mismatch": [{k: r[k] for k in ("signal", "joint", "regime", "score")} for r in mismatch],
             "effects": effects_out,

@@ -9,7 +9,13 @@
   per sample. The gap is ``sqrt(max(mean over signals of mean over channels of e, 0))``: the RMS
   model error in units of the sensor noise.
 * Distributional gaps that need no time alignment: Wasserstein-1 per signal and joint (sorted
-  samples), and sliced Wasserstein-1 on per-joint feature vectors (q, qd, tau, command error).
+  samples), sliced Wasserstein-1 on per-joint feature vectors (q, qd, tau, command error), and the
+  maximum mean discrepancy (MMD) on the same per-joint vectors and on multi-joint windows.
+* MMD: squared MMD with the Gaussian kernel ``k(x, y) = exp(-|x - y|^2 / (2 h^2))``, unbiased
+  U-statistic estimator (it is zero in expectation for equal distributions, so it can be slightly
+  negative). Bandwidth rule: ``h`` is the median pairwise Euclidean distance within the recorded
+  sample (the median heuristic), computed once from the real data so that every model is measured
+  with the same kernel. Features are standardized by the recorded sample's standard deviation.
 * Noise floor: bootstrap over segments.
 """
 
@@ -128,9 +134,72 @@ def sliced_wasserstein(x: np.ndarray, y: np.ndarray, n_proj: int = 64, seed: int
     return float(np.mean([wasserstein1(x @ th[:, i], y @ th[:, i], 256) for i in range(n_proj)]))
 
 
+def median_bandwidth(x: np.ndarray, max_points: int = 1000) -> float:
+    """Median heuristic: median pairwise Euclidean distance within ``x`` (N, D) (evenly
+    subsampled to ``max_points``); 1.0 for a degenerate sample."""
+    x = x[np.isfinite(x).all(1)]
+    x = x[np.round(np.linspace(0, len(x) - 1, min(len(x), max_points))).astype(int)] if len(x) else x
+    if len(x) < 2:
+        return 1.0
+    d2 = _sq_dists(x, x)[np.triu_indices(len(x), 1)]
+    h = float(np.sqrt(np.median(d2)))
+    return h if h > 0 and np.isfinite(h) else 1.0
+
+
+def _sq_dists(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(N, M) squared Euclidean distances between the rows of x (N, D) and y (M, D)."""
+    d2 = (x * x).sum(1)[:, None] + (y * y).sum(1)[None, :] - 2.0 * x @ y.T
+    return np.maximum(d2, 0.0)
+
+
+def mmd2_unbiased(x: np.ndarray, y: np.ndarray, bandwidth: float) -> float:
+    """Unbiased squared MMD between samples x (N, D) and y (M, D) with the Gaussian kernel of
+    bandwidth ``bandwidth`` (same units as x): the means of k over distinct pairs within x and
+    within y minus twice the mean of k across. Rows with a non-finite entry are dropped; NaN when
+    either sample has fewer than 2 rows."""
+    x, y = x[np.isfinite(x).all(1)], y[np.isfinite(y).all(1)]
+    n, m = len(x), len(y)
+    if n < 2 or m < 2:
+        return float("nan")
+    g = -0.5 / bandwidth**2
+    kxx, kyy, kxy = np.exp(g * _sq_dists(x, x)), np.exp(g * _sq_dists(y, y)), np.exp(g * _sq_dists(x, y))
+    within_x = (kxx.sum() - np.trace(kxx)) / (n * (n - 1))
+    within_y = (kyy.sum() - np.trace(kyy)) / (m * (m - 1))
+    return float(within_x + within_y - 2.0 * kxy.mean())
+
+
+def mmd2_standardized(real: np.ndarray, sim: np.ndarray, max_points: int = 400) -> float:
+    """Squared MMD between sim (N, D) and real (N, D) after standardizing both by the real
+    sample's per-column std, with the median-heuristic bandwidth of the real sample; both are
+    evenly subsampled to ``max_points`` rows (the estimator is O(N^2))."""
+    keep = np.isfinite(real).all(1) & np.isfinite(sim).all(1)
+    real, sim = real[keep], sim[keep]
+    if len(real) < 2:
+        return float("nan")
+    pick = np.round(np.linspace(0, len(real) - 1, min(len(real), max_points))).astype(int)
+    sd = real.std(axis=0) + 1e-9
+    r, s = real[pick] / sd, sim[pick] / sd
+    return mmd2_unbiased(r, s, median_bandwidth(r))
+
+
+WINDOW_STEPS = 10  # physics steps (20 ms at 500 Hz) between the two ends of a transition window
+
+
+def transition_windows(data: dict[str, np.ndarray], mask: np.ndarray, stride: int = 25) -> np.ndarray:
+    """(N, 2 * 3 * J) multi-joint windows: (q, qd, tau) of every joint at step k and at
+    k + ``WINDOW_STEPS``, for k every ``stride`` steps of every segment; ``data[key]`` (S, L, J),
+    ``mask`` (S, L) where the recorded sample exists (others dropped)."""
+    L = mask.shape[1]
+    ks = np.arange(0, L - WINDOW_STEPS, stride)
+    ok = mask[:, ks] & mask[:, ks + WINDOW_STEPS]  # (S, K)
+    parts = [data[key][:, ks + d] for d in (0, WINDOW_STEPS) for key in SIGNALS]  # each (S, K, J)
+    return np.concatenate(parts, axis=-1)[ok]
+
+
 def distributional(sim: dict, real: Real, seg_index: np.ndarray, cmd_q: np.ndarray) -> dict:
-    """W1 per signal and joint (in noise units) and per-joint sliced W1 on standardized
-    (q, qd, tau, q_cmd - q) for one model's replay of ``seg_index`` (sampled where real is)."""
+    """W1 per signal and joint (in noise units), per-joint sliced W1 and squared MMD on
+    standardized (q, qd, tau, q_cmd - q), and the squared MMD of multi-joint transition windows
+    (``transition_windows``), for one model's replay of ``seg_index`` (sampled where real is)."""
     w1 = {}
     feats_r, feats_s = [], []
     for key in SIGNALS:
@@ -142,10 +211,14 @@ def distributional(sim: dict, real: Real, seg_index: np.ndarray, cmd_q: np.ndarr
         feats_r.append(np.where(m, r, np.nan))
         feats_s.append(np.where(m, s, np.nan))
     J = feats_r[0].shape[-1]
-    sw = np.zeros(J)
+    sw, mmd = np.zeros(J), np.zeros(J)
     for j in range(J):
         fr = np.stack([f[..., j].ravel() for f in feats_r] + [(cmd_q[..., j] - feats_r[0][..., j]).ravel()], 1)
         fs = np.stack([f[..., j].ravel() for f in feats_s] + [(cmd_q[..., j] - feats_s[0][..., j]).ravel()], 1)
         sd = np.nanstd(fr, axis=0) + 1e-9
         sw[j] = sliced_wasserstein(fr[::4] / sd, fs[::4] / sd, n_proj=16, seed=j)
-    return {"w1": w1, "sliced_w1": sw}
+        mmd[j] = mmd2_standardized(fr, fs)
+    m = np.isfinite(feats_r[0]).all(-1) & np.isfinite(feats_r[1]).all(-1) & np.isfinite(feats_r[2]).all(-1)
+    win_r = transition_windows(dict(zip(SIGNALS, feats_r)), m)
+    win_s = transition_windows(dict(zip(SIGNALS, feats_s)), m)
+    return {"w1": w1, "sliced_w1": sw, "mmd2": mmd, "window_mmd2": mmd2_standardized(win_r, win_s)}

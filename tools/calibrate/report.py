@@ -127,14 +127,18 @@ def write_report(result, out: Path) -> Path:
     dist = x.get("distributional")
     if dist:
         L += ["## Distributional gap (holdout, no time alignment)", "",
-              "W1 per signal in sensor-noise units, sliced W1 on standardized (q, qd, tau, q_cmd - q) per joint.", "",
-              "| joint | " + " | ".join(f"W1 {CONTRACT_NAME[k]} nominal / calibrated" for k in SIGNALS) + " | sliced W1 nominal / calibrated |",
-              "|---|" + "---|" * (len(SIGNALS) + 1)]
+              "W1 per signal in sensor-noise units; sliced W1 and squared MMD (Gaussian kernel, median-heuristic "
+              "bandwidth, unbiased) on standardized (q, qd, tau, q_cmd - q) per joint.", "",
+              "| joint | " + " | ".join(f"W1 {CONTRACT_NAME[k]} nominal / calibrated" for k in SIGNALS)
+              + " | sliced W1 nominal / calibrated | MMD² nominal / calibrated |",
+              "|---|" + "---|" * (len(SIGNALS) + 2)]
         for j, name in enumerate(x["joint_names"]):
             cells = [f"{dist['nominal']['w1'][k][j]:.2f} / {dist['calibrated']['w1'][k][j]:.2f}" for k in SIGNALS]
             cells.append(f"{dist['nominal']['sliced_w1'][j]:.3f} / {dist['calibrated']['sliced_w1'][j]:.3f}")
+            cells.append(f"{dist['nominal']['mmd2'][j]:.4f} / {dist['calibrated']['mmd2'][j]:.4f}")
             L.append(f"| {name} | " + " | ".join(cells) + " |")
-        L.append("")
+        L += ["", f"Squared MMD of multi-joint transition windows: nominal {dist['nominal']['window_mmd2']:.4f}, "
+                  f"calibrated {dist['calibrated']['window_mmd2']:.4f}.", ""]
     L += ["## Accepted effects", ""]
     if d["effects"]:
         L += ["| type | joints | params | ± (spread of best CMA-ES candidates) | holdout improvement |", "|---|---|---|---|---|"]
