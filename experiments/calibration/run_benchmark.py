@@ -32,7 +32,8 @@ DEFAULT_CASES = ["null", "null_noiseless", "null_floor", "coulomb_friction", "vi
                  "backlash", "encoder_offset", "motor_strength", "torque_speed_limit", "actuator_latency",
                  "pd_gain_scale", "payload", "foot_friction", "concealed_small_friction",
                  "concealed_latency_one_joint", "concealed_holdout_excitation", "concealed_time_offset",
-                 "concealed_small_backlash", "concealed_encoder_offset_stand", "compound_offset_strength"]
+                 "concealed_small_backlash", "concealed_encoder_offset_stand", "compound_offset_strength",
+                 "open_quadratic_drag", "open_cable_spring", "open_cogging"]
 
 
 def _flat(typ, params):
@@ -70,6 +71,20 @@ def score(truth: list[dict], verdict: list[dict]) -> dict:
             "identified": bool(joints_ok and (not truth or (max_err is not None and max_err <= 0.2)))}
 
 
+def score_open_world(truth: list[dict], d: dict) -> dict:
+    """Physics outside the table (one joint): *located* when the worst row the library leaves
+    unexplained is on the truth's joint and no effect is claimed on another joint; *modeled* when,
+    besides, the holdout gap is halved with effects on that joint alone."""
+    (joint,) = {j for e in truth for j in e["joints"]}
+    rows = d.get("unexplained_by_library") or []
+    claimed = {j for e in d["effects"] for j in (e["joints"] or ["(all)"])}
+    located = bool(rows) and rows[0]["joint"] == joint and claimed <= {joint}
+    before, after = d["metric"]["nominal"]["holdout"], d["metric"]["calibrated"]["holdout"]
+    modeled = located and claimed == {joint} and after <= 0.5 * before
+    return {"located": located, "modeled": modeled, "identified": modeled,
+            "discovered": [e for e in d["effects"] if e.get("discovered")]}
+
+
 def run_case(name: str, duration: float, device: str, seed: int, tag: str = "") -> dict:
     from tools.calibrate.diagnose import Options, calibrate
     from tools.calibrate.io import write_outputs
@@ -89,6 +104,8 @@ def run_case(name: str, duration: float, device: str, seed: int, tag: str = "") 
     d = res.diagnosis
     verdict = [{k: e[k] for k in ("type", "joints", "params")} for e in d["effects"]]
     s = score(truth, verdict)
+    if name.startswith("open_"):  # one concealed physics on one joint
+        s.update(score_open_world(truth, d))
     before, after = d["metric"]["nominal"]["holdout"], d["metric"]["calibrated"]["holdout"]
     return {"case": name, "setup": case.setup, "duration_s": duration, "truth": truth, "verdict": verdict,
             **s, "holdout_gap_before": before, "holdout_gap_after": after,
@@ -139,6 +156,11 @@ def aggregate(device_timing: dict | None = None, gpu_cases: list[dict] | None = 
         "identified": sum(r["identified"] for r in rows),
         "non_null_halved": sum(1 for r in rows if r["truth"] and r["holdout_gap_reduction"] >= 0.5),
         "non_null": sum(1 for r in rows if r["truth"]),
+        "open_world_located": _count(rows, "open_", "located"),
+        "open_world_modeled": _count(rows, "open_", "modeled"),
+        "compound_identified": _count(rows, "compound_", "identified"),
+        "null_false_positives": [sum(1 for r in rows if r["case"].startswith("null") and r["verdict"]),
+                                 sum(1 for r in rows if r["case"].startswith("null"))],
         "cpu_seconds_60s_recording": timing.get("cpu"),
         "gpu_seconds_60s_recording": timing.get("cuda"),
         "timing": timing,
@@ -147,6 +169,12 @@ def aggregate(device_timing: dict | None = None, gpu_cases: list[dict] | None = 
     }
     (HERE / "results.json").write_text(json.dumps(out, indent=2) + "\n")
     return out
+
+
+def _count(rows: list[dict], prefix: str, key: str) -> list[int]:
+    """[passed, total] of ``key`` over the rows whose case name starts with ``prefix``."""
+    sel = [r for r in rows if r["case"].startswith(prefix)]
+    return [sum(bool(r.get(key)) for r in sel), len(sel)]
 
 
 def table(out: dict) -> str:

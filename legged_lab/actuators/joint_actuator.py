@@ -1,5 +1,7 @@
 """The joint actuator that training, play and calibration all run: delay, PD, backlash,
-encoder offset, gain scale, torque limits (constant and torque-speed) and motor strength.
+encoder offset, gain scale, torque limits (constant and torque-speed), motor strength and a
+discovered torque correction (``legged_lab.effects.correction``), which acts on the joint besides
+the motor and so is not part of the motor torque ``tau``.
 
 Coulomb friction, viscous damping and armature are not here: they are joint properties of the
 MuJoCo model (``frictionloss``, ``damping``, ``armature``), set per world by the simulation,
@@ -16,6 +18,7 @@ import torch
 from legged_lab.actuators.backlash import backlash_pd
 from legged_lab.actuators.dc_motor import clip_torque, torque_speed_limit
 from legged_lab.actuators.delay import DelayBuffer
+from legged_lab.effects.correction import correction_features
 
 
 @dataclass
@@ -67,6 +70,10 @@ class JointActuator:
         self.delay = DelayBuffer(num_worlds, 5 * num_joints, max_delay_steps, self.device)
         self.delay.reset(torch.ones(num_worlds, dtype=torch.bool, device=self.device), self.command)
         self.tau = torch.zeros(num_worlds, num_joints, device=self.device)
+        """The motor's torque (what a joint torque sensor reads), N·m."""
+        self.joint_torque = torch.zeros(num_worlds, num_joints, device=self.device)
+        """Motor torque plus the discovered torque correction: what ``compute`` returns, N·m."""
+        self.correction: tuple[torch.Tensor, torch.Tensor] | None = None
         self.q_measured = torch.zeros(num_worlds, num_joints, device=self.device)
 
     # -- commands ---------------------------------------------------------------------------
@@ -83,6 +90,22 @@ class JointActuator:
         whole command of a joint (targets, feedforward, gains) lags together."""
         steps = torch.as_tensor(steps, device=self.device).long().expand(self.num_worlds, self.num_joints)
         self.delay.set_channel_delay(steps.repeat(1, 5))
+
+    def set_torque_correction(self, coef: torch.Tensor | None, q_ref: torch.Tensor | None) -> None:
+        """A discovered joint torque (``legged_lab.effects.correction``) added to the motor's:
+        ``coef`` (num_joints | num_worlds x num_joints, N_TERMS) coefficients, ``q_ref`` (rad) the
+        pose of its position term; None removes it. Whether it is set is fixed before a capture."""
+        if coef is None:
+            self.correction = None
+            return
+        W, J = self.num_worlds, self.num_joints
+        coef = torch.as_tensor(coef, dtype=torch.float32, device=self.device).expand(W, J, -1)
+        q_ref = torch.as_tensor(q_ref, dtype=torch.float32, device=self.device).expand(W, J)
+        if self.correction is not None and self.correction[0].shape == coef.shape:
+            self.correction[0].copy_(coef)
+            self.correction[1].copy_(q_ref)
+        else:
+            self.correction = (coef.clone(), q_ref.clone())
 
     def reset(self, mask: torch.Tensor) -> None:
         """Worlds in ``mask`` forget their command history (the current command fills it)."""
@@ -107,4 +130,9 @@ class JointActuator:
         limit = torch.minimum(p["torque_limit"], torque_speed_limit(qd, p["stall_torque"], p["no_load_speed"]))
         self.tau.copy_(p["motor_strength"] * clip_torque(tau, limit))
         self.q_measured.copy_(q_motor)
-        return self.tau
+        if self.correction is None:
+            return self.tau
+        coef, q_ref = self.correction
+        features = correction_features(q - q_ref, qd, self.tau)  # (W, J, N_TERMS)
+        self.joint_torque.copy_(self.tau + (features * coef).sum(-1))
+        return self.joint_torque

@@ -1,7 +1,9 @@
 """The effect catalogue: every effect type of the calibrator contract, with its parameters, their
 SI units and valid ranges, and where the effect acts.
 
-This table is the one definition of the effect types. ``legged_lab.calibration`` loads
+This table is the one definition of the effect types. An effect the calibrator discovers outside
+the table carries its own name and follows the one generic law of ``effects.correction`` (a joint
+torque over named terms), which ``validate_effects`` recognizes by its ``params`` keys. ``legged_lab.calibration`` loads
 ``calibrated.yaml`` through it, ``tools.calibrate`` builds its candidates from it (the fitter adds
 only its search bounds), and it follows the contract's "Effect types" table
 (``shared/specs/calibration.md``, ``docs/formats/``) exactly.
@@ -23,6 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import Any
+
+from legged_lab.effects.correction import REFERENCE_KEY, TERM_KEYS, is_torque_correction, validate_correction
 
 
 class CalibrationError(ValueError):
@@ -169,12 +173,19 @@ def validate_effects(effects: Any, joint_names: list[str], where: str = "effects
             if key not in e:
                 raise CalibrationError(f"{w}: missing field {key!r}")
         typ, joints, params = e["type"], e["joints"], e["params"]
-        if typ not in EFFECT_TYPES:
-            raise CalibrationError(f"{w}.type: unknown effect {typ!r}; known: {', '.join(EFFECT_TYPES)}")
         if not isinstance(joints, list) or any(j not in joint_names for j in joints):
             raise CalibrationError(f"{w}.joints: expected a list of joint names of the robot, got {joints!r}")
         if not isinstance(params, dict):
             raise CalibrationError(f"{w}.params: expected a mapping")
+        if typ not in EFFECT_TYPES:
+            if not isinstance(typ, str) or not is_torque_correction(e):
+                raise CalibrationError(
+                    f"{w}.type: unknown effect {typ!r}; known: {', '.join(EFFECT_TYPES)}, or a discovered type "
+                    f"whose params are {{joint: {{key: value}}}} with keys among {', '.join(TERM_KEYS)}, "
+                    f"{REFERENCE_KEY}")
+            out.append({"type": typ, "joints": list(joints),
+                        "params": validate_correction(e, joint_names, w, CalibrationError)})
+            continue
         et = EFFECT_TYPES[typ]
         p = _params(et, joints, params, w)
         if et.joints == "none" and joints:

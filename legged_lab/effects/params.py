@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from legged_lab.effects.catalogue import EFFECT_TYPES
+from legged_lab.effects.correction import N_TERMS, REFERENCE_KEY, TERM_KEYS
 
 
 @dataclass
@@ -36,6 +37,8 @@ class ModelParams:
     payload_mass: float = 0.0   # kg
     payload_com: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m, base frame
     foot_mu: float | None = None  # None: the model's own
+    correction: np.ndarray | None = None      # (J, N_TERMS) discovered torque correction (effects.correction)
+    correction_ref: np.ndarray | None = None  # (J,) rad, q_ref of its position term
 
     def copy(self) -> ModelParams:
         return copy.deepcopy(self)
@@ -126,9 +129,28 @@ def from_contract(effect: dict, joint_names: list[str]) -> tuple[list[int], np.n
     return idx, np.array(flat, float)
 
 
+def apply_correction(mp: ModelParams, joint_idx: list[int], coef: np.ndarray, q_ref: np.ndarray) -> ModelParams:
+    """A copy of ``mp`` with a discovered torque correction added on ``joint_idx``: ``coef``
+    (len(joint_idx), N_TERMS) coefficients in ``correction.TERMS`` order, ``q_ref`` (len(joint_idx),) rad."""
+    out = mp.copy()
+    J = len(out.frictionloss)
+    if out.correction is None:
+        out.correction, out.correction_ref = np.zeros((J, N_TERMS)), np.zeros(J)
+    out.correction[joint_idx] += np.asarray(coef, float).reshape(len(joint_idx), N_TERMS)
+    out.correction_ref[joint_idx] = np.asarray(q_ref, float)
+    return out
+
+
 def apply_contract(mp: ModelParams, effects: list[dict], joint_names: list[str], dt: float) -> ModelParams:
-    """``mp`` with every contract effect of ``effects`` applied in order."""
+    """``mp`` with every contract effect of ``effects`` applied in order (a discovered type as its
+    torque correction)."""
     for e in effects:
+        if e["type"] not in EFFECT_TYPES:
+            joints = list(e["params"])
+            coef = np.array([[e["params"][j].get(k, 0.0) for k in TERM_KEYS] for j in joints], float)
+            q_ref = np.array([e["params"][j].get(REFERENCE_KEY, 0.0) for j in joints], float)
+            mp = apply_correction(mp, [joint_names.index(j) for j in joints], coef, q_ref)
+            continue
         idx, vals = from_contract(e, joint_names)
         mp = apply(mp, e["type"], idx, vals, dt)
     return mp

@@ -63,7 +63,7 @@ def test_clean_recording_gives_no_effects_cli(synth_case, tmp_path):
                        cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     d = json.loads((tmp_path / "diagnosis.json").read_text())
-    assert d["effects"] == [] and d["format_version"] == "1" and d["robot"] == "go1"
+    assert d["effects"] == [] and d["format_version"] == "1.1" and d["robot"] == "go1"
     assert "last 25%" in d["recordings"]["holdout"][0]
     assert (tmp_path / "calibrated.yaml").exists() and (tmp_path / "report.md").exists()
     for key in ("nominal", "calibrated"):

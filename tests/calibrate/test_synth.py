@@ -27,6 +27,7 @@ from tools.calibrate.synth import (
     simulate,
 )
 from tools.calibrate.synth.__main__ import main as cli_main
+from tools.calibrate.synth.effects import CONCEALED_TYPES, external_joint_torque
 from tools.calibrate.synth.model import DEFAULT_POSE, JOINT_NAMES, TIMESTEP, build_robot
 
 J = len(JOINT_NAMES)
@@ -96,7 +97,8 @@ def test_benchmark_covers_every_contract_effect():
             assert effect_from_dict(e).to_dict() == e
         h = case.holdout()
         assert h.seed != case.seed and h.effects == case.effects and h.time_offset_s != case.time_offset_s
-    assert seen == CONTRACT_TYPES
+    assert seen - set(CONCEALED_TYPES) == CONTRACT_TYPES
+    assert seen & set(CONCEALED_TYPES) == set(CONCEALED_TYPES)  # every concealed physics has a case
     assert CASES["payload"].setup == CASES["foot_friction"].setup == "floating_base"
     assert (
         CASES["concealed_holdout_excitation"].holdout().excitation
@@ -485,3 +487,27 @@ def test_all_cases_build_and_run_briefly():
         assert np.isfinite(s.position).all() and not s.fell
         assert s.commands.position.shape[1] == J
         np.testing.assert_array_less(np.abs(s.commands.position - DEFAULT_POSE).max(), 1.5)
+
+
+def test_concealed_physics_laws():
+    """The open-world effects' joint torques follow their laws, on their joints only."""
+    q, qd = np.full(J, 0.5), np.full(J, -2.0)
+    k = JOINT_NAMES.index("FR_calf_joint")
+    cases = [("velocity_squared_drag", {"drag": 0.06}, 0.06 * 4.0),
+             ("cable_spring", {"stiffness": 4.0, "rest_angle": 0.4}, -4.0 * 0.1),
+             ("cogging_torque", {"amplitude": 0.8, "period": 0.3}, -0.8 * math.sin(2 * math.pi * 0.5 / 0.3))]
+    for typ, p, expected in cases:
+        e = effect_from_dict({"type": typ, "joints": ["FR_calf_joint"], "params": {"FR_calf_joint": p}})
+        t = external_joint_torque([e], q, qd)
+        assert t[k] == pytest.approx(expected) and np.count_nonzero(t) == 1
+
+
+def test_quadratic_drag_slows_the_knee():
+    """The drag acts on the joint besides the motor: the knee moves differently and slower."""
+    case = get_case("open_quadratic_drag")
+    k = JOINT_NAMES.index("FR_calf_joint")
+    a, b = simulate(case, 3.0), simulate(dataclasses.replace(case, effects=()), 3.0)
+    assert np.abs(a.position[:, k] - b.position[:, k]).max() > 0.005
+    assert np.abs(a.velocity[:, k]).mean() < np.abs(b.velocity[:, k]).mean()
+    other = JOINT_NAMES.index("FL_calf_joint")
+    assert np.abs(a.position[:, other] - b.position[:, other]).max() < 1e-6

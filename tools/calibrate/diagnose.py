@@ -48,9 +48,11 @@ from .metrics import (
     noise_sigma,
     ssr,
 )
+from .openworld import Discovery, unexplained
 from .replay import BURN_IN, MAX_DELAY, Replayer, make_segments, prepare_trial
 from .robot import load_robot
 
+FORMAT_VERSION = "1.1"  # diagnosis.json: the contract's version 1 plus ``unexplained``
 MIN_EXCESS = 0.01     # noise variances: smallest squared-gap change that counts
 MIN_SHARE = 0.10      # an effect must remove this share of the current squared holdout gap
 PARAM_PENALTY = 0.01  # per fitted parameter, in shares of the nominal squared gap
@@ -205,6 +207,7 @@ class Calibrator:
                 o, n_fit_segments=max(4, int(o.n_fit_segments * k)), n_screen_segments=max(3, int(o.n_screen_segments * k)),
                 n_cma_segments=max(3, int(o.n_cma_segments * k)), n_holdout_segments=max(8, int(o.n_holdout_segments * k)),
                 cma_maxiter=max(4, int(o.cma_maxiter * 0.8)), floating_scale=1.0)
+        self.fit_ranges, self.hold_ranges = fit_ranges, hold_ranges
         self.fit_segs = make_segments(trials, fit_ranges, L, o.n_fit_segments)
         self.hold_segs = make_segments(trials, hold_ranges, L, o.n_holdout_segments)
         if len(self.fit_segs) < 2 or len(self.hold_segs) < 2:
@@ -465,6 +468,7 @@ class Calibrator:
         g2_base_hold = gap2(e_nh)
         ssr_base_hold = nom_hold
         accepted_types: set[str] = set()
+        last_scored: list = []
         for rnd in range(o.max_effects):
             # The bootstrap floor of a model that still misses an effect is inflated by that effect's
             # segment-to-segment spread, so it does not stop the search; only a model already within
@@ -490,6 +494,7 @@ class Calibrator:
                 self.prune(base, c)
                 log(f"  fitted {c.type} {self.effect_dict(c)['params']} fit gap^2 {c.fit_gap2:.3f}")
             scored = self._score_on_holdout(base, top, rnd, g2_base_hold, ssr_base_hold, e_nh, G_nom_hold)
+            last_scored = scored
             winner = self._pick_winner(scored, rnd, g2_base_hold, rejected)
             if winner is None:
                 log(f"round {rnd + 1}: no candidate passes the holdout test; stop")
@@ -500,6 +505,8 @@ class Calibrator:
             accepted_types.add(c.type)
             ssr_base_hold, g2_base_hold = rh, g2c
             log(f"round {rnd + 1}: accepted {c.type} (holdout improvement {imp:.1%}, d={d:.3f}, sd={sd:.3f})")
+
+        discovered, base = self._discover(base, ssr_base_hold, g2_base_hold, e_nh, G_nom_hold, last_scored, rejected)
 
         # final evaluation
         (cal_fit,), cal_fit_tr = self.evaluate([base], self.real_fit, traces=True)
@@ -513,8 +520,11 @@ class Calibrator:
             e["holdout_improvement"] = round(max(0.0, min(1.0, a["improvement"])), 4)
             e["evidence"] = self._evidence(a, mismatch)
             effects_out.append(e)
+        effects_out = sorted(effects_out + discovered, key=lambda e: -e["holdout_improvement"])
+        torque = self._discovery.samples(base) if not self.floating else None
+        left = unexplained(self, cal_hold, cal_hold_tr, e_nh, base, torque)
         diagnosis = self._diagnosis(G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out,
-                                    rejected)
+                                    rejected, left)
         extra = {
             "e": {"nominal": {"fit": e_nf, "holdout": e_nh}, "calibrated": {"fit": e_cf, "holdout": e_ch}},
             "sigma": self.sigma, "accepted": accepted, "rounds": rounds,
@@ -577,11 +587,12 @@ class Calibrator:
                              "reason": f"round {rnd + 1}: " + "; ".join(reasons)})
         return winner
 
-    def _diagnosis(self, G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out, rejected) -> dict:
+    def _diagnosis(self, G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out, rejected,
+                   left) -> dict:
         """diagnosis.json (the contract's fields, then the distributional summary)."""
         o = self.opts
         return {
-            "format_version": "1",
+            "format_version": FORMAT_VERSION,
             "robot": self.robot.name,
             "recordings": self.split,
             "metric": {
@@ -609,7 +620,70 @@ class Calibrator:
             "mismatch": [{k: r[k] for k in ("signal", "joint", "regime", "score")} for r in mismatch],
             "effects": effects_out,
             "rejected": rejected,
+            "unexplained": left,
+            "unexplained_by_library": self.unexplained_by_library,
         }
+
+    def _discover(self, base, ssr_hold, g2_hold: float, e_nh, G_nom_hold: float, last_scored, rejected,
+                  force: bool = False):
+        """After the library: a discovered torque correction on the worst joints, if it passes the
+        holdout test and no library effect of the last round removes as much; returns (its
+        contract effects, the model with it) or ([], base). It is tried when the library leaves
+        an ``unexplained`` row (kept in ``self.unexplained_by_library``), or with ``force``. Fixed
+        base only (the inverse dynamics of a floating base needs the contact forces)."""
+        self._discovery = Discovery(self)
+        self.unexplained_by_library = []
+        if self.floating:
+            return [], base
+        if g2_hold > MIN_EXCESS:
+            traces = self.evaluate([base], self.real_hold, traces=True)[1]
+            self.unexplained_by_library = unexplained(self, ssr_hold, traces, e_nh, base,
+                                                      self._discovery.samples(base))
+        if not (self.unexplained_by_library or force):
+            return [], base
+        proposal, why = self._discovery.propose(base, ssr_hold)
+        if proposal is None:
+            rejected.append({"type": "torque_correction", "joints": [], "holdout_improvement": 0.0,
+                             "reason": f"discovery: {why}"})
+            self.log(f"discovery: {why}")
+            return [], base
+        laws, model, _ = proposal
+        (rh,) = self.evaluate([model], self.real_hold)
+        g2c = gap2(excess(rh, self.real_hold))
+        d = g2_hold - g2c
+        boots = self._paired_boots(ssr_hold, rh)
+        sd, lo = float(boots.std()), float(np.quantile(boots, 0.005))
+        imp = (np.sqrt(max(g2_hold, 0)) - np.sqrt(max(g2c, 0))) / max(G_nom_hold, 1e-9)
+        n_terms = sum(law.n_terms for law in laws.values())
+        reasons = []
+        if lo <= 0:
+            reasons.append(f"holdout improvement {d:.4f} not significant (99.5% bootstrap lower bound {lo:.4f})")
+        if d <= self._floor2(rh):
+            reasons.append(f"improvement {d:.4f} below the squared noise floor {self._floor2(rh):.4f}")
+        if d < MIN_SHARE * g2_hold:
+            reasons.append(f"removes only {d / max(g2_hold, 1e-9):.0%} of the current squared holdout gap")
+        if d / max(gap2(e_nh), 1e-9) - PARAM_PENALTY * n_terms <= 0:
+            reasons.append(f"its {n_terms} terms cost more than they explain")
+        lib = max(last_scored, key=lambda t: t[3], default=None)
+        if lib is not None and lib[3] >= d:
+            reasons.append(f"the library effect {lib[1].type} explains as much of the holdout gap ({lib[3]:.4f} >= {d:.4f})")
+        effects = self._discovery.contract(laws, imp, d, sd)
+        if reasons:
+            for e in effects:
+                rejected.append({"type": e["type"], "joints": e["joints"], "params": e["params"],
+                                 "holdout_improvement": round(float(imp), 4), "reason": "discovery: " + "; ".join(reasons)})
+            self.log("discovery: rejected " + ", ".join(e["type"] for e in effects) + ": " + "; ".join(reasons))
+            return [], base
+        self.log("discovery: accepted " + ", ".join(f"{e['type']} {e['params']}" for e in effects)
+                 + f" (holdout improvement {imp:.1%})")
+        return effects, model
+
+    def _paired_boots(self, ssr_a, ssr_b, n: int = 400) -> np.ndarray:
+        """(n,) bootstrap over holdout segments of the squared-gap difference a - b."""
+        rng = np.random.default_rng(self.opts.seed + 97)
+        S = len(self.hold_segs)
+        sels = [rng.integers(0, S, S) for _ in range(n)]
+        return np.array([gap2(excess(ssr_a, self.real_hold, s)) - gap2(excess(ssr_b, self.real_hold, s)) for s in sels])
 
     def _distributional(self, traces: dict) -> dict:
         segs = self.hold_segs

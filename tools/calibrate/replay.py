@@ -287,7 +287,7 @@ class Replayer:
                     sim.ctrl.copy_(tau)
                     buf["q"][:, k] = act.q_measured
                     buf["qd"][:, k] = qd + act.params["backlash_slack_rate"]  # the motor-side encoder
-                    buf["tau"][:, k] = tau
+                    buf["tau"][:, k] = act.tau  # the motor's torque: a discovered correction is not logged
                     if self.floating:
                         bb[:, k] = sim.qpos[:, 0:3]
                         gb[:, k] = sim.qvel[:, 3:6]

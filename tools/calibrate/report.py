@@ -141,16 +141,30 @@ def write_report(result, out: Path) -> Path:
                   f"calibrated {dist['calibrated']['window_mmd2']:.4f}.", ""]
     L += ["## Accepted effects", ""]
     if d["effects"]:
-        L += ["| type | joints | params | ± (spread of best CMA-ES candidates) | holdout improvement |", "|---|---|---|---|---|"]
-        for e, a in zip(d["effects"], sorted(x["accepted"], key=lambda a: -a["improvement"])):
-            spread = a["cand"].spread
-            L.append(f"| {e['type']} | {', '.join(e['joints']) or 'all'} | {_fmt(e['params'])} | "
-                     f"{', '.join(f'{s:.3g}' for s in np.atleast_1d(spread))} | {e['holdout_improvement']:.1%} |")
+        L += ["| type | joints | params | ± (spread of best CMA-ES candidates) | holdout improvement | "
+              "beyond the others |", "|---|---|---|---|---|---|"]
+        spreads = {a["cand"].type: a["cand"].spread for a in x["accepted"]}
+        for e in d["effects"]:
+            spread = spreads.get(e["type"]) if not e.get("discovered") else None
+            spread_txt = "discovered" if spread is None else ", ".join(f"{s:.3g}" for s in np.atleast_1d(spread))
+            beyond = e.get("holdout_improvement_beyond_others")
+            L.append(f"| {e['type']} | {', '.join(e['joints']) or 'all'} | {_fmt(e['params'])} | {spread_txt} | "
+                     f"{e['holdout_improvement']:.1%} | {'-' if beyond is None else f'{beyond:.1%}'} |")
         L.append("")
         for e in d["effects"]:
             L += [f"- **{e['type']}**: {e['evidence']}"]
     else:
         L.append("None.")
+    for title, key in (("What the library's effects leave unexplained", "unexplained_by_library"),
+                       ("Unexplained after every accepted effect", "unexplained")):
+        rows = d.get(key) or []
+        L += ["", f"## {title}", ""]
+        if not rows:
+            L.append("Nothing above the noise.")
+            continue
+        L += ["| signal | joint | regime | share of the nominal gap | signature |", "|---|---|---|---|---|"]
+        for r in rows:
+            L.append(f"| {r['signal']} | {r['joint'] or '-'} | {r['regime']} | {r['share_of_gap']:.1%} | {r['signature']} |")
     L += ["", "## Hypotheses rejected", "", "| type | joints | holdout improvement | reason |", "|---|---|---|---|"]
     for r in d["rejected"]:
         L.append(f"| {r['type']} | {', '.join(r['joints']) or 'all'} | {r['holdout_improvement']:.3f} | {r['reason']} |")

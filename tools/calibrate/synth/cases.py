@@ -394,6 +394,49 @@ _CASES: list[SynthCase] = [
     ),
 ]
 
+# -- open world: physics outside the calibrator's table ----------------------------------------
+#: Chirp and multisine from the start: speed-dependent physics shows in a short recording.
+STAND_SPEEDS = Excitation(
+    segments=(
+        Segment("hold", 1.0),
+        Segment("chirp", 5.0, f_min=0.3, f_max=4.0, max_speed=8.0),
+        Segment("multisine", 4.0, f_min=0.2, f_max=3.0, max_speed=6.0),
+    ),
+    command_rate_hz=500.0,
+    kp=30.0,
+    kd=0.8,
+)
+_CASES += [
+    SynthCase(
+        "open_quadratic_drag",
+        "fixed_base",
+        (_fx("velocity_squared_drag", ["FR_calf_joint"], {"FR_calf_joint": {"drag": 0.06}}),),
+        STAND_SPEEDS,
+        description="a knee with drag growing with the square of its speed (0.06 N·m·s²/rad², 3.8 N·m at "
+        "8 rad/s), a law no effect type of the table has",
+        seed=30,
+        tags=("open_world",),
+    ),
+    SynthCase(
+        "open_cable_spring",
+        "fixed_base",
+        (_fx("cable_spring", ["RL_thigh_joint"], {"RL_thigh_joint": {"stiffness": 4.0, "rest_angle": 0.4}}),),
+        STAND,
+        description="a cable across a thigh joint pulling it towards 0.4 rad with 4 N·m/rad",
+        seed=31,
+        tags=("open_world",),
+    ),
+    SynthCase(
+        "open_cogging",
+        "fixed_base",
+        (_fx("cogging_torque", ["FL_calf_joint"], {"FL_calf_joint": {"amplitude": 0.8, "period": 0.3}}),),
+        STAND_SLOW,
+        description="cogging of a knee motor: 0.8 N·m, periodic in the joint angle with a 0.3 rad period",
+        seed=32,
+        tags=("open_world",),
+    ),
+]
+
 CASES: dict[str, SynthCase] = {c.name: c for c in _CASES}
 
 

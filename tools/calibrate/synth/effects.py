@@ -11,7 +11,10 @@ An effect acts at one or more of three places:
 - ``edit_spec(spec)``: the model before compiling (payload adds a body);
 - ``edit_model(model, robot)``: compiled-model parameters (friction, damping, armature, foot mu);
 - ``edit_driver(params, robot)``: the motor driver (``DriverParams``): backlash, encoder offset,
-  motor strength, torque-speed limit, latency, PD gain scale.
+  motor strength, torque-speed limit, latency, PD gain scale;
+- ``joint_torque(q, qd)``: a torque on the joint besides the motor's, which the effort sensor does
+  not see: the concealed physics outside the contract's table (``CONCEALED_TYPES``: quadratic
+  drag, a cable spring, cogging), which the calibrator has to find without a name for it.
 
 The driver math itself is in the small functions below (``measured_position``, ``backlash_step``,
 ``scale_gains``, ``pd_torque``, ``motor_strength``, ``torque_speed_clip``); ``generate.py`` calls them
@@ -177,6 +180,11 @@ class Effect:
 
     def edit_driver(self, params: DriverParams, robot: SynthRobot) -> None:
         """Change the motor driver's truth."""
+
+    def joint_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray | None:
+        """Torque (J,) N·m this effect applies to the joints at true angle ``q`` (J,) rad and
+        velocity ``qd`` (J,) rad/s besides the motor's (not seen by the effort sensor); None: none."""
+        return None
 
 
 def _plain(x):
@@ -448,6 +456,85 @@ class FootFriction(Effect):
         model.geom_friction[robot.foot_geoms, 0] = float(self.params["mu"])
 
 
+# ---------------------------------------------------------------------------------------------
+# Concealed physics outside the contract's table (the open-world benchmark)
+# ---------------------------------------------------------------------------------------------
+
+
+class _JointTorqueEffect(Effect):
+    """A per-joint torque law on the joint besides the motor; ``params[joint]`` is a dict with the
+    keys ``KEYS``."""
+
+    KEYS: ClassVar[tuple[str, ...]] = ()
+
+    def validate(self):
+        super().validate()
+        for j, p in self.params.items():
+            if not isinstance(p, dict) or set(p) != set(self.KEYS):
+                raise ValueError(f"{self.type}.{j}: params must be {{{', '.join(self.KEYS)}}}")
+            for k, v in p.items():
+                if not math.isfinite(float(v)):
+                    raise ValueError(f"{self.type}.{j}.{k} must be finite, got {v!r}")
+
+    def joint_torque(self, q, qd):
+        out = np.zeros(len(JOINT_NAMES))
+        for j, i in zip(self.joints, self.joint_indices()):
+            out[i] = self.law(self.params[j], q[i], qd[i])
+        return out
+
+    def law(self, p: dict, q: float, qd: float) -> float:
+        raise NotImplementedError
+
+
+class VelocitySquaredDrag(_JointTorqueEffect):
+    """Drag that grows with the square of the joint speed (an oil-filled gearbox or a seal):
+    ``-drag * qd * |qd|``, ``drag`` N·m·s²/rad²."""
+
+    type = "velocity_squared_drag"
+    KEYS = ("drag",)
+
+    def law(self, p, q, qd):
+        return -float(p["drag"]) * qd * abs(qd)
+
+
+class CableSpring(_JointTorqueEffect):
+    """A cable or hose across the joint that pulls it towards ``rest_angle`` (rad) with
+    ``stiffness`` (N·m/rad): ``-stiffness * (q - rest_angle)``."""
+
+    type = "cable_spring"
+    KEYS = ("stiffness", "rest_angle")
+
+    def law(self, p, q, qd):
+        return -float(p["stiffness"]) * (q - float(p["rest_angle"]))
+
+
+class CoggingTorque(_JointTorqueEffect):
+    """Cogging of the motor's magnets, periodic in the joint angle: ``-amplitude * sin(2 pi q /
+    period)``, ``amplitude`` N·m, ``period`` rad (joint side)."""
+
+    type = "cogging_torque"
+    KEYS = ("amplitude", "period")
+
+    def law(self, p, q, qd):
+        return -float(p["amplitude"]) * math.sin(2.0 * math.pi * q / float(p["period"]))
+
+
+def external_joint_torque(effects, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Sum (J,) N·m of the effects' ``joint_torque`` at the true joint state."""
+    out = np.zeros(len(JOINT_NAMES))
+    for e in effects:
+        t = e.joint_torque(q, qd)
+        if t is not None:
+            out += t
+    return out
+
+
+CONCEALED_TYPES: dict[str, type[Effect]] = {
+    cls.type: cls for cls in (VelocitySquaredDrag, CableSpring, CoggingTorque)
+}
+"""Physics outside the calibrator's table: the calibrator has no effect type of these names."""
+
+
 EFFECT_TYPES: dict[str, type[Effect]] = {
     cls.type: cls
     for cls in (
@@ -469,9 +556,10 @@ EFFECT_TYPES: dict[str, type[Effect]] = {
 def effect_from_dict(d: dict[str, Any]) -> Effect:
     """Build an effect from its contract json form ``{"type", "joints", "params"}``."""
     try:
-        cls = EFFECT_TYPES[d["type"]]
+        cls = {**EFFECT_TYPES, **CONCEALED_TYPES}[d["type"]]
     except KeyError as e:
-        raise ValueError(f"unknown effect type {d.get('type')!r}; known: {sorted(EFFECT_TYPES)}") from e
+        raise ValueError(f"unknown effect type {d.get('type')!r}; known: "
+                         f"{sorted(EFFECT_TYPES) + sorted(CONCEALED_TYPES)}") from e
     return cls(list(d.get("joints", [])), dict(d["params"]))
 
 

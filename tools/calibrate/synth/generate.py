@@ -39,6 +39,7 @@ from .cases import Noise, SynthCase
 from .effects import (
     backlash_step,
     driver_params,
+    external_joint_torque,
     measured_position,
     motor_strength,
     pd_torque,
@@ -152,9 +153,14 @@ def simulate(case: SynthCase, duration_s: float, seed: int | None = None) -> Sim
         slack = slack_next
         return tau, q_meas, qd_meas
 
+    def external():
+        """The concealed physics' joint torque at the current state, into qfrc_applied."""
+        d.qfrc_applied[da] = external_joint_torque(effects, d.qpos[qa], d.qvel[da])
+
     # Unrecorded pre-roll holding the first command: the recording starts settled.
     for _ in range(int(round(PRE_ROLL_S[case.setup] / TIMESTEP))):
         d.ctrl[:] = driver(0)[0]
+        external()
         mujoco.mj_step(m, d)
 
     pos = np.empty((N, J))
@@ -169,6 +175,7 @@ def simulate(case: SynthCase, duration_s: float, seed: int | None = None) -> Sim
         jpos[i] = d.qpos[qa]
         tau, pos[i], vel[i] = driver(i)
         d.ctrl[:] = tau
+        external()
         eff[i] = tau
         if floating:
             bpos[i] = d.qpos[0:3]
