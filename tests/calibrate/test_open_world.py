@@ -1,7 +1,6 @@
 """Open world: physics outside the effect table is located, modeled by a discovered torque
 correction that training loads like any other effect, and nothing is discovered in a clean log."""
 
-import numpy as np
 import pytest
 import torch
 
@@ -28,7 +27,7 @@ def test_quadratic_drag_outside_the_table_is_discovered(synth_case):
     (e,) = d["effects"]
     assert e["type"] == "quadratic_drag" and e["discovered"] and e["joints"] == ["FR_calf_joint"]
     assert e["params"]["FR_calf_joint"]["quadratic_drag_Nms2_per_rad2"] == pytest.approx(-0.06, rel=0.15)
-    assert e["holdout_improvement"] > 0.5
+    assert e["holdout_improvement"] > 0.5 and e["holdout_improvement_beyond_others"] > 0.5
     assert d["metric"]["calibrated"]["holdout"] < 0.5 * d["metric"]["nominal"]["holdout"]
     assert d["unexplained"] == [] and d["format_version"] == "1.1"
     validate_effects([{k: e[k] for k in ("type", "joints", "params")}], NAMES)
@@ -76,3 +75,18 @@ def test_bad_discovered_effect_is_a_clear_error(params, needle):
     with pytest.raises(CalibrationError, match=None) as err:
         validate_effects([{**DRAG, "params": params}], NAMES)
     assert needle in str(err.value)
+
+
+def test_two_effects_each_add_beyond_the_other(synth_case):
+    """Dry friction on one knee (a table effect) and a quadratic drag on another (outside the
+    table): both are found, each on its own knee, and each adds holdout improvement of its own."""
+    case = synth_case("compound_friction_drag", 10.0)
+    opts = Options(**{**SMALL, "max_effects": 2})
+    d = calibrate(case["fit"], case["holdout"], None, opts, log=lambda m: None).diagnosis
+    got = {e["type"]: e for e in d["effects"]}
+    assert set(got) == {"coulomb_friction", "quadratic_drag"}, (d["effects"], d["rejected"])
+    assert got["coulomb_friction"]["params"]["RL_calf_joint"] == pytest.approx(1.0, rel=0.2)
+    assert got["quadratic_drag"]["params"]["FR_calf_joint"]["quadratic_drag_Nms2_per_rad2"] == pytest.approx(
+        -0.06, rel=0.2)
+    assert all(e["holdout_improvement_beyond_others"] > 0.1 for e in d["effects"])
+    assert d["metric"]["calibrated"]["holdout"] < 0.5 * d["metric"]["nominal"]["holdout"]

@@ -507,6 +507,7 @@ class Calibrator:
             log(f"round {rnd + 1}: accepted {c.type} (holdout improvement {imp:.1%}, d={d:.3f}, sd={sd:.3f})")
 
         discovered, base = self._discover(base, ssr_base_hold, g2_base_hold, e_nh, G_nom_hold, last_scored, rejected)
+        base, accepted, discovered = self._backward(accepted, discovered, e_nh, G_nom_hold, rejected)
 
         # final evaluation
         (cal_fit,), cal_fit_tr = self.evaluate([base], self.real_fit, traces=True)
@@ -518,9 +519,14 @@ class Calibrator:
         for a in sorted(accepted, key=lambda a: -a["improvement"]):
             e = self.effect_dict(a["cand"])
             e["holdout_improvement"] = round(max(0.0, min(1.0, a["improvement"])), 4)
+            e["holdout_improvement_beyond_others"] = a["beyond_others"]
             e["evidence"] = self._evidence(a, mismatch)
             effects_out.append(e)
-        effects_out = sorted(effects_out + discovered, key=lambda e: -e["holdout_improvement"])
+        for entry in discovered:
+            for e in entry["effects"]:
+                e["holdout_improvement_beyond_others"] = entry["beyond_others"]
+                effects_out.append(e)
+        effects_out.sort(key=lambda e: -e["holdout_improvement"])
         torque = self._discovery.samples(base) if not self.floating else None
         left = unexplained(self, cal_hold, cal_hold_tr, e_nh, base, torque)
         diagnosis = self._diagnosis(G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out,
@@ -628,7 +634,7 @@ class Calibrator:
                   force: bool = False):
         """After the library: a discovered torque correction on the worst joints, if it passes the
         holdout test and no library effect of the last round removes as much; returns (its
-        contract effects, the model with it) or ([], base). It is tried when the library leaves
+        laws and contract effects, as ``[{"laws", "effects"}]``, the model with it) or ([], base). It is tried when the library leaves
         an ``unexplained`` row (kept in ``self.unexplained_by_library``), or with ``force``. Fixed
         base only (the inverse dynamics of a floating base needs the contact forces)."""
         self._discovery = Discovery(self)
@@ -676,7 +682,57 @@ class Calibrator:
             return [], base
         self.log("discovery: accepted " + ", ".join(f"{e['type']} {e['params']}" for e in effects)
                  + f" (holdout improvement {imp:.1%})")
-        return effects, model
+        return [{"laws": laws, "effects": effects}], model
+
+    def _build(self, accepted: list[dict], discovered: list[dict], skip: int | None = None) -> ModelParams:
+        """The nominal model with the accepted library effects and the discovered correction,
+        leaving out the effect number ``skip`` (library first, then discovered)."""
+        m = self.nominal
+        for i, a in enumerate(accepted):
+            if i != skip:
+                m = self.model_of(m, a["cand"])
+        for i, e in enumerate(discovered, start=len(accepted)):
+            if i != skip:
+                m = self._discovery.model(m, e["laws"])
+        return m
+
+    def _backward(self, accepted: list[dict], discovered: list[dict], e_nh, G_nom_hold: float, rejected: list[dict]):
+        """What each accepted effect adds beyond all the others on the holdout: the full model
+        against the full model without it, in one replay. An effect whose own addition is not
+        significant (99.5% bootstrap lower bound <= 0) or is below the noise floor is dropped
+        (weakest first) and the others are measured again. Returns (model, accepted, discovered),
+        each entry with ``beyond_others`` (share of the nominal holdout gap it alone removes)."""
+        while True:
+            n = len(accepted) + len(discovered)
+            full = self._build(accepted, discovered)
+            if n == 0:
+                return full, accepted, discovered
+            res = self.evaluate([full] + [self._build(accepted, discovered, i) for i in range(n)], self.real_hold)
+            g2_full = gap2(excess(res[0], self.real_hold))
+            floor2 = self._floor2(res[0])
+            adds, weak = [], []
+            for i in range(n):
+                g2_without = gap2(excess(res[1 + i], self.real_hold))
+                lo = float(np.quantile(self._paired_boots(res[1 + i], res[0]), 0.005))
+                adds.append((np.sqrt(max(g2_without, 0)) - np.sqrt(max(g2_full, 0))) / max(G_nom_hold, 1e-9))
+                if n > 1 and (lo <= 0 or g2_without - g2_full <= floor2):
+                    weak.append((g2_without - g2_full, i, lo))
+            if not weak:
+                for i, entry in enumerate(accepted + discovered):
+                    entry["beyond_others"] = round(float(max(0.0, min(1.0, adds[i]))), 4)
+                return full, accepted, discovered
+            d, i, lo = min(weak)
+            entry = (accepted + discovered)[i]
+            typ = entry["cand"].type if i < len(accepted) else entry["effects"][0]["type"]
+            self.log(f"backward: dropped {typ}, which adds {d:.4f} of the squared holdout gap beyond the others")
+            rejected.append({"type": typ, "joints": [], "holdout_improvement": round(float(adds[i]), 4),
+                             "reason": f"accepted in its round, but beyond the other effects it adds only {d:.4f} "
+                                       f"of the squared holdout gap (99.5% bootstrap lower bound {lo:.4f}, noise "
+                                       f"floor {floor2:.4f})"})
+            if i < len(accepted):
+                accepted = accepted[:i] + accepted[i + 1 :]
+            else:
+                discovered = discovered[: i - len(accepted)] + discovered[i - len(accepted) + 1 :]
 
     def _paired_boots(self, ssr_a, ssr_b, n: int = 400) -> np.ndarray:
         """(n,) bootstrap over holdout segments of the squared-gap difference a - b."""

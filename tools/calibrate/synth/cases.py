@@ -437,6 +437,36 @@ _CASES += [
     ),
 ]
 
+# -- several effects at once on the stand ------------------------------------------------------
+_CASES += [
+    SynthCase(
+        "compound_friction_drag",
+        "fixed_base",
+        (
+            _fx("coulomb_friction", ["RL_calf_joint"], {"RL_calf_joint": 1.0}),
+            _fx("velocity_squared_drag", ["FR_calf_joint"], {"FR_calf_joint": {"drag": 0.06}}),
+        ),
+        STAND_SPEEDS,
+        description="a table effect and one outside it on two knees: dry friction 1.0 N·m and a "
+        "quadratic drag of 0.06 N·m·s²/rad²",
+        seed=33,
+        tags=("compound", "open_world"),
+    ),
+    SynthCase(
+        "compound_knees_strength_damping",
+        "fixed_base",
+        (
+            _fx("motor_strength", list(KNEES), {j: 0.8 for j in KNEES}),
+            _fx("viscous_damping", ["FR_hip_joint"], {"FR_hip_joint": 2.5}),
+        ),
+        STAND,
+        description="every knee motor of one weak batch (strength 0.8) and one abduction joint with "
+        "more damping (1 -> 2.5 N·m·s/rad)",
+        seed=34,
+        tags=("compound",),
+    ),
+]
+
 CASES: dict[str, SynthCase] = {c.name: c for c in _CASES}
 
 
