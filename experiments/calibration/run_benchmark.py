@@ -71,6 +71,26 @@ def score(truth: list[dict], verdict: list[dict]) -> dict:
             "identified": bool(joints_ok and (not truth or (max_err is not None and max_err <= 0.2)))}
 
 
+# Concealed physics of the oracle -> the discovered type and params that state the same law.
+AS_DISCOVERED = {
+    "velocity_squared_drag": ("quadratic_drag", lambda p: {"quadratic_drag_Nms2_per_rad2": -p["drag"]}),
+    "cable_spring": ("joint_spring", lambda p: {"stiffness_Nm_per_rad": -p["stiffness"],
+                                                "position_reference_rad": p["rest_angle"]}),
+}
+
+
+def as_discovered(truth: list[dict]) -> list[dict]:
+    """The truth with each concealed effect written as the discovered effect of the same law (a
+    concealed law outside the basis, cogging, stays as it is and can only be located)."""
+    out = []
+    for e in truth:
+        if e["type"] in AS_DISCOVERED:
+            typ, law = AS_DISCOVERED[e["type"]]
+            e = {"type": typ, "joints": e["joints"], "params": {j: law(p) for j, p in e["params"].items()}}
+        out.append(e)
+    return out
+
+
 def score_open_world(truth: list[dict], d: dict) -> dict:
     """Physics outside the table (one joint): *located* when the worst row the library leaves
     unexplained is on the truth's joint and no effect is claimed on another joint; *modeled* when,
@@ -81,7 +101,7 @@ def score_open_world(truth: list[dict], d: dict) -> dict:
     located = bool(rows) and rows[0]["joint"] == joint and claimed <= {joint}
     before, after = d["metric"]["nominal"]["holdout"], d["metric"]["calibrated"]["holdout"]
     modeled = located and claimed == {joint} and after <= 0.5 * before
-    return {"located": located, "modeled": modeled, "identified": modeled,
+    return {"located": located, "modeled": modeled, "law_identified": False, "identified": modeled,
             "discovered": [e for e in d["effects"] if e.get("discovered")]}
 
 
@@ -103,9 +123,9 @@ def run_case(name: str, duration: float, device: str, seed: int, tag: str = "") 
     sec = time.perf_counter() - t0
     d = res.diagnosis
     verdict = [{k: e[k] for k in ("type", "joints", "params")} for e in d["effects"]]
-    s = score(truth, verdict)
+    s = score(as_discovered(truth), verdict)
     if name.startswith("open_"):  # one concealed physics on one joint
-        s.update(score_open_world(truth, d))
+        s.update(score_open_world(truth, d), law_identified=s["identified"])
     before, after = d["metric"]["nominal"]["holdout"], d["metric"]["calibrated"]["holdout"]
     return {"case": name, "setup": case.setup, "duration_s": duration, "truth": truth, "verdict": verdict,
             **s, "holdout_gap_before": before, "holdout_gap_after": after,

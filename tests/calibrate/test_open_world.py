@@ -1,6 +1,7 @@
 """Open world: physics outside the effect table is located, modeled by a discovered torque
 correction that training loads like any other effect, and nothing is discovered in a clean log."""
 
+import numpy as np
 import pytest
 import torch
 
@@ -90,3 +91,31 @@ def test_two_effects_each_add_beyond_the_other(synth_case):
         -0.06, rel=0.2)
     assert all(e["holdout_improvement_beyond_others"] > 0.1 for e in d["effects"])
     assert d["metric"]["calibrated"]["holdout"] < 0.5 * d["metric"]["nominal"]["holdout"]
+
+
+def test_a_position_term_and_a_constant_are_reported_as_one_spring():
+    """k (q - q_ref) + b is the spring k (q - (q_ref - b / k)): same torque, one rest angle."""
+    from legged_lab.effects import N_TERMS, TERM_KEYS, correction_features
+    from tools.calibrate.openworld import spring_form
+
+    coef = np.zeros(N_TERMS)
+    coef[TERM_KEYS.index("stiffness_Nm_per_rad")], coef[TERM_KEYS.index("bias_Nm")] = -4.0, -2.0
+    p = spring_form(coef, 0.9)
+    assert p == {"stiffness_Nm_per_rad": -4.0, "position_reference_rad": pytest.approx(0.4)}
+    q, qd, tau = np.linspace(-1, 2, 7), np.zeros(7), np.zeros(7)
+    direct = correction_features(q - 0.9, qd, tau) @ coef
+    assert np.allclose(direct, -4.0 * (q - p["position_reference_rad"]))
+
+
+def test_a_one_parameter_effect_on_several_joints_also_competes_as_a_group():
+    """Four knees fitted alike become one candidate at their median, charged one parameter."""
+    from tools.calibrate.diagnose import Candidate
+
+    knees = [2, 5, 8, 11]
+    c = Candidate("motor_strength", knees, np.full(4, 0.8), 1.0, values=np.array([0.78, 0.8, 0.81, 0.83]))
+    g = Calibrator._group_of(c)
+    assert g.shared and g.joints == knees and np.allclose(g.values, 0.805)
+    assert Calibrator._n_params(g) == 1 and Calibrator._n_params(c) == 4
+    two = Candidate("torque_speed_limit", knees[:2], np.ones(4), 1.0, values=np.ones(4))
+    assert Calibrator._group_of(two) is None
+    assert Calibrator._group_of(Candidate("motor_strength", [2], np.ones(1), 1.0, values=np.ones(1))) is None

@@ -157,6 +157,7 @@ class Candidate:
     x0: np.ndarray               # physical initial values (flat)
     predicted: float             # screening improvement of the squared fit gap
     all_joints: bool = False
+    shared: bool = False         # one value for every joint of the group (one fitted parameter)
     values: np.ndarray | None = None
     fit_gap2: float = float("nan")
     spread: np.ndarray | None = None
@@ -385,6 +386,19 @@ class Calibrator:
         c.spread = np.array([to_phys(g) for g in good]).std(axis=0)
         return c
 
+    @staticmethod
+    def _group_of(c: Candidate) -> Candidate | None:
+        """The group variant of a fitted one-parameter per-joint candidate on several joints: every
+        joint at the median of the fitted values (one motor model on several joints, say). It
+        competes on the holdout with the per-joint fit, charged for one parameter instead of one
+        per joint."""
+        et = EFFECTS[c.type]
+        if not et.per_joint or len(et.params) != 1 or len(c.joints) < 2 or c.values is None:
+            return None
+        v = float(np.median(c.values))
+        return Candidate(c.type, list(c.joints), np.full(len(c.joints), v), c.predicted, values=np.full(len(c.joints), v),
+                         fit_gap2=c.fit_gap2, spread=c.spread, evals=0, shared=True)
+
     def prune(self, base: ModelParams, c: Candidate) -> Candidate:
         """Drop joints that a multi-joint candidate does not need: a joint stays only if putting it
         back to nominal loses at least 5% of the candidate's fit improvement (the coupled joints of
@@ -443,7 +457,10 @@ class Calibrator:
 
     def effect_dict(self, c: Candidate) -> dict:
         names = [self.robot.joint_names[j] for j in c.joints]
-        return fx.to_contract(c.type, names, c.values, c.all_joints)
+        e = fx.to_contract(c.type, names, c.values, c.all_joints)
+        if c.shared:
+            e["group"] = True  # one value fitted for all its joints
+        return e
 
     # -- the loop -----------------------------------------------------------------------------
     def run(self) -> Result:
@@ -493,6 +510,7 @@ class Calibrator:
                 self.fit(base, c)
                 self.prune(base, c)
                 log(f"  fitted {c.type} {self.effect_dict(c)['params']} fit gap^2 {c.fit_gap2:.3f}")
+            top = top + [g for g in (self._group_of(c) for c in top) if g is not None]
             scored = self._score_on_holdout(base, top, rnd, g2_base_hold, ssr_base_hold, e_nh, G_nom_hold)
             last_scored = scored
             winner = self._pick_winner(scored, rnd, g2_base_hold, rejected)
@@ -507,6 +525,7 @@ class Calibrator:
             log(f"round {rnd + 1}: accepted {c.type} (holdout improvement {imp:.1%}, d={d:.3f}, sd={sd:.3f})")
 
         discovered, base = self._discover(base, ssr_base_hold, g2_base_hold, e_nh, G_nom_hold, last_scored, rejected)
+        accepted, discovered = self._prefer_discovered(accepted, discovered, e_nh, G_nom_hold, rejected)
         base, accepted, discovered = self._backward(accepted, discovered, e_nh, G_nom_hold, rejected)
 
         # final evaluation
@@ -560,7 +579,7 @@ class Calibrator:
             boots = np.array([gap2(excess(ssr_base_hold, self.real_hold, s)) - gap2(excess(rh, self.real_hold, s)) for s in sels])
             sd = float(boots.std())
             lo = float(np.quantile(boots, 0.005))
-            n_par = EFFECTS[c.type].n_params(c.joints) if c.type != "actuator_latency" else 1
+            n_par = self._n_params(c)
             score = d / g2_nom_h - PARAM_PENALTY * n_par
             G_before, G_after = np.sqrt(max(g2_base_hold, 0)), np.sqrt(max(g2c, 0))
             scored.append((score, c, rh, d, sd, lo, g2c, (G_before - G_after) / max(G_nom_hold, 1e-9)))
@@ -683,6 +702,54 @@ class Calibrator:
         self.log("discovery: accepted " + ", ".join(f"{e['type']} {e['params']}" for e in effects)
                  + f" (holdout improvement {imp:.1%})")
         return [{"laws": laws, "effects": effects}], model
+
+    @staticmethod
+    def _n_params(c: Candidate) -> int:
+        return EFFECTS[c.type].n_params(c.joints) if c.type != "actuator_latency" and not c.shared else 1
+
+    def _prefer_discovered(self, accepted: list[dict], discovered: list[dict], e_nh, G_nom_hold: float,
+                           rejected: list[dict]):
+        """A library effect accepted on a joint that the discovered law also acts on may only have
+        stood in for part of that law (dry friction for a drag, say). For each such effect: drop
+        it, fit the law again from the model without it, and keep whichever model has the better
+        penalized holdout score (improvement over the nominal squared gap minus ``PARAM_PENALTY``
+        per parameter or term). Returns (accepted, discovered)."""
+        if not discovered:
+            return accepted, discovered
+        g2_nom = max(gap2(e_nh), 1e-9)
+        for a in list(accepted):
+            c = a["cand"]
+            if c.all_joints or not set(c.joints) & set(discovered[0]["laws"]):
+                continue
+            others = [o for o in accepted if o is not a]
+            without = self._build(others, [])
+            (ssr0,) = self.evaluate([without], self.real_hold)
+            proposal, _ = self._discovery.propose(without, ssr0)
+            if proposal is None:
+                continue
+            laws, alt, _ = proposal
+            r_cur, r_alt = self.evaluate([self._build(accepted, discovered), alt], self.real_hold)
+            terms = lambda ls: sum(law.n_terms for law in ls.values())
+            n_cur = terms(discovered[0]["laws"]) + sum(self._n_params(o["cand"]) for o in accepted)
+            n_alt = terms(laws) + sum(self._n_params(o["cand"]) for o in others)
+            score = lambda r, n: (g2_nom - gap2(excess(r, self.real_hold))) / g2_nom - PARAM_PENALTY * n
+            if score(r_alt, n_alt) < score(r_cur, n_cur):
+                continue
+            g2_0, g2_alt = gap2(excess(ssr0, self.real_hold)), gap2(excess(r_alt, self.real_hold))
+            imp = (np.sqrt(max(g2_0, 0)) - np.sqrt(max(g2_alt, 0))) / max(G_nom_hold, 1e-9)
+            sd = float(self._paired_boots(ssr0, r_alt).std())
+            effects = self._discovery.contract(laws, imp, g2_0 - g2_alt, sd)
+            self.log(f"discovery: {effects[0]['type']} alone replaces {c.type} (penalized holdout score "
+                     f"{score(r_alt, n_alt):.3f} >= {score(r_cur, n_cur):.3f})")
+            e = self.effect_dict(c)
+            rejected.append({"type": c.type, "joints": e["joints"], "params": e["params"],
+                             "holdout_improvement": round(float(a["improvement"]), 4),
+                             "reason": f"accepted in round {a['round']}, then replaced: the discovered "
+                                       f"{effects[0]['type']} fitted without it explains the holdout as well with "
+                                       f"fewer parameters (penalized score {score(r_alt, n_alt):.3f} >= "
+                                       f"{score(r_cur, n_cur):.3f})"})
+            accepted, discovered = others, [{"laws": laws, "effects": effects}]
+        return accepted, discovered
 
     def _build(self, accepted: list[dict], discovered: list[dict], skip: int | None = None) -> ModelParams:
         """The nominal model with the accepted library effects and the discovered correction,

@@ -123,6 +123,22 @@ def _correction_of(torque, model) -> np.ndarray:
     return (torque.features * model.correction[None]).sum(-1)
 
 
+STIFFNESS, BIAS = TERM_KEYS.index("stiffness_Nm_per_rad"), TERM_KEYS.index("bias_Nm")
+
+
+def spring_form(coef: np.ndarray, q_ref: float) -> dict[str, float]:
+    """Contract params of one joint's law; a position term and a constant together are one spring
+    about its rest angle: ``k (q - q_ref) + b = k (q - (q_ref - b / k))`` (the same torque)."""
+    p = {TERM_KEYS[k]: float(coef[k]) for k in np.flatnonzero(coef)}
+    if "stiffness_Nm_per_rad" in p:
+        k, b = p["stiffness_Nm_per_rad"], p.get("bias_Nm", 0.0)
+        fold = abs(b) < abs(k) * np.pi  # a rest angle within half a turn of the default pose
+        p[REFERENCE_KEY] = q_ref - b / k if fold else q_ref
+        if fold:
+            p.pop("bias_Nm", None)
+    return p
+
+
 class Discovery:
     """Fits and tests a discovered torque correction on top of the calibrated model ``base``."""
 
@@ -180,15 +196,11 @@ class Discovery:
         """The discovered effects in the contract's form, one per physics name."""
         groups: dict[str, list[int]] = {}
         for j, law in laws.items():
-            groups.setdefault(physics_name(law.coef, law.share), []).append(j)
+            name = "joint_spring" if law.coef[STIFFNESS] != 0 else physics_name(law.coef, law.share)
+            groups.setdefault(name, []).append(j)
         out = []
         for name, js in groups.items():
-            params = {}
-            for j in sorted(js):
-                p = {TERM_KEYS[k]: float(laws[j].coef[k]) for k in np.flatnonzero(laws[j].coef)}
-                if "stiffness_Nm_per_rad" in p:
-                    p[REFERENCE_KEY] = float(self.q_ref[j])
-                params[self.cal.robot.joint_names[j]] = p
+            params = {self.cal.robot.joint_names[j]: spring_form(laws[j].coef, float(self.q_ref[j])) for j in sorted(js)}
             out.append({"type": name, "joints": list(params), "params": params, "discovered": True,
                         "holdout_improvement": round(max(0.0, min(1.0, improvement)), 4),
                         "evidence": self._evidence(laws, js, params, improvement, d, sd)})
