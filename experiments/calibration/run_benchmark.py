@@ -33,7 +33,8 @@ DEFAULT_CASES = ["null", "null_noiseless", "null_floor", "coulomb_friction", "vi
                  "pd_gain_scale", "payload", "foot_friction", "concealed_small_friction",
                  "concealed_latency_one_joint", "concealed_holdout_excitation", "concealed_time_offset",
                  "concealed_small_backlash", "concealed_encoder_offset_stand", "compound_offset_strength",
-                 "open_quadratic_drag", "open_cable_spring", "open_cogging"]
+                 "open_quadratic_drag", "open_cable_spring", "open_cogging", "open_load_friction",
+                 "compound_friction_drag", "compound_knees_strength_damping"]
 
 
 def _flat(typ, params):
@@ -76,6 +77,7 @@ AS_DISCOVERED = {
     "velocity_squared_drag": ("quadratic_drag", lambda p: {"quadratic_drag_Nms2_per_rad2": -p["drag"]}),
     "cable_spring": ("joint_spring", lambda p: {"stiffness_Nm_per_rad": -p["stiffness"],
                                                 "position_reference_rad": p["rest_angle"]}),
+    "load_friction": ("load_dependent_friction", lambda p: {"load_friction_1": -p["coefficient"]}),
 }
 
 

@@ -491,14 +491,15 @@ def test_all_cases_build_and_run_briefly():
 
 def test_concealed_physics_laws():
     """The open-world effects' joint torques follow their laws, on their joints only."""
-    q, qd = np.full(J, 0.5), np.full(J, -2.0)
+    q, qd, tau = np.full(J, 0.5), np.full(J, -2.0), np.full(J, -3.0)
     k = JOINT_NAMES.index("FR_calf_joint")
     cases = [("velocity_squared_drag", {"drag": 0.06}, 0.06 * 4.0),
              ("cable_spring", {"stiffness": 4.0, "rest_angle": 0.4}, -4.0 * 0.1),
-             ("cogging_torque", {"amplitude": 0.8, "period": 0.3}, -0.8 * math.sin(2 * math.pi * 0.5 / 0.3))]
+             ("cogging_torque", {"amplitude": 0.8, "period": 0.3}, -0.8 * math.sin(2 * math.pi * 0.5 / 0.3)),
+             ("load_friction", {"coefficient": 0.15}, 0.15 * 3.0)]
     for typ, p, expected in cases:
         e = effect_from_dict({"type": typ, "joints": ["FR_calf_joint"], "params": {"FR_calf_joint": p}})
-        t = external_joint_torque([e], q, qd)
+        t = external_joint_torque([e], q, qd, tau)
         assert t[k] == pytest.approx(expected) and np.count_nonzero(t) == 1
 
 

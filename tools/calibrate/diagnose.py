@@ -713,13 +713,20 @@ class Calibrator:
         stood in for part of that law (dry friction for a drag, say). For each such effect: drop
         it, fit the law again from the model without it, and keep whichever model has the better
         penalized holdout score (improvement over the nominal squared gap minus ``PARAM_PENALTY``
-        per parameter or term). Returns (accepted, discovered)."""
-        if not discovered:
+        per parameter or term; the law must score higher). Without a discovered law, the library
+        effects on the worst joints the library leaves unexplained are tried the same way (a motor
+        strength standing in for a load-dependent friction, say). Returns (accepted, discovered)."""
+        if self.floating or not (discovered or self.unexplained_by_library):
             return accepted, discovered
         g2_nom = max(gap2(e_nh), 1e-9)
+        if discovered:
+            joints = set(discovered[0]["laws"])
+        else:
+            (ssr_now,) = self.evaluate([self._build(accepted, [])], self.real_hold)
+            joints = set(self._discovery.worst_joints(ssr_now))
         for a in list(accepted):
             c = a["cand"]
-            if c.all_joints or not set(c.joints) & set(discovered[0]["laws"]):
+            if c.all_joints or not set(c.joints) & joints:
                 continue
             others = [o for o in accepted if o is not a]
             without = self._build(others, [])
@@ -730,23 +737,23 @@ class Calibrator:
             laws, alt, _ = proposal
             r_cur, r_alt = self.evaluate([self._build(accepted, discovered), alt], self.real_hold)
             terms = lambda ls: sum(law.n_terms for law in ls.values())
-            n_cur = terms(discovered[0]["laws"]) + sum(self._n_params(o["cand"]) for o in accepted)
+            n_cur = (terms(discovered[0]["laws"]) if discovered else 0) + sum(self._n_params(o["cand"]) for o in accepted)
             n_alt = terms(laws) + sum(self._n_params(o["cand"]) for o in others)
             score = lambda r, n: (g2_nom - gap2(excess(r, self.real_hold))) / g2_nom - PARAM_PENALTY * n
-            if score(r_alt, n_alt) < score(r_cur, n_cur):
+            if score(r_alt, n_alt) <= score(r_cur, n_cur):
                 continue
             g2_0, g2_alt = gap2(excess(ssr0, self.real_hold)), gap2(excess(r_alt, self.real_hold))
             imp = (np.sqrt(max(g2_0, 0)) - np.sqrt(max(g2_alt, 0))) / max(G_nom_hold, 1e-9)
             sd = float(self._paired_boots(ssr0, r_alt).std())
             effects = self._discovery.contract(laws, imp, g2_0 - g2_alt, sd)
             self.log(f"discovery: {effects[0]['type']} alone replaces {c.type} (penalized holdout score "
-                     f"{score(r_alt, n_alt):.3f} >= {score(r_cur, n_cur):.3f})")
+                     f"{score(r_alt, n_alt):.3f} > {score(r_cur, n_cur):.3f})")
             e = self.effect_dict(c)
             rejected.append({"type": c.type, "joints": e["joints"], "params": e["params"],
                              "holdout_improvement": round(float(a["improvement"]), 4),
                              "reason": f"accepted in round {a['round']}, then replaced: the discovered "
-                                       f"{effects[0]['type']} fitted without it explains the holdout as well with "
-                                       f"fewer parameters (penalized score {score(r_alt, n_alt):.3f} >= "
+                                       f"{effects[0]['type']} fitted without it explains the holdout better per "
+                                       f"parameter (penalized score {score(r_alt, n_alt):.3f} > "
                                        f"{score(r_cur, n_cur):.3f})"})
             accepted, discovered = others, [{"laws": laws, "effects": effects}]
         return accepted, discovered

@@ -435,6 +435,15 @@ _CASES += [
         seed=32,
         tags=("open_world",),
     ),
+    SynthCase(
+        "open_load_friction",
+        "fixed_base",
+        (_fx("load_friction", ["FL_thigh_joint"], {"FL_thigh_joint": {"coefficient": 0.15}}),),
+        STAND_SPEEDS,
+        description="gear friction of a thigh growing with its load: 15 % of the motor torque, against the motion",
+        seed=35,
+        tags=("open_world",),
+    ),
 ]
 
 # -- several effects at once on the stand ------------------------------------------------------

@@ -14,7 +14,7 @@ An effect acts at one or more of three places:
   motor strength, torque-speed limit, latency, PD gain scale;
 - ``joint_torque(q, qd)``: a torque on the joint besides the motor's, which the effort sensor does
   not see: the concealed physics outside the contract's table (``CONCEALED_TYPES``: quadratic
-  drag, a cable spring, cogging), which the calibrator has to find without a name for it.
+  drag, a cable spring, cogging, load-dependent gear friction), which the calibrator has to find without a name for it.
 
 The driver math itself is in the small functions below (``measured_position``, ``backlash_step``,
 ``scale_gains``, ``pd_torque``, ``motor_strength``, ``torque_speed_clip``); ``generate.py`` calls them
@@ -181,9 +181,10 @@ class Effect:
     def edit_driver(self, params: DriverParams, robot: SynthRobot) -> None:
         """Change the motor driver's truth."""
 
-    def joint_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray | None:
+    def joint_torque(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray | None:
         """Torque (J,) N·m this effect applies to the joints at true angle ``q`` (J,) rad and
-        velocity ``qd`` (J,) rad/s besides the motor's (not seen by the effort sensor); None: none."""
+        velocity ``qd`` (J,) rad/s, with the motor delivering ``tau`` (J,) N·m, besides the motor's
+        (not seen by the effort sensor); None: none."""
         return None
 
 
@@ -476,13 +477,13 @@ class _JointTorqueEffect(Effect):
                 if not math.isfinite(float(v)):
                     raise ValueError(f"{self.type}.{j}.{k} must be finite, got {v!r}")
 
-    def joint_torque(self, q, qd):
+    def joint_torque(self, q, qd, tau):
         out = np.zeros(len(JOINT_NAMES))
         for j, i in zip(self.joints, self.joint_indices()):
-            out[i] = self.law(self.params[j], q[i], qd[i])
+            out[i] = self.law(self.params[j], q[i], qd[i], tau[i])
         return out
 
-    def law(self, p: dict, q: float, qd: float) -> float:
+    def law(self, p: dict, q: float, qd: float, tau: float) -> float:
         raise NotImplementedError
 
 
@@ -493,7 +494,7 @@ class VelocitySquaredDrag(_JointTorqueEffect):
     type = "velocity_squared_drag"
     KEYS = ("drag",)
 
-    def law(self, p, q, qd):
+    def law(self, p, q, qd, tau):
         return -float(p["drag"]) * qd * abs(qd)
 
 
@@ -504,7 +505,7 @@ class CableSpring(_JointTorqueEffect):
     type = "cable_spring"
     KEYS = ("stiffness", "rest_angle")
 
-    def law(self, p, q, qd):
+    def law(self, p, q, qd, tau):
         return -float(p["stiffness"]) * (q - float(p["rest_angle"]))
 
 
@@ -515,22 +516,33 @@ class CoggingTorque(_JointTorqueEffect):
     type = "cogging_torque"
     KEYS = ("amplitude", "period")
 
-    def law(self, p, q, qd):
+    def law(self, p, q, qd, tau):
         return -float(p["amplitude"]) * math.sin(2.0 * math.pi * q / float(p["period"]))
 
 
-def external_joint_torque(effects, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """Sum (J,) N·m of the effects' ``joint_torque`` at the true joint state."""
+class LoadFriction(_JointTorqueEffect):
+    """Gear friction that grows with the transmitted load (a worm or planetary stage's efficiency
+    loss): ``-coefficient * |tau| * sign(qd)``, ``coefficient`` a ratio of the motor torque."""
+
+    type = "load_friction"
+    KEYS = ("coefficient",)
+
+    def law(self, p, q, qd, tau):
+        return -float(p["coefficient"]) * abs(tau) * float(np.sign(qd))
+
+
+def external_joint_torque(effects, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Sum (J,) N·m of the effects' ``joint_torque`` at the true joint state and motor torque."""
     out = np.zeros(len(JOINT_NAMES))
     for e in effects:
-        t = e.joint_torque(q, qd)
+        t = e.joint_torque(q, qd, tau)
         if t is not None:
             out += t
     return out
 
 
 CONCEALED_TYPES: dict[str, type[Effect]] = {
-    cls.type: cls for cls in (VelocitySquaredDrag, CableSpring, CoggingTorque)
+    cls.type: cls for cls in (VelocitySquaredDrag, CableSpring, CoggingTorque, LoadFriction)
 }
 """Physics outside the calibrator's table: the calibrator has no effect type of these names."""
 

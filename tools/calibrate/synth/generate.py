@@ -154,8 +154,8 @@ def simulate(case: SynthCase, duration_s: float, seed: int | None = None) -> Sim
         return tau, q_meas, qd_meas
 
     def external():
-        """The concealed physics' joint torque at the current state, into qfrc_applied."""
-        d.qfrc_applied[da] = external_joint_torque(effects, d.qpos[qa], d.qvel[da])
+        """The concealed physics' joint torque at the current state and motor torque, into qfrc_applied."""
+        d.qfrc_applied[da] = external_joint_torque(effects, d.qpos[qa], d.qvel[da], d.ctrl)
 
     # Unrecorded pre-roll holding the first command: the recording starts settled.
     for _ in range(int(round(PRE_ROLL_S[case.setup] / TIMESTEP))):
