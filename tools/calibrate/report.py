@@ -164,7 +164,8 @@ def write_report(result, out: Path) -> Path:
             continue
         L += ["| signal | joint | regime | share of the nominal gap | signature |", "|---|---|---|---|---|"]
         for r in rows:
-            L.append(f"| {r['signal']} | {r['joint'] or '-'} | {r['regime']} | {r['share_of_gap']:.1%} | {r['signature']} |")
+            signature = r["signature"].replace("|", "\\|")  # a law's abs() bars would end the cell
+            L.append(f"| {r['signal']} | {r['joint'] or '-'} | {r['regime']} | {r['share_of_gap']:.1%} | {signature} |")
     L += ["", "## Hypotheses rejected", "", "| type | joints | holdout improvement | reason |", "|---|---|---|---|"]
     for r in d["rejected"]:
         L.append(f"| {r['type']} | {', '.join(r['joints']) or 'all'} | {r['holdout_improvement']:.3f} | {r['reason']} |")
