@@ -119,3 +119,13 @@ def test_a_one_parameter_effect_on_several_joints_also_competes_as_a_group():
     two = Candidate("torque_speed_limit", knees[:2], np.ones(4), 1.0, values=np.ones(4))
     assert Calibrator._group_of(two) is None
     assert Calibrator._group_of(Candidate("motor_strength", [2], np.ones(1), 1.0, values=np.ones(1))) is None
+
+
+def test_a_joint_goes_to_the_type_that_explains_it_best():
+    """Screening ranks a hip with a damping fault alike with four weak knee motors for a motor
+    strength; the hip stays with the damping, which explains more of its gap."""
+    deltas = {"motor_strength": np.array([3.0, 0, 5.0, 0, 0, 5.1, 0, 0, 4.9, 0, 0, 5.0]),
+              "viscous_damping": np.array([9.0, 0, 1.0, 0, 0, 1.0, 0, 0, 1.0, 0, 0, 1.0])}
+    assert Calibrator._own_joints("motor_strength", [0, 2, 5, 8, 11], deltas) == [2, 5, 8, 11]
+    assert Calibrator._own_joints("viscous_damping", [0, 2], deltas) == [0]
+    assert Calibrator._own_joints("viscous_damping", [2, 5], deltas) == [2, 5]  # none left: unchanged

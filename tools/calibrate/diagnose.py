@@ -298,6 +298,7 @@ class Calibrator:
         g2 = np.array([gap2(x) for x in e])
         jg = np.array([joint_gap2(x) for x in e])  # (1 + M, J)
         cands, notes = [], []
+        joint_delta = self._joint_deltas(tags, jg)
         for typ in self.types:
             rows = [i + 1 for i, t in enumerate(tags) if t[0] == typ]
             if not rows:
@@ -325,6 +326,8 @@ class Calibrator:
                 share = delta / np.maximum(jg[0], MIN_EXCESS)
                 dmax = delta.max()
                 sel = [j for j in range(self.J) if delta[j] > MIN_EXCESS and delta[j] >= 0.3 * dmax and share[j] > 0.2]
+                if et.per_joint and len(sel) > 1:
+                    sel = self._own_joints(typ, sel, joint_delta)
                 pred = float(delta[sel].sum() / self.J * (len(SIGNALS) / (len(SIGNALS) + 0.5 * self.floating * 2))) if sel else 0.0
                 if typ == "actuator_latency":
                     # one latency for every joint when that explains (nearly) as much as the joints
@@ -353,6 +356,24 @@ class Calibrator:
                 cands.append(cand)
         cands.sort(key=lambda c: -c.predicted)
         return cands, notes
+
+    def _joint_deltas(self, tags, jg) -> dict[str, np.ndarray]:
+        """Per-joint type (fixed base): (J,) screening improvement of each joint's gap."""
+        out = {}
+        for typ in self.types:
+            rows = [i + 1 for i, t in enumerate(tags) if t[0] == typ]
+            if rows and EFFECTS[typ].per_joint and not self.floating:
+                out[typ] = jg[0] - jg[rows].min(axis=0)
+        return out
+
+    @staticmethod
+    def _own_joints(typ: str, sel: list[int], joint_delta: dict) -> list[int]:
+        """The joints of a multi-joint candidate that no other per-joint type explains better at
+        screening (a joint with a different fault is ranked alike by a type that partly mimics
+        it); all of ``sel`` if none would be left."""
+        mine = joint_delta[typ]
+        keep = [j for j in sel if all(d[j] <= mine[j] for t, d in joint_delta.items() if t != typ)]
+        return keep or sel
 
     # -- fitting ------------------------------------------------------------------------------
     def fit(self, base: ModelParams, c: Candidate) -> Candidate:
