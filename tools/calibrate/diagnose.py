@@ -37,6 +37,7 @@ from .metrics import (
     CONTRACT_NAME,
     FLOATING_SIGNALS,
     SIGNALS,
+    WINDOW_STEPS,
     Real,
     bootstrap_gaps,
     distributional,
@@ -47,9 +48,11 @@ from .metrics import (
     noise_sigma,
     ssr,
 )
+from .openworld import Discovery, unexplained
 from .replay import BURN_IN, MAX_DELAY, Replayer, make_segments, prepare_trial
 from .robot import load_robot
 
+FORMAT_VERSION = "1.1"  # diagnosis.json: the contract's version 1 plus ``unexplained``
 MIN_EXCESS = 0.01     # noise variances: smallest squared-gap change that counts
 MIN_SHARE = 0.10      # an effect must remove this share of the current squared holdout gap
 PARAM_PENALTY = 0.01  # per fitted parameter, in shares of the nominal squared gap
@@ -159,6 +162,7 @@ class Candidate:
     x0: np.ndarray               # physical initial values (flat)
     predicted: float             # screening improvement of the squared fit gap
     all_joints: bool = False
+    shared: bool = False         # one value for every joint of the group (one fitted parameter)
     values: np.ndarray | None = None
     fit_gap2: float = float("nan")
     spread: np.ndarray | None = None
@@ -209,6 +213,7 @@ class Calibrator:
                 o, n_fit_segments=max(4, int(o.n_fit_segments * k)), n_screen_segments=max(3, int(o.n_screen_segments * k)),
                 n_cma_segments=max(3, int(o.n_cma_segments * k)), n_holdout_segments=max(8, int(o.n_holdout_segments * k)),
                 cma_maxiter=max(4, int(o.cma_maxiter * 0.8)), floating_scale=1.0)
+        self.fit_ranges, self.hold_ranges = fit_ranges, hold_ranges
         self.fit_segs = make_segments(trials, fit_ranges, L, o.n_fit_segments)
         self.hold_segs = make_segments(trials, hold_ranges, L, o.n_holdout_segments)
         if len(self.fit_segs) < 2 or len(self.hold_segs) < 2:
@@ -298,6 +303,7 @@ class Calibrator:
         g2 = np.array([gap2(x) for x in e])
         jg = np.array([joint_gap2(x) for x in e])  # (1 + M, J)
         cands, notes = [], []
+        joint_delta = self._joint_deltas(tags, jg)
         for typ in self.types:
             rows = [i + 1 for i, t in enumerate(tags) if t[0] == typ]
             if not rows:
@@ -325,6 +331,8 @@ class Calibrator:
                 share = delta / np.maximum(jg[0], MIN_EXCESS)
                 dmax = delta.max()
                 sel = [j for j in range(self.J) if delta[j] > MIN_EXCESS and delta[j] >= 0.3 * dmax and share[j] > 0.2]
+                if et.per_joint and len(sel) > 1:
+                    sel = self._own_joints(typ, sel, joint_delta)
                 pred = float(delta[sel].sum() / self.J * (len(SIGNALS) / (len(SIGNALS) + 0.5 * self.floating * 2))) if sel else 0.0
                 if typ == "actuator_latency":
                     # one latency for every joint when that explains (nearly) as much as the joints
@@ -353,6 +361,24 @@ class Calibrator:
                 cands.append(cand)
         cands.sort(key=lambda c: -c.predicted)
         return cands, notes
+
+    def _joint_deltas(self, tags, jg) -> dict[str, np.ndarray]:
+        """Per-joint type (fixed base): (J,) screening improvement of each joint's gap."""
+        out = {}
+        for typ in self.types:
+            rows = [i + 1 for i, t in enumerate(tags) if t[0] == typ]
+            if rows and EFFECTS[typ].per_joint and not self.floating:
+                out[typ] = jg[0] - jg[rows].min(axis=0)
+        return out
+
+    @staticmethod
+    def _own_joints(typ: str, sel: list[int], joint_delta: dict) -> list[int]:
+        """The joints of a multi-joint candidate that no other per-joint type explains better at
+        screening (a joint with a different fault is ranked alike by a type that partly mimics
+        it); all of ``sel`` if none would be left."""
+        mine = joint_delta[typ]
+        keep = [j for j in sel if all(d[j] <= mine[j] for t, d in joint_delta.items() if t != typ)]
+        return keep or sel
 
     # -- fitting ------------------------------------------------------------------------------
     def fit(self, base: ModelParams, c: Candidate) -> Candidate:
@@ -385,6 +411,19 @@ class Calibrator:
         good = X[np.argsort(F)[: max(3, len(F) // 5)]]
         c.spread = np.array([to_phys(g) for g in good]).std(axis=0)
         return c
+
+    @staticmethod
+    def _group_of(c: Candidate) -> Candidate | None:
+        """The group variant of a fitted one-parameter per-joint candidate on several joints: every
+        joint at the median of the fitted values (one motor model on several joints, say). It
+        competes on the holdout with the per-joint fit, charged for one parameter instead of one
+        per joint."""
+        et = EFFECTS[c.type]
+        if not et.per_joint or len(et.params) != 1 or len(c.joints) < 2 or c.values is None:
+            return None
+        v = float(np.median(c.values))
+        return Candidate(c.type, list(c.joints), np.full(len(c.joints), v), c.predicted, values=np.full(len(c.joints), v),
+                         fit_gap2=c.fit_gap2, spread=c.spread, evals=0, shared=True)
 
     def prune(self, base: ModelParams, c: Candidate) -> Candidate:
         """Drop joints that a multi-joint candidate does not need: a joint stays only if putting it
@@ -444,7 +483,10 @@ class Calibrator:
 
     def effect_dict(self, c: Candidate) -> dict:
         names = [self.robot.joint_names[j] for j in c.joints]
-        return fx.to_contract(c.type, names, c.values, c.all_joints)
+        e = fx.to_contract(c.type, names, c.values, c.all_joints)
+        if c.shared:
+            e["group"] = True  # one value fitted for all its joints
+        return e
 
     # -- the loop -----------------------------------------------------------------------------
     def run(self) -> Result:
@@ -469,6 +511,7 @@ class Calibrator:
         g2_base_hold = gap2(e_nh)
         ssr_base_hold = nom_hold
         accepted_types: set[str] = set()
+        last_scored: list = []
         for rnd in range(o.max_effects):
             # The bootstrap floor of a model that still misses an effect is inflated by that effect's
             # segment-to-segment spread, so it does not stop the search; only a model already within
@@ -493,7 +536,9 @@ class Calibrator:
                 self.fit(base, c)
                 self.prune(base, c)
                 log(f"  fitted {c.type} {self.effect_dict(c)['params']} fit gap^2 {c.fit_gap2:.3f}")
+            top = top + [g for g in (self._group_of(c) for c in top) if g is not None]
             scored = self._score_on_holdout(base, top, rnd, g2_base_hold, ssr_base_hold, e_nh, G_nom_hold)
+            last_scored = scored
             winner = self._pick_winner(scored, rnd, g2_base_hold, rejected)
             if winner is None:
                 log(f"round {rnd + 1}: no candidate passes the holdout test; stop")
@@ -505,6 +550,10 @@ class Calibrator:
             ssr_base_hold, g2_base_hold = rh, g2c
             log(f"round {rnd + 1}: accepted {c.type} (holdout improvement {imp:.1%}, d={d:.3f}, sd={sd:.3f})")
 
+        discovered, base = self._discover(base, ssr_base_hold, g2_base_hold, e_nh, G_nom_hold, last_scored, rejected)
+        accepted, discovered = self._prefer_discovered(accepted, discovered, e_nh, G_nom_hold, rejected)
+        base, accepted, discovered = self._backward(accepted, discovered, e_nh, G_nom_hold, rejected)
+
         # final evaluation
         (cal_fit,), cal_fit_tr = self.evaluate([base], self.real_fit, traces=True)
         (cal_hold,), cal_hold_tr = self.evaluate([base], self.real_hold, traces=True)
@@ -515,10 +564,18 @@ class Calibrator:
         for a in sorted(accepted, key=lambda a: -a["improvement"]):
             e = self.effect_dict(a["cand"])
             e["holdout_improvement"] = round(max(0.0, min(1.0, a["improvement"])), 4)
+            e["holdout_improvement_beyond_others"] = a["beyond_others"]
             e["evidence"] = self._evidence(a, mismatch)
             effects_out.append(e)
+        for entry in discovered:
+            for e in entry["effects"]:
+                e["holdout_improvement_beyond_others"] = entry["beyond_others"]
+                effects_out.append(e)
+        effects_out.sort(key=lambda e: -e["holdout_improvement"])
+        torque = self._discovery.samples(base) if not self.floating else None
+        left = unexplained(self, cal_hold, cal_hold_tr, e_nh, base, torque)
         diagnosis = self._diagnosis(G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out,
-                                    rejected)
+                                    rejected, left)
         extra = {
             "e": {"nominal": {"fit": e_nf, "holdout": e_nh}, "calibrated": {"fit": e_cf, "holdout": e_ch}},
             "sigma": self.sigma, "accepted": accepted, "rounds": rounds,
@@ -548,7 +605,7 @@ class Calibrator:
             boots = np.array([gap2(excess(ssr_base_hold, self.real_hold, s)) - gap2(excess(rh, self.real_hold, s)) for s in sels])
             sd = float(boots.std())
             lo = float(np.quantile(boots, 0.005))
-            n_par = EFFECTS[c.type].n_params(c.joints) if c.type != "actuator_latency" else 1
+            n_par = self._n_params(c)
             score = d / g2_nom_h - PARAM_PENALTY * n_par
             G_before, G_after = np.sqrt(max(g2_base_hold, 0)), np.sqrt(max(g2c, 0))
             scored.append((score, c, rh, d, sd, lo, g2c, (G_before - G_after) / max(G_nom_hold, 1e-9)))
@@ -581,11 +638,12 @@ class Calibrator:
                              "reason": f"round {rnd + 1}: " + "; ".join(reasons)})
         return winner
 
-    def _diagnosis(self, G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out, rejected) -> dict:
+    def _diagnosis(self, G_nom_fit, G_nom_hold, e_cf, e_ch, noise_floor, dist, mismatch, effects_out, rejected,
+                   left) -> dict:
         """diagnosis.json (the contract's fields, then the distributional summary)."""
         o = self.opts
         return {
-            "format_version": "1",
+            "format_version": FORMAT_VERSION,
             "robot": self.robot.name,
             "recordings": self.split,
             "metric": {
@@ -601,14 +659,188 @@ class Calibrator:
             "distributional": {
                 "name": "holdout, time-alignment free: W1 per signal and joint over all samples (in sensor-noise "
                         "units), and sliced W1 per joint on standardized (q, qd, tau, q_cmd - q); means over joints",
+                "mmd": "squared MMD, unbiased estimator, Gaussian kernel exp(-|x - y|^2 / (2 h^2)) with h the median "
+                       "pairwise distance of the recorded sample (median heuristic), features standardized by the "
+                       "recorded std: mmd2_mean per joint on (q, qd, tau, q_cmd - q), window_mmd2 on multi-joint "
+                       f"windows of (q, qd, tau) of every joint at t and t + {WINDOW_STEPS * fx.DT * 1e3:.0f} ms",
                 **{m: {"w1_mean": {CONTRACT_NAME[k]: round(float(np.mean(v)), 4) for k, v in d["w1"].items()},
-                       "sliced_w1_mean": round(float(np.mean(d["sliced_w1"])), 4)} for m, d in dist.items()},
+                       "sliced_w1_mean": round(float(np.mean(d["sliced_w1"])), 4),
+                       "mmd2_mean": round(float(np.nanmean(d["mmd2"])), 5),
+                       "window_mmd2": round(float(d["window_mmd2"]), 5)} for m, d in dist.items()},
             },
             "mismatch": [{k: r[k] for k in ("signal", "joint", "regime", "score")} for r in mismatch],
             "effects": effects_out,
             "rejected": rejected,
             "excluded_samples": self.excluded_samples,
+            "unexplained": left,
+            "unexplained_by_library": self.unexplained_by_library,
         }
+
+    def _discover(self, base, ssr_hold, g2_hold: float, e_nh, G_nom_hold: float, last_scored, rejected,
+                  force: bool = False):
+        """After the library: a discovered torque correction on the worst joints, if it passes the
+        holdout test and no library effect of the last round removes as much; returns (its
+        laws and contract effects, as ``[{"laws", "effects"}]``, the model with it) or ([], base). It is tried when the library leaves
+        an ``unexplained`` row (kept in ``self.unexplained_by_library``), or with ``force``. Fixed
+        base only (the inverse dynamics of a floating base needs the contact forces)."""
+        self._discovery = Discovery(self)
+        self.unexplained_by_library = []
+        if self.floating:
+            return [], base
+        if g2_hold > MIN_EXCESS:
+            traces = self.evaluate([base], self.real_hold, traces=True)[1]
+            self.unexplained_by_library = unexplained(self, ssr_hold, traces, e_nh, base,
+                                                      self._discovery.samples(base))
+        if not (self.unexplained_by_library or force):
+            return [], base
+        proposal, why = self._discovery.propose(base, ssr_hold)
+        if proposal is None:
+            rejected.append({"type": "torque_correction", "joints": [], "holdout_improvement": 0.0,
+                             "reason": f"discovery: {why}"})
+            self.log(f"discovery: {why}")
+            return [], base
+        laws, model, _ = proposal
+        (rh,) = self.evaluate([model], self.real_hold)
+        g2c = gap2(excess(rh, self.real_hold))
+        d = g2_hold - g2c
+        boots = self._paired_boots(ssr_hold, rh)
+        sd, lo = float(boots.std()), float(np.quantile(boots, 0.005))
+        imp = (np.sqrt(max(g2_hold, 0)) - np.sqrt(max(g2c, 0))) / max(G_nom_hold, 1e-9)
+        n_terms = sum(law.n_terms for law in laws.values())
+        reasons = []
+        if lo <= 0:
+            reasons.append(f"holdout improvement {d:.4f} not significant (99.5% bootstrap lower bound {lo:.4f})")
+        if d <= self._floor2(rh):
+            reasons.append(f"improvement {d:.4f} below the squared noise floor {self._floor2(rh):.4f}")
+        if d < MIN_SHARE * g2_hold:
+            reasons.append(f"removes only {d / max(g2_hold, 1e-9):.0%} of the current squared holdout gap")
+        if d / max(gap2(e_nh), 1e-9) - PARAM_PENALTY * n_terms <= 0:
+            reasons.append(f"its {n_terms} terms cost more than they explain")
+        lib = max(last_scored, key=lambda t: t[3], default=None)
+        if lib is not None and lib[3] >= d:
+            reasons.append(f"the library effect {lib[1].type} explains as much of the holdout gap ({lib[3]:.4f} >= {d:.4f})")
+        effects = self._discovery.contract(laws, imp, d, sd)
+        if reasons:
+            for e in effects:
+                rejected.append({"type": e["type"], "joints": e["joints"], "params": e["params"],
+                                 "holdout_improvement": round(float(imp), 4), "reason": "discovery: " + "; ".join(reasons)})
+            self.log("discovery: rejected " + ", ".join(e["type"] for e in effects) + ": " + "; ".join(reasons))
+            return [], base
+        self.log("discovery: accepted " + ", ".join(f"{e['type']} {e['params']}" for e in effects)
+                 + f" (holdout improvement {imp:.1%})")
+        return [{"laws": laws, "effects": effects}], model
+
+    @staticmethod
+    def _n_params(c: Candidate) -> int:
+        return EFFECTS[c.type].n_params(c.joints) if c.type != "actuator_latency" and not c.shared else 1
+
+    def _prefer_discovered(self, accepted: list[dict], discovered: list[dict], e_nh, G_nom_hold: float,
+                           rejected: list[dict]):
+        """A library effect accepted on a joint that the discovered law also acts on may only have
+        stood in for part of that law (dry friction for a drag, say). For each such effect: drop
+        it, fit the law again from the model without it, and keep whichever model has the better
+        penalized holdout score (improvement over the nominal squared gap minus ``PARAM_PENALTY``
+        per parameter or term; the law must score higher). Without a discovered law, the library
+        effects on the worst joints the library leaves unexplained are tried the same way (a motor
+        strength standing in for a load-dependent friction, say). Returns (accepted, discovered)."""
+        if self.floating or not (discovered or self.unexplained_by_library):
+            return accepted, discovered
+        g2_nom = max(gap2(e_nh), 1e-9)
+        if discovered:
+            joints = set(discovered[0]["laws"])
+        else:
+            (ssr_now,) = self.evaluate([self._build(accepted, [])], self.real_hold)
+            joints = set(self._discovery.worst_joints(ssr_now))
+        for a in list(accepted):
+            c = a["cand"]
+            if c.all_joints or not set(c.joints) & joints:
+                continue
+            others = [o for o in accepted if o is not a]
+            without = self._build(others, [])
+            (ssr0,) = self.evaluate([without], self.real_hold)
+            proposal, _ = self._discovery.propose(without, ssr0)
+            if proposal is None:
+                continue
+            laws, alt, _ = proposal
+            r_cur, r_alt = self.evaluate([self._build(accepted, discovered), alt], self.real_hold)
+            terms = lambda ls: sum(law.n_terms for law in ls.values())
+            n_cur = (terms(discovered[0]["laws"]) if discovered else 0) + sum(self._n_params(o["cand"]) for o in accepted)
+            n_alt = terms(laws) + sum(self._n_params(o["cand"]) for o in others)
+            score = lambda r, n: (g2_nom - gap2(excess(r, self.real_hold))) / g2_nom - PARAM_PENALTY * n
+            if score(r_alt, n_alt) <= score(r_cur, n_cur):
+                continue
+            g2_0, g2_alt = gap2(excess(ssr0, self.real_hold)), gap2(excess(r_alt, self.real_hold))
+            imp = (np.sqrt(max(g2_0, 0)) - np.sqrt(max(g2_alt, 0))) / max(G_nom_hold, 1e-9)
+            sd = float(self._paired_boots(ssr0, r_alt).std())
+            effects = self._discovery.contract(laws, imp, g2_0 - g2_alt, sd)
+            self.log(f"discovery: {effects[0]['type']} alone replaces {c.type} (penalized holdout score "
+                     f"{score(r_alt, n_alt):.3f} > {score(r_cur, n_cur):.3f})")
+            e = self.effect_dict(c)
+            rejected.append({"type": c.type, "joints": e["joints"], "params": e["params"],
+                             "holdout_improvement": round(float(a["improvement"]), 4),
+                             "reason": f"accepted in round {a['round']}, then replaced: the discovered "
+                                       f"{effects[0]['type']} fitted without it explains the holdout better per "
+                                       f"parameter (penalized score {score(r_alt, n_alt):.3f} > "
+                                       f"{score(r_cur, n_cur):.3f})"})
+            accepted, discovered = others, [{"laws": laws, "effects": effects}]
+        return accepted, discovered
+
+    def _build(self, accepted: list[dict], discovered: list[dict], skip: int | None = None) -> ModelParams:
+        """The nominal model with the accepted library effects and the discovered correction,
+        leaving out the effect number ``skip`` (library first, then discovered)."""
+        m = self.nominal
+        for i, a in enumerate(accepted):
+            if i != skip:
+                m = self.model_of(m, a["cand"])
+        for i, e in enumerate(discovered, start=len(accepted)):
+            if i != skip:
+                m = self._discovery.model(m, e["laws"])
+        return m
+
+    def _backward(self, accepted: list[dict], discovered: list[dict], e_nh, G_nom_hold: float, rejected: list[dict]):
+        """What each accepted effect adds beyond all the others on the holdout: the full model
+        against the full model without it, in one replay. An effect whose own addition is not
+        significant (99.5% bootstrap lower bound <= 0) or is below the noise floor is dropped
+        (weakest first) and the others are measured again. Returns (model, accepted, discovered),
+        each entry with ``beyond_others`` (share of the nominal holdout gap it alone removes)."""
+        while True:
+            n = len(accepted) + len(discovered)
+            full = self._build(accepted, discovered)
+            if n == 0:
+                return full, accepted, discovered
+            res = self.evaluate([full] + [self._build(accepted, discovered, i) for i in range(n)], self.real_hold)
+            g2_full = gap2(excess(res[0], self.real_hold))
+            floor2 = self._floor2(res[0])
+            adds, weak = [], []
+            for i in range(n):
+                g2_without = gap2(excess(res[1 + i], self.real_hold))
+                lo = float(np.quantile(self._paired_boots(res[1 + i], res[0]), 0.005))
+                adds.append((np.sqrt(max(g2_without, 0)) - np.sqrt(max(g2_full, 0))) / max(G_nom_hold, 1e-9))
+                if n > 1 and (lo <= 0 or g2_without - g2_full <= floor2):
+                    weak.append((g2_without - g2_full, i, lo))
+            if not weak:
+                for i, entry in enumerate(accepted + discovered):
+                    entry["beyond_others"] = round(float(max(0.0, min(1.0, adds[i]))), 4)
+                return full, accepted, discovered
+            d, i, lo = min(weak)
+            entry = (accepted + discovered)[i]
+            typ = entry["cand"].type if i < len(accepted) else entry["effects"][0]["type"]
+            self.log(f"backward: dropped {typ}, which adds {d:.4f} of the squared holdout gap beyond the others")
+            rejected.append({"type": typ, "joints": [], "holdout_improvement": round(float(adds[i]), 4),
+                             "reason": f"accepted in its round, but beyond the other effects it adds only {d:.4f} "
+                                       f"of the squared holdout gap (99.5% bootstrap lower bound {lo:.4f}, noise "
+                                       f"floor {floor2:.4f})"})
+            if i < len(accepted):
+                accepted = accepted[:i] + accepted[i + 1 :]
+            else:
+                discovered = discovered[: i - len(accepted)] + discovered[i - len(accepted) + 1 :]
+
+    def _paired_boots(self, ssr_a, ssr_b, n: int = 400) -> np.ndarray:
+        """(n,) bootstrap over holdout segments of the squared-gap difference a - b."""
+        rng = np.random.default_rng(self.opts.seed + 97)
+        S = len(self.hold_segs)
+        sels = [rng.integers(0, S, S) for _ in range(n)]
+        return np.array([gap2(excess(ssr_a, self.real_hold, s)) - gap2(excess(ssr_b, self.real_hold, s)) for s in sels])
 
     def _distributional(self, traces: dict) -> dict:
         segs = self.hold_segs

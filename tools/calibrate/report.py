@@ -127,14 +127,18 @@ def write_report(result, out: Path) -> Path:
     dist = x.get("distributional")
     if dist:
         L += ["## Distributional gap (holdout, no time alignment)", "",
-              "W1 per signal in sensor-noise units, sliced W1 on standardized (q, qd, tau, q_cmd - q) per joint.", "",
-              "| joint | " + " | ".join(f"W1 {CONTRACT_NAME[k]} nominal / calibrated" for k in SIGNALS) + " | sliced W1 nominal / calibrated |",
-              "|---|" + "---|" * (len(SIGNALS) + 1)]
+              "W1 per signal in sensor-noise units; sliced W1 and squared MMD (Gaussian kernel, median-heuristic "
+              "bandwidth, unbiased) on standardized (q, qd, tau, q_cmd - q) per joint.", "",
+              "| joint | " + " | ".join(f"W1 {CONTRACT_NAME[k]} nominal / calibrated" for k in SIGNALS)
+              + " | sliced W1 nominal / calibrated | MMD² nominal / calibrated |",
+              "|---|" + "---|" * (len(SIGNALS) + 2)]
         for j, name in enumerate(x["joint_names"]):
             cells = [f"{dist['nominal']['w1'][k][j]:.2f} / {dist['calibrated']['w1'][k][j]:.2f}" for k in SIGNALS]
             cells.append(f"{dist['nominal']['sliced_w1'][j]:.3f} / {dist['calibrated']['sliced_w1'][j]:.3f}")
+            cells.append(f"{dist['nominal']['mmd2'][j]:.4f} / {dist['calibrated']['mmd2'][j]:.4f}")
             L.append(f"| {name} | " + " | ".join(cells) + " |")
-        L.append("")
+        L += ["", f"Squared MMD of multi-joint transition windows: nominal {dist['nominal']['window_mmd2']:.4f}, "
+                  f"calibrated {dist['calibrated']['window_mmd2']:.4f}.", ""]
     if d.get("excluded_samples"):
         L += ["## Excluded samples (gross outliers; each one's whole message left out)", "",
               "| file | topic | message | field | joint | value | reason |", "|---|---|---|---|---|---|---|"]
@@ -142,16 +146,31 @@ def write_report(result, out: Path) -> Path:
               f"{e['reason']} |" for e in d["excluded_samples"]] + [""]
     L += ["## Accepted effects", ""]
     if d["effects"]:
-        L += ["| type | joints | params | ± (spread of best CMA-ES candidates) | holdout improvement |", "|---|---|---|---|---|"]
-        for e, a in zip(d["effects"], sorted(x["accepted"], key=lambda a: -a["improvement"])):
-            spread = a["cand"].spread
-            L.append(f"| {e['type']} | {', '.join(e['joints']) or 'all'} | {_fmt(e['params'])} | "
-                     f"{', '.join(f'{s:.3g}' for s in np.atleast_1d(spread))} | {e['holdout_improvement']:.1%} |")
+        L += ["| type | joints | params | ± (spread of best CMA-ES candidates) | holdout improvement | "
+              "beyond the others |", "|---|---|---|---|---|---|"]
+        spreads = {a["cand"].type: a["cand"].spread for a in x["accepted"]}
+        for e in d["effects"]:
+            spread = spreads.get(e["type"]) if not e.get("discovered") else None
+            spread_txt = "discovered" if spread is None else ", ".join(f"{s:.3g}" for s in np.atleast_1d(spread))
+            beyond = e.get("holdout_improvement_beyond_others")
+            L.append(f"| {e['type']} | {', '.join(e['joints']) or 'all'} | {_fmt(e['params'])} | {spread_txt} | "
+                     f"{e['holdout_improvement']:.1%} | {'-' if beyond is None else f'{beyond:.1%}'} |")
         L.append("")
         for e in d["effects"]:
             L += [f"- **{e['type']}**: {e['evidence']}"]
     else:
         L.append("None.")
+    for title, key in (("What the library's effects leave unexplained", "unexplained_by_library"),
+                       ("Unexplained after every accepted effect", "unexplained")):
+        rows = d.get(key) or []
+        L += ["", f"## {title}", ""]
+        if not rows:
+            L.append("Nothing above the noise.")
+            continue
+        L += ["| signal | joint | regime | share of the nominal gap | signature |", "|---|---|---|---|---|"]
+        for r in rows:
+            signature = r["signature"].replace("|", "\\|")  # a law's abs() bars would end the cell
+            L.append(f"| {r['signal']} | {r['joint'] or '-'} | {r['regime']} | {r['share_of_gap']:.1%} | {signature} |")
     L += ["", "## Hypotheses rejected", "", "| type | joints | holdout improvement | reason |", "|---|---|---|---|"]
     for r in d["rejected"]:
         L.append(f"| {r['type']} | {', '.join(r['joints']) or 'all'} | {r['holdout_improvement']:.3f} | {r['reason']} |")

@@ -394,6 +394,88 @@ _CASES: list[SynthCase] = [
     ),
 ]
 
+# -- open world: physics outside the calibrator's table ----------------------------------------
+#: Chirp and multisine from the start: speed-dependent physics shows in a short recording.
+STAND_SPEEDS = Excitation(
+    segments=(
+        Segment("hold", 1.0),
+        Segment("chirp", 5.0, f_min=0.3, f_max=4.0, max_speed=8.0),
+        Segment("multisine", 4.0, f_min=0.2, f_max=3.0, max_speed=6.0),
+    ),
+    command_rate_hz=500.0,
+    kp=30.0,
+    kd=0.8,
+)
+_CASES += [
+    SynthCase(
+        "open_quadratic_drag",
+        "fixed_base",
+        (_fx("velocity_squared_drag", ["FR_calf_joint"], {"FR_calf_joint": {"drag": 0.06}}),),
+        STAND_SPEEDS,
+        description="a knee with drag growing with the square of its speed (0.06 N·m·s²/rad², 3.8 N·m at "
+        "8 rad/s), a law no effect type of the table has",
+        seed=30,
+        tags=("open_world",),
+    ),
+    SynthCase(
+        "open_cable_spring",
+        "fixed_base",
+        (_fx("cable_spring", ["RL_thigh_joint"], {"RL_thigh_joint": {"stiffness": 4.0, "rest_angle": 0.4}}),),
+        STAND,
+        description="a cable across a thigh joint pulling it towards 0.4 rad with 4 N·m/rad",
+        seed=31,
+        tags=("open_world",),
+    ),
+    SynthCase(
+        "open_cogging",
+        "fixed_base",
+        (_fx("cogging_torque", ["FL_calf_joint"], {"FL_calf_joint": {"amplitude": 0.8, "period": 0.3}}),),
+        STAND_SLOW,
+        description="cogging of a knee motor: 0.8 N·m, periodic in the joint angle with a 0.3 rad period",
+        seed=32,
+        tags=("open_world",),
+    ),
+    SynthCase(
+        "open_load_friction",
+        "fixed_base",
+        (_fx("load_friction", ["FL_thigh_joint"], {"FL_thigh_joint": {"coefficient": 0.15}}),),
+        STAND_SPEEDS,
+        description="gear friction of a thigh growing with its load: 15 % of the motor torque, against the motion",
+        seed=35,
+        tags=("open_world",),
+    ),
+]
+
+# -- several effects at once on the stand ------------------------------------------------------
+_CASES += [
+    SynthCase(
+        "compound_friction_drag",
+        "fixed_base",
+        (
+            _fx("coulomb_friction", ["RL_calf_joint"], {"RL_calf_joint": 1.0}),
+            _fx("velocity_squared_drag", ["FR_calf_joint"], {"FR_calf_joint": {"drag": 0.06}}),
+        ),
+        STAND_SPEEDS,
+        description="a table effect and one outside it on two knees: dry friction 1.0 N·m and a "
+        "quadratic drag of 0.06 N·m·s²/rad²",
+        seed=33,
+        tags=("compound", "open_world"),
+    ),
+    SynthCase(
+        "compound_knees_strength_damping",
+        "fixed_base",
+        (
+            _fx("motor_strength", list(KNEES), {j: 0.8 for j in KNEES}),
+            _fx("viscous_damping", ["FR_hip_joint"], {"FR_hip_joint": 2.5}),
+        ),
+        STAND,
+        description="every knee motor of one weak batch (strength 0.8) and one abduction joint with "
+        "more damping (1 -> 2.5 N·m·s/rad)",
+        seed=34,
+        tags=("compound",),
+    ),
+]
+
 CASES: dict[str, SynthCase] = {c.name: c for c in _CASES}
 
 
