@@ -6,7 +6,7 @@ the table carries its own name and follows the one generic law of ``effects.corr
 torque over named terms), which ``validate_effects`` recognizes by its ``params`` keys. ``legged_lab.calibration`` loads
 ``calibrated.yaml`` through it, ``tools.calibrate`` builds its candidates from it (the fitter adds
 only its search bounds), and it follows the contract's "Effect types" table
-(``shared/specs/calibration.md``, ``docs/formats/``) exactly.
+(``docs/formats/calibration.md``) exactly.
 
 Where an effect acts (``EffectType.place``):
 

@@ -1,7 +1,7 @@
 """Hidden physics effects, as the synthetic generator applies them: the independent oracle's own
 implementation of the effect table and the driver law (see the package docstring).
 
-One class per effect type of the calibrator contract (``/work/shared/specs/calibration.md``).  Every
+One class per effect type of the calibrator contract (``docs/formats/calibration.md``).  Every
 parameter is the effect's *absolute* value in SI units, in exactly the contract's json form::
 
     {"type": "coulomb_friction", "joints": ["FR_calf_joint"], "params": {"FR_calf_joint": 0.9}}
