@@ -35,15 +35,39 @@ def _wait_for_chunks(proc: subprocess.Popen, path: str, chunks: int, timeout: fl
     return sizes[-1]
 
 
-def test_play_killed_by_sigkill_leaves_a_recoverable_recording(fault, tmp_path):
-    out = str(tmp_path / "killed.mcap")
+def _play_until_signal(out: str, signum: int) -> tuple[int, subprocess.Popen]:
+    """A recording play in its own process, sent ``signum`` once two chunks reached the file: the
+    file's size by then, and the finished process."""
     proc = subprocess.Popen([sys.executable, "-m", "legged_lab.play", *BASE, "policy=random", "steps=100000",
-                             f"record={out}"], cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                             f"record={out}"], cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         size = _wait_for_chunks(proc, out, chunks=2, timeout=150)
     finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
+        proc.send_signal(signum)
+        proc.wait(timeout=60)
+    return size, proc
+
+
+def test_play_stopped_by_sigterm_closes_its_recording(fault, tmp_path):
+    out = str(tmp_path / "terminated.mcap")
+    size, proc = _play_until_signal(out, signal.SIGTERM)
+    stderr = proc.stderr.read()
+    if not size:
+        fault.record("data_lost", f"no chunk reached the file before SIGTERM: {stderr[-300:]!r}")
+    if "Traceback" in stderr:
+        fault.record("traceback", stderr[-300:])
+    try:
+        rec = read_recording(out)  # closed properly: readable whole, no recovery needed
+    except RecordingError as e:
+        fault.record("data_lost", f"SIGTERM left a file that needs recovery or is lost: {e}")
+    T = len(rec.joint_states.time)
+    fault.check(proc.returncode != 0 and T >= 2 and os.path.getsize(out) >= size, "data_lost",
+                f"exit {proc.returncode}, {T} states in a closed file of {os.path.getsize(out)} bytes")
+
+
+def test_play_killed_by_sigkill_leaves_a_recoverable_recording(fault, tmp_path):
+    out = str(tmp_path / "killed.mcap")
+    size, proc = _play_until_signal(out, signal.SIGKILL)
     if not size:
         fault.record("data_lost", f"no chunk reached the file before the kill: {proc.stderr.read()[-300:]!r}")
     try:
