@@ -11,8 +11,6 @@ from onnx import TensorProto, helper
 
 from legged_lab.io.onnx_policy import load_onnx_policy
 
-SHARED_POLICY = Path(__file__).resolve().parents[3] / "shared" / "policies" / "velocity-go1.onnx"
-
 
 def _mlp_file(tmp_path: Path, seed: int = 0) -> Path:
     """A small exported-style graph: normalize, Gemm, Elu, MatMul+Add, Tanh."""
@@ -48,13 +46,17 @@ def test_matches_onnxruntime_and_decodes_metadata(tmp_path):
     assert metadata == {"robot": "go1", "kp": [25.0, 25.0, 25.0]}
 
 
-@pytest.mark.skipif(not SHARED_POLICY.is_file(), reason="the shared exported policy is not beside this checkout")
-def test_the_shared_velocity_go1_policy_matches_onnxruntime():
-    policy, metadata = load_onnx_policy(SHARED_POLICY)
+def test_a_policy_exported_by_training_matches_onnxruntime(tmp_path):
+    from legged_lab.runner import Runner, load_run_cfg, make_env
+
+    cfg = load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2", "seed=0"])
+    Runner(make_env(cfg), cfg.agent, str(tmp_path), "cpu", cfg.task).save(str(tmp_path / "model_0.pt"))
+    path = tmp_path / "policy.onnx"
+    policy, metadata = load_onnx_policy(path)
     obs = np.random.default_rng(2).normal(size=(32, 48)).astype(np.float32)
-    np.testing.assert_allclose(policy(torch.from_numpy(obs)).numpy(), _onnxruntime(SHARED_POLICY, obs),
-                               rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(policy(torch.from_numpy(obs)).numpy(), _onnxruntime(path, obs), rtol=1e-4, atol=1e-5)
     assert metadata["task"] == "velocity-go1" and len(metadata["joint_names"]) == 12
+    assert metadata["actuator"]["type"] == "dc_motor"
 
 
 def test_an_unsupported_operator_and_a_bad_file_are_named(tmp_path):
