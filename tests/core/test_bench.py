@@ -72,12 +72,12 @@ def _result(task="velocity-go1", num_envs=4096, rate=1e5, command_extra="", comp
 
 
 def test_bench_row_labels_the_figures_and_keeps_them_exactly():
-    row = bench_row(_result(command_extra="env.scene.solver_iterations=20 out=/tmp/x"), "abc1234", "2026-01-02")
+    row = bench_row(_result(command_extra="env.scene.solver_iterations=20 out=out/x"), "abc1234", "2026-01-02")
     assert (row["step"], row["torch_compile"], row["settings"]) == ("whole", "all", ["env.scene.solver_iterations=20"])
     assert row["env_steps_per_s"] == 1e5 and "command" not in row and "versions" not in row
     assert row["provenance"] == {"commit": "abc1234", "date": "2026-01-02", "device": "GPU X",
                                  "command": "python -m legged_lab.bench task=velocity-go1 env.scene.solver_iterations=20 "
-                                            "out=/tmp/x", "versions": {"torch": "2"}}
+                                            "out=out/x", "versions": {"torch": "2"}}
     eager = _result(compiled=()) | {"step_captured": False, "gpu": "", "cpu": "x86_64", "cpu_count": 2}
     assert bench_row(eager, "c", "d")["step"] == "eager" and bench_row(eager, "c", "d")["torch_compile"] == "none"
     assert bench_row(eager, "c", "d")["provenance"]["device"] == "cpu (x86_64, 2 cores)"

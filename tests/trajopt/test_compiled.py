@@ -71,9 +71,11 @@ def _small_nlp():
 OPTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
 
 
+needs_compiler = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler here")
+
+
+@needs_compiler
 def test_compiled_small_nlp_same_optimum_and_cached(tmp_path, monkeypatch):
-    if compiled.compiler() is None:
-        pytest.skip("no C compiler here")
     nlp = _small_nlp()
     args = {"x0": [0.5, 0.5, 0.0], "p": 0.3, "lbg": [-np.inf, -1.0], "ubg": [1.0, 0.0]}
     interp = ca.nlpsol("small", "ipopt", nlp, OPTS)(**args)
@@ -111,11 +113,10 @@ def test_jump_solver_without_a_compiler_falls_back(cheetah, easy_plan, tmp_path,
     np.testing.assert_allclose(plan.trajectory.q, easy_plan.trajectory.q, atol=1e-9)
 
 
+@needs_compiler
 def test_compiled_jump_solver_same_plans(cheetah, solver, easy_plan, obstacle_plan):
     """The compiled jump NLP returns the interpreted solver's plans. Without a cached library this
     builds it (about a minute on two cores, once per checkout), the benchmark's own setup."""
-    if compiled.compiler() is None:
-        pytest.skip("no C compiler here")
     fast = JumpSolver(cheetah, compiled=True)
     assert fast.compiled
     for plan in (easy_plan, obstacle_plan):

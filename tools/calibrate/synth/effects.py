@@ -484,7 +484,8 @@ class _JointTorqueEffect(Effect):
         return out
 
     def law(self, p: dict, q: float, qd: float, tau: float) -> float:
-        raise NotImplementedError
+        """The joint torque (N·m) at angle ``q`` (rad), speed ``qd`` (rad/s) and motor torque ``tau`` (N·m)."""
+        raise TypeError(f"{type(self).__name__} must define its torque law")
 
 
 class VelocitySquaredDrag(_JointTorqueEffect):
