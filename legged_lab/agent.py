@@ -43,6 +43,11 @@ class AgentCfg:
     obs_normalization: bool = True
     algorithm: PpoCfg = field(default_factory=PpoCfg)
     logger: str = "tensorboard"
+    check_for_nan: bool = False
+    """rsl-rl's NaN check of every step's observations, rewards and dones. Off by default: it reads a
+    flag back to the host every step, which stalls a GPU rollout, and the env already resets every
+    world whose state goes non-finite, zeroes its reward and counts it (``Health/nonfinite_*``; the
+    runner warns, then stops, when they pile up)."""
 
     def to_runner_dict(self) -> dict:
         """The nested dict OnPolicyRunner reads."""
@@ -69,7 +74,7 @@ class AgentCfg:
             "critic": model(self.critic_hidden_dims),
             "logger": self.logger,
             "experiment_name": self.experiment_name,
-            "check_for_nan": True,
+            "check_for_nan": self.check_for_nan,
         }
 
 
