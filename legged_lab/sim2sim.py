@@ -169,6 +169,19 @@ def _fallen(model, data, state: RobotState, init_height: float, allowed_bodies: 
     return any(int(b) not in allowed_bodies for b in model.geom_bodyid[others])
 
 
+def _check_fits(metadata: dict, source: str, obs_dim: int, model: mujoco.MjModel) -> None:
+    """A ``ValueError`` naming ``source`` and the field unless the layout's dims add up to the graph's
+    ``obs_dim`` and every joint of ``joint_names`` is a joint of ``model``."""
+    dims = sum(int(t.get("dim", 0)) for t in metadata["observation"])
+    if dims != obs_dim:
+        raise ValueError(f"{source}: observation: the terms' dims add up to {dims}; expected the graph's "
+                         f"obs_dim {obs_dim}")
+    have = {model.joint(i).name for i in range(model.njnt)}
+    if missing := [n for n in metadata["joint_names"] if n not in have]:
+        raise ValueError(f"{source}: joint_names: {missing} are not joints of the robot's model, which has "
+                         f"{sorted(have)}")
+
+
 class Sim2Sim:
     """One robot in plain MuJoCo run by one exported policy; ``run`` gives the report."""
 
@@ -184,8 +197,12 @@ class Sim2Sim:
         self.metadata, self.path = md, policy_path
         self.observe = ObservationBuilder(md, policy_path)
         self.torque = TorqueLaw(md)
-        self.robot = get_robot(robot_name or md["robot"])
+        try:
+            self.robot = get_robot(robot_name or md["robot"])
+        except KeyError as e:
+            raise ValueError(f"{'robot' if robot_name else policy_path + ': robot'}: {e.args[0]}") from None
         self.model = build_model(self.robot, SceneCfg(timestep=PHYSICS_DT_S))
+        _check_fits(md, policy_path, self.policy.obs_dim, self.model)
         self.model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         self.data = mujoco.MjData(self.model)
         self.qpos0 = default_qpos(self.model, self.robot)

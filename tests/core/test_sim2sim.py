@@ -83,6 +83,19 @@ def test_observations_of_the_default_pose_at_rest(exported):
     assert obs[14] == pytest.approx(2.0 * sim.robot.init_base_height)
 
 
+def test_the_torque_law_follows_the_exported_actuator_line(exported):
+    """A fresh export carries the DC-motor entry; at speed the torque stops on its line."""
+    path, _ = exported
+    law = Sim2Sim(str(path)).torque
+    assert law.stall is not None and np.all(np.isfinite(law.no_load))
+    n = len(law.kp)
+    qd = 0.5 * law.no_load
+    tau = law(np.full(n, 10.0), np.zeros(n), -qd)
+    expected = np.minimum(law.limit, np.maximum(0.0, law.stall * (1.0 - np.abs(qd) / law.no_load)))
+    np.testing.assert_allclose(tau, expected)
+    np.testing.assert_allclose(law(np.full(n, 1e-3), np.zeros(n), np.zeros(n)), law.kp * 1e-3)
+
+
 def test_observations_match_the_training_env(exported):
     """The builder on the env's own MuJoCo state gives the env's policy observation."""
     path, env = exported
@@ -121,5 +134,13 @@ def test_bad_input_is_named(exported, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error:") and str(unknown) in err and "foot_clearance" in err
 
+    short = _with_metadata(path, tmp_path / "short.onnx", lambda p: p.update(
+        observation=json.dumps(json.loads(p["observation"])[:-1])))
+    assert main([str(short), "duration_s=0.1"]) == 2
+    err = capsys.readouterr().err
+    assert str(short) in err and "observation" in err and "obs_dim" in err
+
+    assert main([str(path), "robot=nobot", "duration_s=0.1"]) == 2
+    assert "robot" in capsys.readouterr().err
     assert main([str(path), "pushes=-1"]) == 2
     assert "pushes" in capsys.readouterr().err
