@@ -7,6 +7,9 @@ and the observations built from the MuJoCo state by the metadata's layout. Only 
 the robot's model from the robot registry are read, so a policy that passes here does not lean on
 anything of the training env. Prints a JSON report (and writes it to out=): planar linear-velocity
 and yaw-rate tracking RMS errors, falls, falls per minute, torque RMS and the commands used.
+Tracking counts the control steps at least 0.5 s after a (re)start, 1 s after a push and 1 s after a
+command change. A fall (base below half its start height, roll or pitch above 1 rad, or a body other
+than the robot's feet and allowed contact bodies on the ground) restarts the robot standing.
 
 robot      robot name; default the metadata's robot
 duration_s simulated time, s
@@ -277,7 +280,7 @@ class Sim2Sim:
 
         return {"policy": str(self.path), "robot": self.robot.name, "duration_s": duration_s,
                 "physics_dt_s": PHYSICS_DT_S, "control_dt_s": self.decimation * PHYSICS_DT_S,
-                "integrator": "implicitfast", "torque_limit": "actuator" if self.torque.stall is not None else "torque_limit",
+                "integrator": "implicitfast", "torque_limit_from": "actuator" if self.torque.stall is not None else "torque_limit",
                 "pushes": pushes, "push_mps": push_mps, "seed": seed, "tracked_steps": len(lin_sq),
                 "lin_vel_rms_error_mps": rms(lin_sq), "yaw_rate_rms_error_radps": rms(yaw_sq),
                 "falls": falls, "falls_per_min": falls / (duration_s / 60.0), "torque_rms_Nm": rms(tau_sq),

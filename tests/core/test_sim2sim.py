@@ -15,7 +15,7 @@ from legged_lab.io.policy_export import read_policy_metadata
 from legged_lab.sim2sim import ObservationBuilder, Sim2Sim, main, read_state
 
 REPORT_KEYS = {"lin_vel_rms_error_mps", "yaw_rate_rms_error_radps", "falls", "falls_per_min", "torque_rms_Nm",
-               "commands", "physics_dt_s", "control_dt_s", "robot", "tracked_steps"}
+               "commands", "physics_dt_s", "control_dt_s", "robot", "tracked_steps", "torque_limit_from"}
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_a_fresh_export_runs_and_reports_finite_figures(exported, tmp_path):
     assert main([str(path), "duration_s=2", "pushes=1", "push_mps=0.3", "seed=3", f"out={out}"]) == 0
     report = json.loads(out.read_text())
     assert REPORT_KEYS <= set(report)
-    assert report["robot"] == "go1" and report["physics_dt_s"] == 0.001
+    assert report["robot"] == "go1" and report["physics_dt_s"] == 0.001 and report["torque_limit_from"] == "actuator"
     assert report["control_dt_s"] == pytest.approx(0.02)
     for key in ("torque_rms_Nm", "falls_per_min"):
         assert math.isfinite(report[key]) and report[key] >= 0.0
