@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from legged_lab.io.policy_export import read_policy_metadata
-from legged_lab.sim2sim import ObservationBuilder, Sim2Sim, main, read_state
+from legged_lab.sim2sim import ObservationBuilder, Sim2Sim, _fallen, main, read_state
 
 REPORT_KEYS = {"lin_vel_rms_error_mps", "yaw_rate_rms_error_radps", "falls", "falls_per_min", "torque_rms_Nm",
                "commands", "physics_dt_s", "control_dt_s", "robot", "tracked_steps", "torque_limit_from"}
@@ -81,6 +81,25 @@ def test_observations_of_the_default_pose_at_rest(exported):
     np.testing.assert_allclose(obs[:12], 0.0, atol=1e-6)
     np.testing.assert_allclose(obs[12:14], [math.cos(0.5 * math.pi), math.sin(0.5 * math.pi)], atol=1e-6)
     assert obs[14] == pytest.approx(2.0 * sim.robot.init_base_height)
+
+
+def test_the_fall_rule(exported):
+    """Standing is no fall; tilted past 1 rad, or with the base on the ground, is."""
+    path, _ = exported
+    sim = Sim2Sim(str(path))
+    h0 = sim.robot.init_base_height
+
+    def fallen(quat=(1.0, 0.0, 0.0, 0.0), height=h0):
+        sim.reset()
+        sim.data.qpos[sim.base_qpos + 2] = height
+        sim.data.qpos[sim.base_qpos + 3 : sim.base_qpos + 7] = quat
+        mujoco.mj_forward(sim.model, sim.data)
+        return _fallen(sim.model, sim.data, sim.state(), h0, sim.allowed, sim.ground)
+
+    assert not fallen()
+    assert fallen(quat=(math.cos(0.55), math.sin(0.55), 0.0, 0.0))  # roll 1.1 rad
+    assert not fallen(quat=(math.cos(0.45), 0.0, math.sin(0.45), 0.0))  # pitch 0.9 rad: under the limit
+    assert fallen(height=0.4 * h0)
 
 
 def test_the_torque_law_follows_the_exported_actuator_line(exported):
