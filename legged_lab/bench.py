@@ -11,7 +11,7 @@ Measures, in one run on one device:
    pair's two halves in the same contact states; at 100 the pairs of one H100 run spread 0.65-1.40.
    This runs once per action source, each from a fresh reset: ``zero`` (the default pose held),
    ``gaussian`` (actions of std 1, seeded) and ``policy`` (an exported ONNX policy, ``policy=PATH``,
-   run in torch on the device by ``legged_lab.io.onnx_policy``): the solver's cost follows the motion;
+   run in torch on the device by ``legged_lab.io.torch_policy``): the solver's cost follows the motion;
 3. env-steps/s of full PPO iterations and their split: the collection into the env's steps, the
    policy's inference and the rollout storage; the update into its minibatches. Spans are timed with
    CUDA events (the host clock on CPU) and read once per iteration, so no sync is added inside.
@@ -34,7 +34,7 @@ from pathlib import Path
 import torch
 
 from legged_lab.config import ConfigError, parse_overrides
-from legged_lab.io.onnx_policy import load_onnx_policy
+from legged_lab.io.torch_policy import load_torch_policy
 from legged_lab.runner import Runner, help_text, load_run_cfg, make_env
 from legged_lab.sim.capture import COMPILED_PARTS
 from legged_lab.utils.cli_args import check_creatable, number
@@ -97,7 +97,7 @@ def action_source(env, name: str, policy_path: str = "") -> Callable[[], torch.T
     if not policy_path:
         raise ConfigError("actions=policy needs policy=PATH.onnx (an exported policy of this task)")
     try:
-        policy, metadata = load_onnx_policy(policy_path, env.device)
+        policy, metadata = load_torch_policy(policy_path, env.device)
     except ValueError as e:
         raise ConfigError(f"policy: {e}") from None
     obs = env.obs["policy"]

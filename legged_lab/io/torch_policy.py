@@ -1,6 +1,9 @@
 """Run an exported ONNX policy as a torch module, on the env's device.
 
-``load_onnx_policy(path, device)`` returns ``(policy, metadata)``: ``policy(obs)`` maps
+(``legged_lab.io.policy_export.load_onnx_policy`` runs one in onnxruntime on the host, for
+deployment checks such as ``legged_lab.sim2sim``; this is for rollouts that stay on the GPU.)
+
+``load_torch_policy(path, device)`` returns ``(policy, metadata)``: ``policy(obs)`` maps
 ``(num_envs, obs_dim)`` float32 to ``(num_envs, num_joints)`` actions without leaving the device, and
 ``metadata`` is the file's ``metadata_props`` with their JSON values decoded
 (``docs/formats/policy.md``).
@@ -45,7 +48,7 @@ _OPS: dict[str, Callable] = {
 }
 
 
-class OnnxPolicy(torch.nn.Module):
+class TorchPolicy(torch.nn.Module):
     """The graph of an exported policy, its initializers as buffers on ``device``."""
 
     def __init__(self, model, device: torch.device | str, source: str):
@@ -73,7 +76,7 @@ class OnnxPolicy(torch.nn.Module):
         return values[self._output]
 
 
-def load_onnx_policy(path: str | Path, device: torch.device | str = "cpu") -> tuple[OnnxPolicy, dict]:
+def load_torch_policy(path: str | Path, device: torch.device | str = "cpu") -> tuple[TorchPolicy, dict]:
     """The policy of ``path`` as a torch module on ``device``, and its decoded metadata."""
     import onnx
 
@@ -90,4 +93,4 @@ def load_onnx_policy(path: str | Path, device: torch.device | str = "cpu") -> tu
             metadata[prop.key] = json.loads(prop.value)
         except json.JSONDecodeError:
             metadata[prop.key] = prop.value  # strings are stored as they are
-    return OnnxPolicy(model, device, str(path)), metadata
+    return TorchPolicy(model, device, str(path)), metadata

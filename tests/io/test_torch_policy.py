@@ -1,4 +1,4 @@
-"""legged_lab.io.onnx_policy runs an exported policy in torch exactly as onnxruntime does."""
+"""legged_lab.io.torch_policy runs an exported policy in torch exactly as onnxruntime does."""
 
 from pathlib import Path
 
@@ -9,7 +9,7 @@ import pytest
 import torch
 from onnx import TensorProto, helper
 
-from legged_lab.io.onnx_policy import load_onnx_policy
+from legged_lab.io.torch_policy import load_torch_policy
 
 
 def _mlp_file(tmp_path: Path, seed: int = 0) -> Path:
@@ -41,7 +41,7 @@ def _onnxruntime(path: Path, obs: np.ndarray) -> np.ndarray:
 def test_matches_onnxruntime_and_decodes_metadata(tmp_path):
     path = _mlp_file(tmp_path)
     obs = np.random.default_rng(1).normal(size=(64, 6)).astype(np.float32)
-    policy, metadata = load_onnx_policy(path)
+    policy, metadata = load_torch_policy(path)
     np.testing.assert_allclose(policy(torch.from_numpy(obs)).numpy(), _onnxruntime(path, obs), rtol=1e-5, atol=1e-6)
     assert metadata == {"robot": "go1", "kp": [25.0, 25.0, 25.0]}
 
@@ -52,7 +52,7 @@ def test_a_policy_exported_by_training_matches_onnxruntime(tmp_path):
     cfg = load_run_cfg(["task=velocity-go1", "device=cpu", "env.num_envs=2", "seed=0"])
     Runner(make_env(cfg), cfg.agent, str(tmp_path), "cpu", cfg.task).save(str(tmp_path / "model_0.pt"))
     path = tmp_path / "policy.onnx"
-    policy, metadata = load_onnx_policy(path)
+    policy, metadata = load_torch_policy(path)
     obs = np.random.default_rng(2).normal(size=(32, 48)).astype(np.float32)
     np.testing.assert_allclose(policy(torch.from_numpy(obs)).numpy(), _onnxruntime(path, obs), rtol=1e-4, atol=1e-5)
     assert metadata["task"] == "velocity-go1" and len(metadata["joint_names"]) == 12
@@ -65,9 +65,9 @@ def test_an_unsupported_operator_and_a_bad_file_are_named(tmp_path):
     model.graph.node[3].op_type = "LeakyRelu"
     onnx.save(model, path)
     with pytest.raises(ValueError, match="LeakyRelu.*not supported"):
-        load_onnx_policy(path)
+        load_torch_policy(path)
     (tmp_path / "junk.onnx").write_bytes(b"\x00\xff" * 50)
     with pytest.raises(ValueError, match="junk.onnx: not a readable ONNX file"):
-        load_onnx_policy(tmp_path / "junk.onnx")
+        load_torch_policy(tmp_path / "junk.onnx")
     with pytest.raises(ValueError, match="no such policy file"):
-        load_onnx_policy(tmp_path / "missing.onnx")
+        load_torch_policy(tmp_path / "missing.onnx")
