@@ -91,8 +91,12 @@ class LeggedEnv:
         self.kd = as_t(robot.per_joint(robot.kd, "kd"))
         self.torque_limit = as_t(robot.per_joint(robot.torque_limit, "torque_limit"))
         self.velocity_limit = as_t(robot.per_joint(robot.velocity_limit, "velocity_limit"))
-        lo, hi = m.jnt_range[[m.joint(n).id for n in self.joint_names]].T
+        ids = [m.joint(n).id for n in self.joint_names]
+        # MuJoCo stores (0, 0) as the range of an unlimited joint (a continuous knee); read as no limit.
+        limited = m.jnt_limited[ids].astype(bool)
+        lo, hi = np.where(limited, m.jnt_range[ids, 0], -np.inf), np.where(limited, m.jnt_range[ids, 1], np.inf)
         self.joint_pos_limits = as_t(np.stack([lo, hi], axis=-1))
+        """(num_joints, 2) lower and upper joint range, rad; -inf and inf for an unlimited joint."""
         self.action_scale = self.cfg.actions.scale if self.cfg.actions.scale is not None else robot.action_scale
 
     def _build_actuator(self) -> None:

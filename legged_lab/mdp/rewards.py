@@ -52,11 +52,14 @@ def action_rate_l2(env: LeggedEnv) -> torch.Tensor:
 
 
 def joint_pos_limits(env: LeggedEnv, soft_ratio: float = 0.95) -> torch.Tensor:
-    """How far joints go past ``soft_ratio`` of their range, rad."""
+    """How far joints go past ``soft_ratio`` of their range, rad (num_envs,); an unlimited joint adds 0."""
     lo, hi = env.joint_pos_limits[:, 0], env.joint_pos_limits[:, 1]
+    limited = torch.isfinite(lo) & torch.isfinite(hi)
+    lo, hi = torch.where(limited, lo, 0.0), torch.where(limited, hi, 0.0)
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * soft_ratio
     q = env.joint_pos
-    return ((mid - half - q).clamp_min(0.0) + (q - mid - half).clamp_min(0.0)).sum(-1)
+    excess = (mid - half - q).clamp_min(0.0) + (q - mid - half).clamp_min(0.0)
+    return torch.where(limited, excess, 0.0).sum(-1)
 
 
 def feet_air_time(env: LeggedEnv, threshold_s: float = 0.5, command_threshold: float = 0.1) -> torch.Tensor:

@@ -167,3 +167,25 @@ def test_a_solver_cap_set_in_the_scene_is_counted_not_printed():
     for _ in range(10):
         env.step(torch.zeros(2, env.num_actions))
     assert env.check_health()["solver_limit_worlds"] > 0
+
+
+def test_an_unlimited_joint_starts_at_its_default_and_costs_no_limit_penalty():
+    """Mini Cheetah's knees are unlimited (MuJoCo stores their range as (0, 0)): the start pose keeps
+    their default 1.6 rad, the joint-limit reward ignores them, and the robot stands under zero actions."""
+    import numpy as np
+
+    from legged_lab.mdp import rewards
+    from legged_lab.runner import load_run_cfg, make_env
+
+    cfg = load_run_cfg(["task=velocity-mini_cheetah", "device=cpu", "env.num_envs=4", "seed=0"])
+    env = make_env(cfg)
+    knees = [i for i, n in enumerate(env.joint_names) if n.endswith("calf_joint")]
+    assert np.isinf(env.joint_pos_limits[knees].numpy()).all()
+    env.reset()
+    start = env.sim.qpos[:, env.joint_qpos_idx][:, knees]
+    assert torch.allclose(start, env.default_joint_pos[knees].expand_as(start) * 1.0, rtol=0.25)  # reset scales 0.8-1.2
+    assert torch.equal(rewards.joint_pos_limits(env), torch.zeros(4))
+    done_any = torch.zeros(4, dtype=torch.bool)
+    for _ in range(50):  # 1 s of zero actions
+        done_any |= env.step(torch.zeros(4, env.num_actions))[2]
+    assert not done_any.any()
