@@ -33,6 +33,15 @@ from legged_lab.io.recording.validate import (
 )
 
 
+def _increasing_stamp_ns(msg: dict, log_time: int, last: int | None) -> int:
+    """The message's stamp (ns), which must come after the topic's previous one (``last``)."""
+    t, tfield = _stamp_ns(msg, log_time)
+    if last is not None and t <= last:
+        raise _MsgError(tfield, f"time {_fmt_ns(t)} is not after the previous message's {_fmt_ns(last)}",
+                        "strictly increasing time within a topic")
+    return t
+
+
 class _Reader:
     """State of one read_recording call."""
 
@@ -171,13 +180,7 @@ class _Reader:
             codec = self.codecs[cid]
             try:
                 msg = codec.decode(data)
-                t, tfield = _stamp_ns(msg, log_time)
-                if last is not None and t <= last:
-                    raise _MsgError(
-                        tfield,
-                        f"time {_fmt_ns(t)} is not after the previous message's {_fmt_ns(last)}",
-                        "strictly increasing time within a topic",
-                    )
+                t = _increasing_stamp_ns(msg, log_time, last)
                 try:
                     names = msg["name"]
                     values = [msg[f] for f in fields]
@@ -245,13 +248,7 @@ class _Reader:
             extract = _EXTRACTORS[(topic, codec.family)]
             try:
                 msg = codec.decode(data)
-                t, tfield = _stamp_ns(msg, log_time)
-                if last is not None and t <= last:
-                    raise _MsgError(
-                        tfield,
-                        f"time {_fmt_ns(t)} is not after the previous message's {_fmt_ns(last)}",
-                        "strictly increasing time within a topic",
-                    )
+                t = _increasing_stamp_ns(msg, log_time, last)
                 row = extract(msg)
             except _MsgError as e:
                 if self.bad(topic, i, e):
